@@ -1,0 +1,242 @@
+"""Loading and validating a design spec (CONTRACT section 1).
+
+The spec is TOML, read with :mod:`tomllib`.  Validation is complete before anything else runs:
+every value is type- and range-checked, every table rejects unknown keys, and the plant
+expressions are parsed by :mod:`designer.expr`.  Any failure is a :class:`~designer.errors.SpecError`
+naming the dotted key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sympy as sp
+
+from .errors import SpecError
+from .expr import CONSTANTS, FUNCTIONS, parse_expression
+from .tables import Table, check_number
+
+MAX_SPEC_BYTES = 256 * 1024
+MAX_NAME_LEN = 24
+
+C_KEYWORDS = frozenset(
+    """auto break case char const continue default do double else enum extern float for goto if
+    inline int long register restrict return short signed sizeof static struct switch typedef union
+    unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic _Generic
+    _Noreturn _Static_assert _Thread_local bool true false alignas alignof and and_eq asm bitand
+    bitor catch class compl concept const_cast consteval constexpr constinit co_await co_return
+    co_yield decltype delete dynamic_cast explicit export friend mutable namespace new noexcept not
+    not_eq nullptr operator or or_eq private protected public reinterpret_cast requires
+    static_assert static_cast template this thread_local throw try typeid typename using virtual
+    wchar_t xor xor_eq char8_t char16_t char32_t""".split()
+)
+PY_KEYWORDS = frozenset(
+    """False None True and as assert async await break class continue def del elif else except
+    finally for from global if import in is lambda nonlocal not or pass raise return try while
+    with yield match case self""".split()
+)
+#: a spec ``name`` equal to one of these would make ``#include "<name>.h"`` shadow a C header
+C_HEADERS = frozenset(
+    """assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal
+    stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath threads
+    time uchar wchar wctype""".split()
+)
+#: names the generated code uses for inputs and signals; plant parameters may not take them
+RESERVED_NAMES = frozenset(
+    """x y xd xd_dot xd_ddot ude_enable ude_on e1 e2 sigma u u_raw u_eq u_n tau w w_hat v Ts
+    u_min u_max params state in out t s""".split()
+)
+
+NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
+PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+#: default initial errors (e1, e2) of the nominal-loop simulation of check (l)
+DEFAULT_INITIAL_ERRORS = ((1.0, 0.0), (-0.1, 0.0), (0.0, 0.5), (0.01, -0.01))
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    f: sp.Expr
+    g: sp.Expr
+    f_text: str
+    g_text: str
+    params: dict  # name -> float, in spec order
+    symbols: dict  # name -> sympy Symbol (x, y and the params)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    u_min: float
+    u_max: float
+
+
+@dataclass(frozen=True)
+class CheckSpec:
+    """Settings of the numerical nominal-loop check (l)."""
+
+    initial_errors: tuple = DEFAULT_INITIAL_ERRORS
+    duration: float = 30.0
+    tolerance: float = 1e-4  # converged: final |e1| envelope below tolerance * |e(0)|
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    sample_time: float
+    precision: str
+    plant: PlantSpec
+    law: str
+    gains: dict  # law-specific, validated by the law
+    actuator: ActuatorSpec | None
+    check: CheckSpec
+    source: str = field(repr=False)
+    sha256: str = ""
+    origin: str = ""
+
+    @property
+    def dtype(self) -> str:
+        return "float" if self.precision == "float32" else "double"
+
+
+def load_spec(path) -> Spec:
+    """Read and validate the spec at ``path``."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise SpecError("spec", f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
+    return parse_spec(data, origin=str(p))
+
+
+def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
+    """Validate spec bytes; see the module docstring."""
+    if len(data) > MAX_SPEC_BYTES:
+        raise SpecError("spec", f"file is {len(data)} bytes; the limit is {MAX_SPEC_BYTES}")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError("spec", f"not UTF-8 text (byte {exc.start})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError("spec", f"not valid TOML: {exc}") from None
+    except (RecursionError, ValueError) as exc:
+        raise SpecError("spec", f"not valid TOML: {type(exc).__name__}") from None
+
+    from .laws import LAWS  # laws import spec helpers; import here to keep the order simple
+
+    top = Table(doc, "")
+    name = _name(top.string("name"))
+    ts = top.number("sample_time", gt=0.0)
+    if ts > 1.0:
+        raise SpecError("sample_time", f"must be at most 1 s for a real-time loop, got {ts!r}")
+    precision = top.string("precision", "float64", choices=("float64", "float32"))
+
+    ctl = top.table("controller")
+    law_key = ctl.string("law", choices=tuple(LAWS))
+    law = LAWS[law_key]
+    plant = _plant(top.table("plant"), reserved=set(law.gain_names))
+    gains = law.parse(ctl)
+    ctl.finish()
+
+    act = top.table("actuator", required=False)
+    actuator = None
+    if act is not None:
+        lo = act.number("u_min")
+        hi = act.number("u_max")
+        if not lo < hi:
+            raise SpecError("actuator.u_max", f"must be greater than u_min ({lo!r}), got {hi!r}")
+        act.finish()
+        actuator = ActuatorSpec(lo, hi)
+
+    check = _check(top.table("check", required=False))
+    top.finish()
+    return Spec(
+        name=name,
+        sample_time=ts,
+        precision=precision,
+        plant=plant,
+        law=law_key,
+        gains=gains,
+        actuator=actuator,
+        check=check,
+        source=text,
+        sha256=hashlib.sha256(data).hexdigest(),
+        origin=origin,
+    )
+
+
+def _name(v: str) -> str:
+    if not NAME_RE.match(v):
+        raise SpecError("name", f"must be a lower-case C identifier [a-z][a-z0-9_]*, got {v!r}")
+    if len(v) > MAX_NAME_LEN:
+        raise SpecError("name", f"must be at most {MAX_NAME_LEN} characters, got {len(v)}")
+    if v in C_KEYWORDS:
+        raise SpecError("name", f"{v!r} is a C/C++ keyword")
+    if v in C_HEADERS:
+        raise SpecError("name", f"{v!r} would make the generated {v}.h shadow the C library header <{v}.h>")
+    return v
+
+
+def _plant(t: Table, reserved: set) -> PlantSpec:
+    x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
+    params = {}
+    symbols = {"x": x, "y": y}
+    pt = t.table("params", required=False)
+    if pt is not None:
+        for pname, value in pt.data.items():
+            key = pt.key(pname)
+            if not PARAM_RE.match(pname):
+                raise SpecError(key, "parameter names must be identifiers [A-Za-z][A-Za-z0-9_]*")
+            if len(pname) > 31:
+                raise SpecError(key, "parameter names must be at most 31 characters")
+            if pname in C_KEYWORDS or pname in PY_KEYWORDS:
+                raise SpecError(key, f"{pname!r} is a C or Python keyword")
+            if pname in FUNCTIONS or pname in CONSTANTS:
+                raise SpecError(key, f"{pname!r} is the name of a math function or constant")
+            if pname in RESERVED_NAMES:
+                raise SpecError(key, f"{pname!r} is reserved for a signal of the generated code")
+            if pname in reserved:
+                raise SpecError(key, f"{pname!r} clashes with a controller gain of the same name")
+            val = check_number(value, key)
+            params[pname] = val
+            # the sign assumption lets the checks prove g != 0; a tuned value keeps the spec's sign
+            assume = {"positive": True} if val > 0 else {"negative": True} if val < 0 else {"real": True}
+            symbols[pname] = sp.Symbol(pname, **assume)
+            pt.used.add(pname)
+    f_text = t.raw("f")
+    g_text = t.raw("g")
+    f = parse_expression(f_text, t.key("f"), symbols)
+    g = parse_expression(g_text, t.key("g"), symbols)
+    if g == 0:
+        raise SpecError(t.key("g"), "g is identically zero: the plant cannot be controlled")
+    t.finish()
+    return PlantSpec(f=f, g=g, f_text=f_text, g_text=g_text, params=params, symbols=symbols)
+
+
+def _check(t: Table | None) -> CheckSpec:
+    if t is None:
+        return CheckSpec()
+    errs = DEFAULT_INITIAL_ERRORS
+    if t.has("initial_errors"):
+        arr = t.array("initial_errors")
+        if not 1 <= len(arr) <= 16:
+            raise SpecError(t.key("initial_errors"), "must hold 1 to 16 pairs [e1, e2]")
+        out = []
+        for i, pair in enumerate(arr):
+            k = f"{t.key('initial_errors')}[{i}]"
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise SpecError(k, "must be a pair [e1, e2]")
+            e = (check_number(pair[0], k), check_number(pair[1], k))
+            if e == (0.0, 0.0):
+                raise SpecError(k, "the zero error is the equilibrium itself; give a non-zero pair")
+            out.append(e)
+        errs = tuple(out)
+    duration = t.number("duration", 30.0, gt=0.0, le=600.0)
+    tol = t.number("tolerance", 1e-4, gt=0.0, lt=1.0)
+    t.finish()
+    return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol)
