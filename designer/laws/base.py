@@ -1,0 +1,87 @@
+"""What a control law contributes to the model.
+
+A law is a symbolic definition and nothing else: it declares its gains (validated spec keys that
+become run-time parameters), an ordered list of named signals in the error coordinates
+``e1 = x - xd``, ``e2 = y - xd_dot``, and its states with their continuous-time rates (forward
+Euler is applied by the lowering, not by the law).  It must define the signal ``tau`` -- the
+paper's virtual control of eq. (3) -- and may define ``sigma`` and ``w_hat``.  The model adds
+the error definitions, the nominal compensation (2) and the actuator saturation around it, so
+every law goes through the same pipeline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+@dataclass(frozen=True)
+class Param:
+    """A run-time tunable parameter (a field of ``<name>_params_t``)."""
+
+    name: str
+    symbol: sp.Symbol
+    value: float
+    doc: str
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A named intermediate: ``symbol = expr``; ``expr`` may use earlier signals."""
+
+    name: str
+    symbol: sp.Symbol
+    expr: sp.Expr
+    doc: str
+
+
+@dataclass(frozen=True)
+class State:
+    """A state that persists between samples.
+
+    Exactly one of ``rate`` (continuous time; advanced by forward Euler at Ts) and ``next``
+    (already discrete) is given.
+    """
+
+    name: str
+    symbol: sp.Symbol
+    init: sp.Expr
+    doc: str
+    rate: sp.Expr | None = None
+    next: sp.Expr | None = None
+
+
+@dataclass
+class LawParts:
+    title: str
+    params: list[Param]
+    signals: list[Signal]
+    states: list[State]
+    outputs: list[str]  # extra signal names to expose in the output struct
+    constants: dict = field(default_factory=dict)  # structural integers (e.g. p, q) -> #define
+    info: dict = field(default_factory=dict)  # law-specific objects the checks read
+
+
+def signal(name: str, expr, doc: str) -> Signal:
+    return Signal(name, sp.Symbol(name, real=True), sp.sympify(expr), doc)
+
+
+class Law:
+    """Interface of a law module; see :mod:`designer.laws.ntsm_ude` for the reference one."""
+
+    key: str = ""
+    title: str = ""
+    gain_names: tuple = ()
+
+    def parse(self, table) -> dict:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def build(self, spec, e1: sp.Symbol, e2: sp.Symbol) -> LawParts:  # pragma: no cover
+        raise NotImplementedError
+
+    def checks(self, model) -> list:
+        return []
+
+    def describe(self, spec) -> str:
+        return self.title

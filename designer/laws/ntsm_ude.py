@@ -1,0 +1,107 @@
+"""NTSM+UDE: the paper's continuous nonsingular terminal sliding mode law with the UDE.
+
+Sliding surface (5) ``sigma = e1 + e2^(p/q)``, equivalent control (8)
+``u_eq = -(q/p) e2^(2-p/q) - rho sigma``, and ``tau = u_eq + u_n`` (7) with ``u_n = -w_hat``
+(13).  The estimate is eq. (11), ``w_hat = G_f(s) (rho sigma - u_n)``, realised as the filter
+G_f -- (21) or (24) -- driven by ``v = rho sigma - u_n``.  Because u_n = -w_hat feeds back into
+v, the estimator as a whole is ``w_hat = G_f/(1 - G_f) rho sigma`` (14): an integral action on
+sigma, eqs. (23) and (26).  With ``ude_enable = 0`` the applied u_n is 0 and the filter keeps
+estimating w from ``rho sigma`` alone, which is (11) with the u_n actually applied.
+
+p and q are structural: they select the real-root evaluations the code is built from, so they
+are compile-time constants (``<NAME>_P``, ``<NAME>_Q``), not run-time parameters.
+"""
+
+from __future__ import annotations
+
+from math import gcd
+
+import sympy as sp
+
+from ..errors import SpecError
+from ..filters import lowpass, realize
+from ..symbolic import Select, positive, rpow
+from .base import Law, LawParts, Param, State, signal
+
+MAX_PQ = 999
+
+
+class NtsmUde(Law):
+    key = "ntsm_ude"
+    title = "NTSM+UDE (eqs. (2), (5), (7), (8), (11), (13))"
+    gain_names = ("p", "q", "rho", "T", "k")
+
+    def parse(self, t):
+        p = t.integer("p", ge=1, le=MAX_PQ)
+        q = t.integer("q", ge=1, le=MAX_PQ)
+        if p % 2 == 0:
+            raise SpecError(t.key("p"), f"must be odd (p and q odd make e2^(p/q) real), got {p}")
+        if q % 2 == 0:
+            raise SpecError(t.key("q"), f"must be odd (p and q odd make e2^(p/q) real), got {q}")
+        if not q <= p <= 2 * q:
+            raise SpecError(t.key("p"), f"p/q must satisfy 1 <= p/q <= 2, got {p}/{q} = {p / q:.4g}")
+        rho = t.number("rho", gt=0.0)
+        f = t.table("filter")
+        order = f.integer("order")
+        if order not in (1, 2):
+            raise SpecError(f.key("order"), f"must be 1 (eq. (21)) or 2 (eq. (24)), got {order}")
+        T = f.number("T", gt=0.0)
+        k = None
+        if order == 2:
+            k = f.number("k", gt=0.0)
+        elif f.has("k"):
+            raise SpecError(f.key("k"), "only a second-order filter (order = 2) has a damping k")
+        f.finish()
+        return {"p": p, "q": q, "rho": rho, "order": order, "T": T, "k": k}
+
+    def describe(self, spec):
+        g = spec.gains
+        filt = f"filter (21), T = {g['T']:g} s" if g["order"] == 1 else f"filter (24), T = {g['T']:g} s, k = {g['k']:g}"
+        return f"NTSM+UDE, p/q = {g['p']}/{g['q']}, rho = {g['rho']:g}, {filt}"
+
+    def build(self, spec, e1, e2):
+        g = spec.gains
+        p, q = g["p"], g["q"]
+        # reduced p/q keeps the parity facts intact (p, q odd => reduced ones odd as well)
+        d = gcd(p, q)
+        p, q = p // d, q // d
+        rho, T = positive("rho"), positive("T")
+        k = positive("k") if g["order"] == 2 else None
+        params = [
+            Param("rho", rho, g["rho"], "reaching gain rho of (8), 1/s"),
+            Param("T", T, g["T"], "filter time constant T of G_f, s"),
+        ]
+        if k is not None:
+            params.append(Param("k", k, g["k"], "filter damping k of (24)"))
+        filt = lowpass(g["order"], T, k)
+        A, B, C, D = realize(filt.gf)
+        n = A.shape[0]
+        z = [sp.Symbol(f"zf{i}", real=True) for i in range(n)]
+        zv = sp.Matrix(z)
+
+        sigma = signal("sigma", e1 + rpow(e2, p, q), "sliding variable (5)")
+        u_eq = signal("u_eq", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - rho * sigma.symbol, "equivalent control (8)")
+        w_hat = signal("w_hat", (C * zv)[0, 0], "disturbance estimate (11): output of G_f")
+        u_n = signal("u_n", Select(sp.Symbol("ude_enable", real=True), -w_hat.symbol, 0), "u_n = -w_hat (13); 0 when ude_enable = 0")
+        tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
+        v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
+        rates = A * zv + B * v.symbol
+        docs = ["G_f state: w_hat"] + [f"G_f state: d^{i}/dt^{i} w_hat" for i in range(1, n)]
+        states = [State(f"zf{i}", z[i], sp.S.Zero, docs[i], rate=rates[i]) for i in range(n)]
+        return LawParts(
+            title=self.describe(spec),
+            params=params,
+            signals=[sigma, u_eq, w_hat, u_n, tau, v],
+            states=states,
+            outputs=["u_eq", "u_n", "tau"],
+            constants={"P": g["p"], "Q": g["q"]},
+            info={"p": p, "q": q, "rho": rho, "filter": filt, "realization": (A, B, C, D), "z": z},
+        )
+
+    def checks(self, model):
+        from ..checks.ntsm_ude import ntsm_ude_checks
+
+        return ntsm_ude_checks(model)
+
+
+LAW = NtsmUde()
