@@ -1,0 +1,72 @@
+"""sympy -> casadi, a second evaluation path that shares nothing with the printers.
+
+Used where an independent numeric evaluation of the symbolic model is wanted: the nominal-loop
+simulation of check (l) and ``designer verify``'s comparison against the model itself.  The
+signed power is evaluated as ``sign(v)*fabs(v)**a`` here, deliberately not in the branch form the
+printers use, so a printer bug cannot hide behind a shared formula.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from .symbolic import Clamp, Select, Sig
+
+_FUNCS = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.asin: ca.asin, sp.acos: ca.acos,
+    sp.atan: ca.atan, sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh, sp.exp: ca.exp,
+    sp.log: ca.log, sp.Abs: ca.fabs, sp.sign: ca.sign,
+}  # fmt: skip
+
+
+def to_casadi(expr, env: dict):
+    """Convert a sympy expression; ``env`` maps sympy symbols to casadi expressions."""
+    memo = {}
+
+    def conv(e):
+        if e in memo:
+            return memo[e]
+        r = _conv(e)
+        memo[e] = r
+        return r
+
+    def _conv(e):
+        if e.is_Symbol:
+            return env[e]
+        if e.is_Number or e in (sp.pi, sp.E):
+            return ca.DM(float(e))
+        if e.is_Add:
+            out = conv(e.args[0])
+            for a in e.args[1:]:
+                out = out + conv(a)
+            return out
+        if e.is_Mul:
+            out = conv(e.args[0])
+            for a in e.args[1:]:
+                out = out * conv(a)
+            return out
+        if e.is_Pow:
+            b, x = e.args
+            if x == -1:
+                return 1 / conv(b)
+            if x.is_Integer and x > 0:
+                return ca.constpow(conv(b), int(x))
+            return conv(b) ** conv(x)
+        if isinstance(e, Sig):
+            v, a = (conv(x) for x in e.args)
+            return ca.sign(v) * ca.fabs(v) ** a
+        if isinstance(e, Clamp):
+            v, lo, hi = (conv(x) for x in e.args)
+            return ca.if_else(v > hi, hi, ca.if_else(v < lo, lo, v))
+        if isinstance(e, Select):
+            c, a, b = (conv(x) for x in e.args)
+            return ca.if_else(c != 0, a, b)
+        if isinstance(e, sp.atan2):
+            return ca.atan2(conv(e.args[0]), conv(e.args[1]))
+        f = _FUNCS.get(e.func)
+        if f is not None:
+            return f(*[conv(a) for a in e.args])
+        raise ValueError(f"casadi bridge: unsupported node {e.func.__name__}")
+
+    return conv(sp.sympify(expr))

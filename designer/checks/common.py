@@ -1,0 +1,50 @@
+"""Checks every law shares: the nominal compensation (2) and the plant's input gain g."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from . import CheckResult
+
+
+def common_checks(model):
+    return [check_compensation(model), check_g_nonzero(model)]
+
+
+def check_compensation(model) -> CheckResult:
+    """(a): (2) in (1) gives (3), and in error coordinates (4) -- for general f, g and the spec's."""
+    x, y = model.sym("x"), model.sym("y")
+    xd_dot, xd_ddot = model.sym("xd_dot"), model.sym("xd_ddot")
+    tau, w = sp.Symbol("tau", real=True), sp.Symbol("w", real=True)
+    F, G = sp.Function("f")(x, y), sp.Function("g")(x, y)
+    u_general = -(F - tau - xd_ddot) / G  # (2) as printed in the paper
+    ydot = F + G * u_general + w  # (1)
+    ok3 = sp.simplify(ydot - (tau + xd_ddot + w)) == 0  # (3)
+    ok4 = sp.simplify((ydot - xd_ddot) - (tau + w)) == 0 and sp.simplify((y - xd_dot) - model.expand(model.e2)) == 0
+    f, g = model.plant_fg()
+    u_spec = model.expand(model.sym("u_raw"), keep={model.sym("tau")})
+    ydot_spec = f + g * u_spec + w
+    ok_spec = sp.simplify(ydot_spec - (model.sym("tau") + xd_ddot + w)) == 0
+    sat = " (while u is not saturated)" if model.spec.actuator is not None else ""
+    if ok3 and ok4 and ok_spec:
+        return CheckResult(
+            "a", "compensation (2) in (1)", "pass",
+            f"y' = tau + xd'' + w (3) and e1' = e2, e2' = tau + w (4) for general f, g and for the spec's "
+            f"f = {f}, g = {g}{sat}",
+        )  # fmt: skip
+    return CheckResult("a", "compensation (2) in (1)", "error", "the generated u_raw does not reduce (1) to (3)")
+
+
+def check_g_nonzero(model) -> CheckResult:
+    """The compensation divides by g: prove g != 0 (params keep the sign of their spec values)."""
+    g = model.spec.plant.g
+    if g.is_zero is False or g.is_positive or g.is_negative:
+        return CheckResult(
+            "g0", "g does not vanish", "pass",
+            f"g = {g} is {'positive' if g.is_positive else 'negative' if g.is_negative else 'non-zero'} "
+            "for every x, y (plant parameters keeping the sign of their spec values)",
+        )  # fmt: skip
+    return CheckResult(
+        "g0", "g does not vanish", "warning",
+        f"cannot prove g = {g} != 0 for every x, y; u = (tau + xd'' - f)/g is undefined where g = 0",
+    )  # fmt: skip

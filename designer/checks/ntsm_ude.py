@@ -1,0 +1,456 @@
+"""Checks (b)-(l) of the NTSM+UDE law, proven on the spec's own symbolic objects.
+
+Identities in e2 are proven on the three sign cases e2 = t > 0, e2 = -t < 0 and e2 = 0, where
+every real root resolves to an ordinary power of the positive symbol t; derivatives with
+respect to e2 are taken on each branch, never through a derivative rule of the signed power,
+so the proofs do not rest on the code's own definitions.  The paper's equations are written out
+here independently of the law module and compared with what the law module built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import sympy as sp
+
+from .. import nominal
+from ..filters import s, transfer
+from ..lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
+from ..symbolic import rpow
+from . import CheckResult
+
+
+# --------------------------------------------------------------------------- helpers
+def _branches(expr, v, t):
+    return {"+": expr.subs(v, t), "-": expr.subs(v, -t), "0": expr.subs(v, 0)}
+
+
+def _d_dv(expr, v, t):
+    """d expr / d v on each sign branch (e2 = t, e2 = -t) and at 0 as the common limit."""
+    dp = sp.diff(expr.subs(v, t), t)
+    dm = -sp.diff(expr.subs(v, -t), t)
+    lp = sp.limit(dp, t, 0, "+")
+    lm = sp.limit(dm, t, 0, "+")
+    d0 = lp if sp.simplify(lp - lm) == 0 else sp.nan
+    return {"+": dp, "-": dm, "0": d0}
+
+
+def _along(expr, e1, e2, e2dot, t):
+    """Time derivative of expr(e1, e2) along e1' = e2, e2' = e2dot, branch by branch."""
+    d2 = _d_dv(expr, e2, t)
+    d1 = sp.diff(expr, e1)
+    out = {}
+    for br, val in (("+", t), ("-", -t), ("0", 0)):
+        out[br] = d1.subs(e2, val) * val + d2[br] * e2dot.subs(e2, val)
+    return out
+
+
+def _same(a: dict, b: dict) -> bool:
+    return all(sp.simplify(a[k] - b[k]) == 0 for k in a)
+
+
+def _fmt(x):
+    return f"{float(x):.4g}"
+
+
+@dataclasses.dataclass
+class _Ctx:
+    model: object
+    p: int
+    q: int
+    a: sp.Rational
+    rho: sp.Symbol
+    e1: sp.Symbol
+    e2: sp.Symbol
+    t: sp.Symbol
+    sigma_e: sp.Expr  # sigma(e1, e2) as the law built it
+    u_eq_sigma: sp.Expr  # u_eq(e2, sigma) as the law built it
+    u_eq_e: sp.Expr  # u_eq(e1, e2)
+    filt: object
+    values: dict
+
+
+def _ctx(model):
+    info = model.parts.info
+    e1, e2 = model.e1, model.e2
+    sig = model.sym("sigma")
+    return _Ctx(
+        model=model,
+        p=info["p"],
+        q=info["q"],
+        a=sp.Rational(info["p"], info["q"]),
+        rho=info["rho"],
+        e1=e1,
+        e2=e2,
+        t=sp.Symbol("t", positive=True),
+        sigma_e=model.expand(sig, keep={e1, e2}),
+        u_eq_sigma=model.expand(model.sym("u_eq"), keep={e1, e2, sig}),
+        u_eq_e=model.expand(model.sym("u_eq"), keep={e1, e2}),
+        filt=info["filter"],
+        values=model.param_values,
+    )
+
+
+def ntsm_ude_checks(model):
+    c = _ctx(model)
+    out = [
+        check_b(c), check_c(c), check_d(c), check_e(c), check_f(c), check_g(c), check_h(c),
+        check_i(c), check_j(c), check_k(c),
+    ]  # fmt: skip
+    out += check_l(c)
+    return out
+
+
+# --------------------------------------------------------------------------- (b)-(f)
+def check_b(c):
+    """(b): sigma' of (5) is (6)."""
+    tau, w = sp.Symbol("tau", real=True), sp.Symbol("w", real=True)
+    got = _along(c.sigma_e, c.e1, c.e2, tau + w, c.t)
+    paper6 = c.e2 + c.a * rpow(c.e2, c.p - c.q, c.q) * (tau + w)
+    ok = _same(got, _branches(paper6, c.e2, c.t))
+    msg = (
+        f"d/dt (e1 + e2^({c.p}/{c.q})) = e2 + ({c.p}/{c.q}) e2^({c.p - c.q}/{c.q}) (tau + w) "
+        "on e2 > 0, e2 < 0 and e2 = 0"
+    )
+    return CheckResult("b", "sigma' of (5) is (6)", "pass" if ok else "error", msg if ok else "sigma' differs from (6)")
+
+
+def check_c(c):
+    """(c): with (7)-(8), sigma' is (9)."""
+    u_n, w = sp.Symbol("u_n", real=True), sp.Symbol("w", real=True)
+    got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e + u_n + w, c.t)
+    paper9 = -c.a * rpow(c.e2, c.p - c.q, c.q) * (c.rho * c.sigma_e - u_n - w)
+    ok = _same(got, _branches(paper9, c.e2, c.t))
+    msg = "with tau = u_eq + u_n and the law's u_eq, sigma' = -(p/q) e2^(p/q-1) (rho sigma - u_n - w)"
+    return CheckResult("c", "sigma' with (7)-(8) is (9)", "pass" if ok else "error", msg if ok else "sigma' differs from (9)")
+
+
+def check_d(c):
+    """(d): with w_hat = w, sigma sigma' = -(p rho/q) e2^(p/q-1) sigma^2 <= 0, by the parity of p - q."""
+    w = sp.Symbol("w", real=True)
+    got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e - w + w, c.t)  # u_n = -w_hat = -w
+    got = {k: c.sigma_e.subs(c.e2, v) * got[k] for k, v in (("+", c.t), ("-", -c.t), ("0", 0))}
+    paper17 = -c.a * c.rho * rpow(c.e2, c.p - c.q, c.q) * c.sigma_e**2
+    ok17 = _same(got, _branches(paper17, c.e2, c.t))
+    # e2^((p-q)/q) as the real root (e2^(1/q))^(p-q): even power of a real number when p-q is even
+    root = rpow(c.e2, 1, c.q) ** (c.p - c.q)
+    even = (c.p - c.q) % 2 == 0
+    nonneg = even and _same(_branches(root, c.e2, c.t), _branches(sp.Abs(c.e2) ** sp.Rational(c.p - c.q, c.q), c.e2, c.t))
+    ok = ok17 and nonneg
+    if not ok:
+        return CheckResult("d", "reaching condition (17)", "error", "sigma sigma' does not reduce to (17) with a non-negative factor")
+    zero = (
+        "; on e2 = 0 it is 0 (p > q), so the reaching condition is not strict there -- see (e)"
+        if c.p > c.q
+        else "; strictly negative for sigma != 0 (p = q)"
+    )
+    return CheckResult(
+        "d", "reaching condition (17)", "pass",
+        f"assuming w_hat = w (12): sigma sigma' = -({c.p} rho/{c.q}) |e2|^({c.p - c.q}/{c.q}) sigma^2 <= 0, "
+        f"since p - q = {c.p - c.q} is even{zero}; (12) itself is not given by (11), see (l)",
+    )  # fmt: skip
+
+
+def check_e(c):
+    """(e): e2 = 0 is not an attractor off the surface, (18)-(19)."""
+    sig = c.model.sym("sigma")
+    paper18 = -sp.Rational(c.q, c.p) * rpow(c.e2, 2 * c.q - c.p, c.q) - c.rho * sig
+    ok18 = _same(_branches(c.u_eq_sigma, c.e2, c.t), _branches(paper18, c.e2, c.t))
+    at0 = sp.simplify(c.u_eq_sigma.subs(c.e2, 0))
+    ok19 = sp.simplify(at0 + c.rho * sig) == 0
+    product_negative = sp.simplify(sig * at0 + c.rho * sig**2) == 0  # sigma*e2' = -rho sigma^2
+    if not (ok18 and ok19 and product_negative):
+        return CheckResult("e", "e2 = 0 is not an attractor (18)-(19)", "error", "e2' with (7) does not give (18)/(19)")
+    lim_p = sp.limit(c.u_eq_sigma.subs(c.e2, c.t), c.t, 0, "+")
+    lim_m = sp.limit(c.u_eq_sigma.subs(c.e2, -c.t), c.t, 0, "+")
+    if sp.simplify(lim_p - lim_m) == 0:
+        return CheckResult(
+            "e", "e2 = 0 is not an attractor (18)-(19)", "pass",
+            "assuming w_hat = w: e2' = -(q/p) e2^(2-p/q) - rho sigma (18) is continuous at e2 = 0 where it is "
+            "-rho sigma (19), so sigma*e2' = -rho sigma^2 < 0 in a vicinity of e2 = 0: trajectories cross it",
+        )  # fmt: skip
+    band = sp.simplify(sp.Rational(c.q, c.p) / c.rho)
+    return CheckResult(
+        "e", "e2 = 0 is not an attractor (18)-(19)", "warning",
+        f"p/q = 2: e2' jumps at e2 = 0 from {lim_m} to {lim_p}; for |sigma| < {band} = {_fmt(band.subs(c.values))} "
+        "both sides point at e2 = 0, which then attracts and holds e1 away from 0 -- the vicinity argument fails",
+    )  # fmt: skip
+
+
+def check_f(c):
+    """(f): on sigma = 0 the time from e1(0) to the origin is (20)."""
+    e1, t = c.e1, c.t
+    e2_on = -rpow(e1, c.q, c.p)  # the surface solved for e2
+    on_surface = all(sp.simplify(v) == 0 for v in _branches(c.sigma_e.subs(c.e2, e2_on), e1, t).values())
+    odd = sp.simplify(e2_on.subs(e1, -t) + e2_on.subs(e1, t)) == 0
+    E, x = sp.Symbol("E", positive=True), sp.Symbol("xi", positive=True)
+    if c.p == c.q:
+        ok = on_surface and odd
+        return CheckResult(
+            "f", "finite time on the surface (20)", "warning" if ok else "error",
+            "p = q: on sigma = 0, e1' = -e1 decays exponentially; the origin is not reached in finite time and (20) "
+            "does not apply",
+        )  # fmt: skip
+    # e1' = e2 = -e1^(q/p) < 0 for e1 = xi > 0: t_s = integral_0^E d xi / xi^(q/p)
+    speed = -e2_on.subs(e1, x)
+    ts = sp.simplify(sp.integrate(1 / speed, (x, 0, E)))
+    paper20 = sp.Rational(c.p, c.p - c.q) * E ** (1 - sp.Rational(c.q, c.p))
+    ok = on_surface and odd and sp.simplify(ts - paper20) == 0
+    if not ok:
+        return CheckResult("f", "finite time on the surface (20)", "error", "the reaching time on sigma = 0 differs from (20)")
+    return CheckResult(
+        "f", "finite time on the surface (20)", "pass",
+        f"on sigma = 0, e1' = -e1^({c.q}/{c.p}); integrating gives t_s = {c.p}/{c.p - c.q} |e1(t_r)|^(1 - {c.q}/{c.p}) "
+        f"(= {_fmt(sp.Rational(c.p, c.p - c.q))} s for |e1| = 1), odd in e1",
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------- estimator
+def _paper_un_over_sigma(c):
+    T = c.filt.T
+    if c.filt.order == 1:
+        return -c.rho / (T * s)  # (23)
+    return -c.rho / (T**2 * s**2 + 2 * T * c.filt.k * s)  # (26)
+
+
+def _realised_estimator(c):
+    """The generated estimator's transfer sigma -> u_n (estimator on), from the law's state rates."""
+    m = c.model
+    sig = m.sym("sigma")
+    ude = m.sym("ude_enable")
+    z = [st.symbol for st in m.states]
+    rates = [m.expand(st.rate, keep={sig}).subs(ude, 1) for st in m.states]
+    un = m.expand(m.sym("u_n"), keep={sig}).subs(ude, 1)
+    A = sp.Matrix([[sp.diff(r, zi) for zi in z] for r in rates])
+    B = sp.Matrix([[sp.diff(r, sig)] for r in rates])
+    C = sp.Matrix([[sp.diff(un, zi) for zi in z]])
+    D = sp.Matrix([[sp.diff(un, sig)]])
+    return sp.simplify(transfer(A, B, C, D)), A
+
+
+def check_g(c):
+    """(g): (14) from (13); (23) for (21), (26) for (24); the generated estimator realises it."""
+    G, u_n, sig = sp.Symbol("G"), sp.Symbol("u_n"), sp.Symbol("sigma")
+    sol = sp.solve(sp.Eq(u_n, -c.rho * G * sig + G * u_n), u_n)
+    ok14 = len(sol) == 1 and sp.simplify(sol[0] - (-G / (1 - G) * c.rho * sig)) == 0
+    with_filter = sp.simplify((-c.filt.gf / (1 - c.filt.gf)) * c.rho)
+    ok_paper = sp.simplify(with_filter - _paper_un_over_sigma(c)) == 0
+    realised, _ = _realised_estimator(c)
+    ok_code = sp.simplify(realised - with_filter) == 0
+    eq = "(23)" if c.filt.order == 1 else "(26)"
+    if not (ok14 and ok_paper and ok_code):
+        what = "(14)" if not ok14 else eq if not ok_paper else "the generated estimator"
+        return CheckResult("g", "estimator (13) -> (14)", "error", f"{what} does not follow")
+    return CheckResult(
+        "g", f"estimator (13) -> (14) -> {eq}", "pass",
+        f"u_n/sigma = -rho Gf/(1 - Gf) = {sp.factor(with_filter)} {eq}: a pole at s = 0, i.e. an integral action on "
+        "sigma; the generated estimator states realise exactly this transfer",
+    )  # fmt: skip
+
+
+def check_h(c):
+    """(h): estimation error (22) for (21), (25) for (24), with the source's typo in (22) named."""
+    W = sp.Symbol("W")  # Laplace transform of w
+    gf, T = c.filt.gf, c.filt.T
+    wt = sp.simplify((1 - gf) * W)  # (10), (11), (15): w~ = (1 - Gf) (rho sigma - u_n) = (1 - Gf) w
+    if c.filt.order == 1:
+        target = T * gf * s * W  # T Gf(s) w'
+        ok = sp.simplify(wt - target) == 0
+        # the source prints w~ = T w~ Gf(s): that would force (1 - T Gf) w~ = 0, i.e. w~ = 0 for every w
+        literal_inconsistent = sp.simplify(1 - T * gf) != 0
+        msg = (
+            "w~ = (1 - Gf) w = Ts/(Ts + 1) w = T Gf(s) w' (22). Typo in the source: the last line of (22) reads "
+            "'T w~ Gf(s)', with w~ where w' (dw/dt) belongs -- read literally it would force w~ = 0"
+        )
+        ok = ok and literal_inconsistent
+        return CheckResult("h", "estimation error (22)", "pass" if ok else "error", msg if ok else "w~ differs from (22)")
+    k = c.filt.k
+    target = gf * (T**2 * s**2 + 2 * T * k * s) * W  # Gf (T^2 w'' + 2 T k w')
+    ok = sp.simplify(wt - target) == 0
+    return CheckResult(
+        "h", "estimation error (25)", "pass" if ok else "error",
+        "w~ = (1 - Gf) w = Gf(s) (T^2 w'' + 2 T k w') (25): small when T^2 w'' + 2Tk w' is small" if ok else "w~ differs from (25)",
+    )  # fmt: skip
+
+
+def check_i(c):
+    """(i): Gf strictly proper, unity DC gain, Hurwitz for every T, k > 0."""
+    num, den = c.filt.num_den()
+    strictly = sp.degree(num, s) < sp.degree(den, s)
+    dc = sp.simplify(c.filt.gf.subs(s, 0))
+    conds = hurwitz_conditions(den, s)  # positive factors dropped: empty means "always Hurwitz"
+    always = all(cond.is_positive for cond in conds)
+    here = all(float(cond.subs(c.values)) > 0 for cond in conds)
+    ok = strictly and dc == 1 and always and here
+    coeffs = ", ".join(str(x) for x in sp.Poly(den, s).all_coeffs())
+    msg = (
+        f"Gf = {c.filt.gf}: relative degree {sp.degree(den, s) - sp.degree(num, s)}, Gf(0) = {dc}; the Hurwitz "
+        f"determinants of its denominator (coefficients {coeffs}) are positive for every T, k > 0"
+    )
+    return CheckResult("i", "filter Gf", "pass" if ok else "error", msg if ok else f"Gf fails: {msg}")
+
+
+def check_j(c):
+    """(j): the boundaries p/q = 1 and p/q = 2."""
+    if c.p == c.q:
+        return CheckResult(
+            "j", "p/q boundaries", "warning",
+            "p/q = 1: sigma = e1 + e2 is a linear surface, not terminal; convergence on it is exponential",
+        )  # fmt: skip
+    r = sp.Rational(2 * c.q - c.p, c.q)  # exponent of |e2| in u_eq
+    half = 0.5 ** float(1 / r)  # |e2| at which |e2|^r is already 1/2
+    if r <= sp.Rational(1, 5):
+        return CheckResult(
+            "j", "p/q boundaries", "warning",
+            f"p/q = {c.p}/{c.q} is near 2 (p/q = 2 itself is impossible: p = 2q would be even): |e2|^({r}) in u_eq "
+            f"is half its e2 = 1 value already at |e2| = {half:.2g}, a near-jump at e2 = 0 -- chattering returns",
+        )  # fmt: skip
+    return CheckResult(
+        "j", "p/q boundaries", "pass",
+        f"1 < p/q = {c.p}/{c.q} < 2 (p/q = 2 is impossible with odd p, q): terminal surface, u_eq continuous "
+        f"(|e2|^({r}) is not Lipschitz at e2 = 0, which the fixed-step Euler code tolerates)",
+    )  # fmt: skip
+
+
+def euler_bound_gf(filt):
+    """Forward-Euler bound of Gf's own poles, derived symbolically (k <= 1 and k > 1 cases)."""
+    T = filt.T
+    if filt.order == 1:
+        return {"any": euler_step_bound(-1 / T)}
+    k = filt.k
+    c = sp.Symbol("c", positive=True)  # sqrt(1 - k^2): the complex pair for k < 1
+    under = sp.simplify(euler_step_bound((-k + sp.I * c) / T).subs(c, sp.sqrt(1 - k**2)))
+    r = sp.Symbol("r", positive=True)  # sqrt(k^2 - 1): two real poles for k > 1; the faster one binds
+    fast = euler_step_bound((-k - r) / T)  # 2T/(k + r) < 2T/(k - r), the slow pole's, as 0 < r < k
+    return {"k<=1": under, "k>1": sp.simplify(fast.subs(r, sp.sqrt(k**2 - 1)))}
+
+
+def check_k(c):
+    """(k): forward-Euler stability of the estimator filter at Ts (and of the realised estimator)."""
+    m = c.model
+    ts = m.spec.sample_time
+    bounds = euler_bound_gf(c.filt)
+    T, k = c.filt.T, c.filt.k
+    if c.filt.order == 1:
+        derived, closed = bounds["any"], 2 * T
+        case = ""
+    elif c.values[k] <= 1:
+        derived, closed = bounds["k<=1"], 2 * k * T
+        case = " (k <= 1)"
+    else:
+        derived, closed = bounds["k>1"], 2 * T / (k + sp.sqrt(k**2 - 1))
+        case = " (k > 1)"
+    agrees = sp.simplify(derived - closed) == 0
+    bound = float(derived.subs(c.values))
+    # the realised estimator with u_n = -w_hat fed back (estimator on)
+    _, A_est = _realised_estimator(c)
+    est_poles = [complex(p) for p in np.linalg.eigvals(np.array(A_est.subs(c.values), dtype=float))]
+    est_bound = euler_step_bound_numeric(est_poles)
+    # and the generated discrete filter itself: spectral radius of I + Ts*A of the realisation
+    A, *_ = m.parts.info["realization"]
+    rad = max(abs(np.linalg.eigvals(np.eye(A.shape[0]) + ts * np.array(A.subs(c.values), dtype=float))))
+    ok = agrees and ts < bound and ts < est_bound and rad < 1
+    est = f"Ts < {_fmt(est_bound)} s" if math.isfinite(est_bound) else "any Ts (integrator)"
+    msg = (
+        f"Gf{case}: Ts < {closed} = {_fmt(bound)} s; realised estimator with u_n = -w_hat (poles "
+        f"{', '.join(_fmt(p.real) for p in est_poles)}): {est}; Ts = {ts:g} s, |eig(I + Ts A)| = {rad:.6f}"
+    )
+    if not agrees:
+        msg = f"derived bound {derived} differs from the closed form {closed}"
+    return CheckResult("k", "forward Euler of the estimator at Ts", "pass" if ok else "error", msg,
+                       {"euler_max_Ts_filter": bound, "euler_max_Ts_estimator": est_bound})  # fmt: skip
+
+
+# --------------------------------------------------------------------------- (l)
+def linear_loop(model):
+    """Jacobian of the nominal error loop at the origin (exact for p = q, where it is linear)."""
+    X, Xdot = nominal.error_loop(model)
+    J = sp.Matrix([[sp.diff(f, x) for x in X] for f in Xdot])
+    zero = {x: 0 for x in X}
+    return X, sp.simplify(J.subs(zero))
+
+
+def _pq_counterpart(model):
+    from ..model import build_model
+
+    spec = model.spec
+    gains = dict(spec.gains, p=1, q=1)
+    return build_model(dataclasses.replace(spec, gains=gains))
+
+
+def check_l(c):
+    """(l): closed-loop stability with the estimator in the loop -- analytic for p = q, measured otherwise."""
+    m = c.model
+    lin_model = m if c.p == c.q else _pq_counterpart(m)
+    X, J = linear_loop(lin_model)
+    char = sp.factor((s * sp.eye(len(X)) - J).det())
+    conds = []
+    for factor, _ in sp.factor_list(char, s)[1]:  # Hurwitz iff every factor is
+        conds += [x for x in hurwitz_conditions(factor, s) if x not in conds]
+    vals = c.values
+    evaluated = [(cond, float(cond.subs(vals))) for cond in conds]
+    nontrivial = [(cond, v) for cond, v in evaluated if cond.is_positive is not True]
+    stable_ct = all(v > 0 for _, v in evaluated)
+    Jn = np.array(J.subs(vals), dtype=float)
+    ts = m.spec.sample_time
+    eig = np.linalg.eigvals(Jn)
+    rad = float(max(abs(1 + ts * eig)))
+    ts_max = euler_step_bound_numeric(eig)
+    stable_dt = rad < 1.0 - 1e-12
+    cond_txt = "; ".join(f"{cond} > 0: {_fmt(v)}" for cond, v in nontrivial) or "all coefficients positive"
+    data = {
+        "characteristic_polynomial": str(char),
+        "hurwitz_conditions": [str(x) for x, _ in evaluated],
+        "euler_max_Ts_loop": ts_max,
+        "euler_spectral_radius": rad,
+        "closed_loop_stable_linear": bool(stable_ct and stable_dt),
+    }
+    results = []
+    if c.p == c.q:
+        ok = stable_ct and stable_dt
+        msg = (
+            f"p = q: the loop is linear, det(sI - A) = {char}; Routh-Hurwitz: {cond_txt}; "
+            f"forward Euler at Ts: |eig| = {rad:.6f} (stable for Ts < {_fmt(ts_max)} s)"
+        )
+        results.append(CheckResult("l", "closed loop with the estimator", "pass" if ok else "error",
+                                   msg if ok else "UNSTABLE: " + msg, data))  # fmt: skip
+    else:
+        ok = stable_ct and stable_dt
+        msg = (
+            f"NOT PROVEN for p != q: the loop is nonlinear and not differentiable at e2 = 0, and the paper's (17) "
+            f"assumes w_hat = w although (11) makes w_hat an integral of sigma (14). The p = q counterpart: "
+            f"{char}; {cond_txt}; {'stable' if ok else 'UNSTABLE'}. See (l.sim) for the measured loop"
+        )
+        results.append(CheckResult("l", "closed loop with the estimator", "pass" if ok else "warning", msg, data))
+    results.append(check_l_sim(c))
+    return results
+
+
+def check_l_sim(c):
+    """(l.sim): the nominal loop simulated from several initial errors (w = 0, Euler at Ts)."""
+    m = c.model
+    cs = m.spec.check
+    runs = nominal.simulate(m, cs.initial_errors, cs.duration, cs.tolerance)
+    kinds = [r.kind for r in runs]
+    parts = []
+    for r in runs:
+        e0 = f"e(0) = ({r.e0[0]:g}, {r.e0[1]:g})"
+        if r.kind == "converged":
+            parts.append(f"{e0}: converged, |e1| < {r.amplitude:.2g}")
+        elif r.kind == "decaying":
+            parts.append(f"{e0}: still decaying, |e1| {r.amplitude:.2g} (x{r.growth:.2g} over the last {cs.duration / nominal.N_WINDOWS:g} s)")
+        elif r.kind == "diverges":
+            parts.append(f"{e0}: diverges")
+        else:
+            parts.append(f"{e0}: {r.kind}, amplitude {r.amplitude:.2g} at {r.frequency_hz:.2g} Hz")
+    if "diverges" in kinds or "growing" in kinds:
+        sev = "error"
+    elif "limit cycle" in kinds:
+        sev = "warning"
+    else:
+        sev = "pass"
+    msg = f"{cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + "; ".join(parts)
+    data = {"runs": [dataclasses.asdict(r) | {"e1": None} for r in runs]}
+    return CheckResult("l.sim", "nominal loop, simulated", sev, msg, data)
