@@ -1,0 +1,43 @@
+"""C99 backend: ``<name>.h`` and ``<name>.c`` (CONTRACT section 3).
+
+Config: the element type (``double``, or ``float`` for ``precision = "float32"``), which also
+selects the f-suffixed literals and the float math functions.  No heap, no recursion, no
+globals: every value that persists lives in the caller's ``<name>_state_t``.
+"""
+
+from __future__ import annotations
+
+from .printer import CPrinter
+from .render import preamble_lines, render
+from .view import step_view
+
+HEADER_TEMPLATE = "c/header.h.jinja"
+SOURCE_TEMPLATE = "c/source.c.jinja"
+
+
+def generate(ir, meta) -> dict[str, str]:
+    real = ir.dtype
+    lit = CPrinter({}, "", real).literal
+    view = step_view(
+        ir,
+        printer_for=lambda names: CPrinter(names, f"{ir.name}_", real),
+        real_type=real,
+        int_type="int",
+        param_ref=lambda n: f"params->{n}",
+        state_ref=lambda n: f"state->{n}",
+    )
+    common = dict(
+        name=ir.name,
+        NAME=ir.name.upper(),
+        real=real,
+        suffix="f" if real == "float" else "",
+        constants=ir.constants,
+        params=[(n, lit(v), d) for n, v, d in ir.params],
+        state_fields=[(n, d) for n, _, d in ir.states],
+        in_fields=[(n, "int" if c == "int" else real, d) for n, c, d in ir.inputs],
+        out_fields=[(n, d) for n, _, d in ir.outputs],
+        **view,
+    )
+    h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)
+    c = render(SOURCE_TEMPLATE, preamble=preamble_lines(SOURCE_TEMPLATE, meta), **common)
+    return {f"{ir.name}.h": h, f"{ir.name}.c": c}

@@ -1,0 +1,215 @@
+"""Expression printers for the C and Python backends.
+
+Both printers share one class for the structure of an expression -- operand order, where a
+division goes, how a power is evaluated -- so the C and the Python reference perform the same
+IEEE operations in the same order; they differ only in spelling (function names, literal
+suffixes, the conditional operator).  Integer powers up to 4 become products, ``x**0.5`` is
+``sqrt``, everything else ``pow``; constants are printed with ``repr`` (17 significant digits
+round-trip exactly); ``pi`` and ``E`` become literals, since C99 has no standard ``M_PI``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+from sympy.printing.codeprinter import CodePrinter
+from sympy.printing.precedence import PRECEDENCE, precedence
+
+from ..symbolic import Clamp, Select, Sig
+
+#: spec function name / sympy class name -> C name (double); float variants append 'f'
+C_FUNCS = {
+    "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
+    "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "exp": "exp", "log": "log",
+    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt",
+}  # fmt: skip
+
+
+class _StepPrinter(CodePrinter):
+    """Shared structure; subclasses provide spelling."""
+
+    printmethod = "_designer_print"
+    language = "designer"
+    _default_settings = dict(CodePrinter._default_settings, strict=True, human=True, order="none")
+
+    def __init__(self, names: dict, helpers_prefix: str, settings=None):
+        super().__init__(settings or {})
+        self.names = names
+        self.hp = helpers_prefix
+        self.helpers_used: set[str] = set()
+
+    def code(self, expr) -> str:
+        """The expression as target-language text (unsupported nodes raise: strict mode)."""
+        return self._print(sp.sympify(expr))
+
+    # --- spelling hooks -------------------------------------------------------------------
+    def literal(self, value: float) -> str:
+        raise NotImplementedError
+
+    def call(self, fname: str, *args: str) -> str:
+        raise NotImplementedError
+
+    def cond(self, c: str, a: str, b: str) -> str:
+        raise NotImplementedError
+
+    def divide(self, num: str, den: str, den_expr) -> str:
+        return f"{num}/{den}"
+
+    def flag(self, c: str) -> str:
+        raise NotImplementedError
+
+    def helper(self, name: str, *args: str) -> str:
+        self.helpers_used.add(name)
+        return f"{self.hp}{name}({', '.join(args)})"
+
+    # --- atoms ----------------------------------------------------------------------------
+    def _print_Symbol(self, expr):
+        try:
+            return self.names[expr]
+        except KeyError:
+            raise ValueError(f"printer: symbol {expr} has no name in this context") from None
+
+    def _print_Integer(self, expr):
+        return self.literal(float(int(expr)))
+
+    _print_Zero = _print_Integer
+    _print_One = _print_Integer
+    _print_NegativeOne = _print_Integer
+
+    def _print_Float(self, expr):
+        return self.literal(float(expr))
+
+    def _print_Rational(self, expr):
+        # an exact quotient of two integers: the same correctly rounded division in C and Python
+        return f"({self.literal(float(expr.p))}/{self.literal(float(expr.q))})"
+
+    _print_Half = _print_Rational
+
+    def _print_Pi(self, expr):
+        return self.literal(math.pi)
+
+    def _print_Exp1(self, expr):
+        return self.literal(math.e)
+
+    # --- operators ------------------------------------------------------------------------
+    def _print_Mul(self, expr):
+        prec = precedence(expr)
+        c, e = expr.as_coeff_Mul()
+        sign = ""
+        if c < 0:
+            expr = sp.Mul(-c, e) if c != -1 else e
+            sign = "-"
+        num, den = [], []
+        for item in sp.Mul.make_args(expr):
+            if item.is_Pow and item.exp.is_Rational and item.exp.is_negative:
+                den.append(sp.Pow(item.base, -item.exp, evaluate=False) if item.exp != -1 else item.base)
+            else:
+                num.append(item)
+        if sign and len(num) == 1 and not den:
+            return sign + self.parenthesize(num[0], 0.5 * (PRECEDENCE["Pow"] + PRECEDENCE["Mul"]))
+        num_s = "*".join(self.parenthesize(x, prec) for x in num) if num else self.literal(1.0)
+        if not den:
+            return sign + num_s
+        if len(den) == 1:
+            den_expr = den[0]
+            den_s = self.parenthesize(den_expr, PRECEDENCE["Mul"] + 1)
+        else:
+            den_expr = sp.Mul(*den, evaluate=False)
+            den_s = "(" + "*".join(self.parenthesize(x, prec) for x in den) + ")"
+        if len(num) > 1:
+            num_s = f"({num_s})"  # (a*b)/c: the evaluation order is explicit in both languages
+        return sign + self.divide(num_s, den_s, den_expr)
+
+    def _print_Pow(self, expr):
+        b, e = expr.base, expr.exp
+        if e.is_Integer and 2 <= int(e) <= 4:
+            base = self.parenthesize(b, PRECEDENCE["Mul"] + 1)
+            return "(" + "*".join([base] * int(e)) + ")"
+        if e == sp.S.Half:
+            return self.call("sqrt", self._print(b))
+        if e.is_Rational and e.is_negative:
+            return self._print_Mul(sp.Mul(sp.S.One, expr, evaluate=False))
+        if isinstance(b, sp.Abs):
+            return self.call("pow", self.call("fabs", self._print(b.args[0])), self._print(e))
+        return self.call("pow", self._print(b), self._print(e))
+
+    def _print_Abs(self, expr):
+        return self.call("fabs", self._print(expr.args[0]))
+
+    def _print_sign(self, expr):
+        return self.helper("sign", self._print(expr.args[0]))
+
+    def _print_Function(self, expr):
+        name = type(expr).__name__
+        if name in C_FUNCS:
+            return self.call(name, *[self._print(a) for a in expr.args])
+        raise ValueError(f"printer: function {name} is not supported")
+
+    def _designer_sig(self, expr):
+        v, a = expr.args
+        return self.helper("sig", self._print(v), self._print(a))
+
+    def _print_Sig(self, expr):
+        return self._designer_sig(expr)
+
+    def _print_Clamp(self, expr):
+        v, lo, hi = (self._print(a) for a in expr.args)
+        return self.helper("clamp", v, lo, hi)
+
+    def _print_Select(self, expr):
+        c, a, b = expr.args
+        return "(" + self.cond(self.flag(self._print(c)), self._print(a), self._print(b)) + ")"
+
+
+class CPrinter(_StepPrinter):
+    """C99 spelling; ``dtype`` "float" gives f-suffixed literals and the float functions."""
+
+    def __init__(self, names, helpers_prefix, dtype="double"):
+        super().__init__(names, helpers_prefix)
+        self.dtype = dtype
+
+    def literal(self, value):
+        text = repr(float(value))
+        if "e" not in text and "." not in text:
+            text += ".0"
+        return text + ("f" if self.dtype == "float" else "")
+
+    def call(self, fname, *args):
+        f = C_FUNCS[fname] + ("f" if self.dtype == "float" else "")
+        return f"{f}({', '.join(args)})"
+
+    def cond(self, c, a, b):
+        return f"{c} ? {a} : {b}"
+
+    def flag(self, c):
+        return f"({c} != 0)"
+
+
+class PyPrinter(_StepPrinter):
+    """Python spelling: math-module functions wrapped so that domain errors give the IEEE value
+    C would give (``nan``/``inf``) instead of raising; division by a non-constant goes through
+    ``_div`` for the same reason."""
+
+    def literal(self, value):
+        return repr(float(value))
+
+    def call(self, fname, *args):
+        if fname == "fabs":
+            return f"abs({args[0]})"
+        return f"_{fname}({', '.join(args)})"
+
+    def cond(self, c, a, b):
+        return f"{a} if {c} else {b}"
+
+    def flag(self, c):
+        return c
+
+    def divide(self, num, den, den_expr):
+        if den_expr.is_number and den_expr != 0:
+            return f"{num}/{den}"
+        return f"_div({num}, {den})"
+
+    def helper(self, name, *args):
+        self.helpers_used.add(name)
+        return f"_{name}({', '.join(args)})"

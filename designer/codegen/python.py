@@ -1,0 +1,39 @@
+"""Python reference backend: ``<name>_ref.py`` (CONTRACT section 4).
+
+The reference performs the same IEEE operations in the same order as the C (one shared
+expression printer); it needs the standard library only, plus numpy in the rare branch where a
+math function would raise instead of returning the IEEE value C returns.
+"""
+
+from __future__ import annotations
+
+from .printer import PyPrinter
+from .render import preamble_lines, render
+from .view import step_view
+
+TEMPLATE = "python/ref.py.jinja"
+
+
+def generate(ir, meta) -> dict[str, str]:
+    lit = PyPrinter({}, "_").literal
+    view = step_view(
+        ir,
+        printer_for=lambda names: PyPrinter(names, "_"),
+        real_type="float",
+        int_type="int",
+        param_ref=lambda n: f"prm.{n}",
+        state_ref=lambda n: f"st.{n}",
+    )
+    text = render(
+        TEMPLATE,
+        preamble=preamble_lines(TEMPLATE, meta),
+        name=ir.name,
+        dtype=ir.dtype,
+        constants=ir.constants,
+        params=[(n, lit(v), d) for n, v, d in ir.params],
+        state_fields=[(n, d) for n, _, d in ir.states],
+        in_fields=[(n, c, d) for n, c, d in ir.inputs],
+        out_fields=[(n, d) for n, _, d in ir.outputs],
+        **view,
+    )
+    return {f"{ir.name}_ref.py": text}
