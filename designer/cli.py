@@ -1,0 +1,132 @@
+"""The ``designer`` command line (CONTRACT section 2).
+
+Exit codes: 0 success; 1 a check found an error, verification failed, or the tool could not do
+its job (missing compiler, unwritable directory); 2 an invalid spec or command line.  Every
+failure is one line on stderr; set ``DESIGNER_DEBUG=1`` to see a traceback of an internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import DesignerError, SpecError
+
+
+def _paths():
+    here = Path(__file__).resolve().parent
+    for cand in (here / "examples", here.parent / "examples"):
+        if (cand / "paper_sim.toml").is_file():
+            return cand
+    raise DesignerError("the shipped examples are missing from this installation")
+
+
+def default_spec() -> Path:
+    return _paths() / "paper_sim.toml"
+
+
+def cmd_check(args) -> int:
+    from .checks import format_results, run_checks, worst
+    from .model import build_model
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    model = build_model(spec)
+    results = run_checks(model)
+    if args.json:
+        print(json.dumps({"name": spec.name, "checks": [r.as_dict() for r in results]}, indent=2, default=float))
+    else:
+        print(format_results(model, results))
+    return 1 if worst(results) == "error" else 0
+
+
+def cmd_generate(args) -> int:
+    from .checks import format_results
+    from .generate import build, write_files
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    b = build(spec)
+    if not b.ok:
+        print(format_results(b.model, b.checks), file=sys.stderr)
+        print(f"designer: a check found an error; nothing written to {args.out}", file=sys.stderr)
+        return 1
+    warnings = [r for r in b.checks if r.severity == "warning"]
+    for r in warnings:
+        print(f"warning ({r.id}) {r.title}: {r.message}", file=sys.stderr)
+    out = write_files(b.files, args.out)
+    print(f"wrote {', '.join(sorted(b.files))} to {out}")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from .verify import verify
+
+    report = verify(args.dir, target=args.target)
+    if args.json:
+        print(json.dumps(report.as_dict(), indent=2))
+    else:
+        print(report.format())
+    return 0 if report.ok else 1
+
+
+def cmd_run(args) -> int:
+    from .run import run
+
+    return run(args.spec or default_spec(), args.out)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="designer", description="Check, generate and verify NTSM+UDE controllers.")
+    p.add_argument("--version", action="version", version=f"designer {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("check", help="prove the design's conditions")
+    c.add_argument("spec")
+    c.add_argument("--json", action="store_true", help="results as JSON on stdout")
+    c.set_defaults(func=cmd_check)
+
+    g = sub.add_parser("generate", help="write <name>.h, <name>.c, <name>_ref.py and manifest.json")
+    g.add_argument("spec")
+    g.add_argument("--out", required=True, metavar="DIR")
+    g.set_defaults(func=cmd_generate)
+
+    v = sub.add_parser("verify", help="compile the C and test it against the Python reference")
+    v.add_argument("dir")
+    v.add_argument("--target", choices=("host", "ppc", "armhf"), default="host")
+    v.add_argument("--json", action="store_true", help="report as JSON on stdout")
+    v.set_defaults(func=cmd_verify)
+
+    r = sub.add_parser("run", help="the main job: check, generate, verify (and report)")
+    r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
+    r.add_argument("--out", default="designer-out", metavar="DIR", help="output directory (default: designer-out)")
+    r.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SpecError as exc:
+        print(f"designer: invalid spec: {exc.key}: {exc.message}", file=sys.stderr)
+        return 2
+    except DesignerError as exc:
+        print(f"designer: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("designer: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal bug: one line unless asked for the traceback
+        if os.environ.get("DESIGNER_DEBUG"):
+            raise
+        print(f"designer: internal error: {type(exc).__name__}: {exc} (DESIGNER_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
