@@ -1,0 +1,96 @@
+"""Shared fixtures: spec builders, tool availability with visible skip reasons."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+IN_CI = bool(os.environ.get("CI"))
+
+BASE = {
+    "name": "t_ctl",
+    "sample_time": 1.0e-4,
+    "plant": {"f": "0", "g": "1", "params": {}},
+    "controller": {"law": "ntsm_ude", "p": 5, "q": 3, "rho": 50.0, "filter": {"order": 2, "T": 0.01, "k": 2.0}},
+    "check": {"duration": 5.0},
+}
+
+
+def _value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # JSON string escapes are valid TOML
+    if isinstance(v, float):
+        return repr(v) if v == v and v not in (float("inf"), float("-inf")) else ("nan" if v != v else ("inf" if v > 0 else "-inf"))
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return str(v)
+
+
+def to_toml(doc: dict, prefix="") -> str:
+    """A minimal TOML writer for test specs (tables after scalars, nested tables dotted)."""
+    lines, tables = [], []
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {_value(v)}")
+    out = "\n".join(lines) + ("\n" if lines else "")
+    for k, v in tables:
+        name = f"{prefix}{k}"
+        out += f"\n[{name}]\n" + to_toml(v, prefix=name + ".")
+    return out
+
+
+def make_spec(**changes) -> dict:
+    """BASE with dotted-key changes, e.g. make_spec(**{"controller.rho": 2.0}); None deletes."""
+    doc = copy.deepcopy(BASE)
+    for dotted, val in changes.items():
+        *path, last = dotted.split(".")
+        d = doc
+        for p in path:
+            d = d.setdefault(p, {})
+        if val is None:
+            d.pop(last, None)
+        else:
+            d[last] = val
+    return doc
+
+
+@pytest.fixture
+def write_spec(tmp_path):
+    def _write(doc_or_text, name="spec.toml"):
+        p = tmp_path / name
+        if isinstance(doc_or_text, (bytes, bytearray)):
+            p.write_bytes(doc_or_text)
+        else:
+            p.write_text(doc_or_text if isinstance(doc_or_text, str) else to_toml(doc_or_text))
+        return p
+
+    return _write
+
+
+def need_tool(tool: str):
+    """Skip with a visible reason when a tool is missing -- except in CI, where it must exist."""
+    path = shutil.which(tool)
+    if path is None:
+        if IN_CI:
+            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
+        pytest.skip(f"{tool} not installed (apt-get install it, or run .ci/run)")
+    return path
+
+
+def run_cli(*args, cwd=None, env=None):
+    """Run the installed CLI in a subprocess: what a user types."""
+    cmd = [sys.executable, "-m", "designer.cli", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env, timeout=600)

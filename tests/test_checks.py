@@ -1,0 +1,153 @@
+"""Every check on passing and failing specs, against independently derived values."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from conftest import EXAMPLES, make_spec, to_toml
+from designer.checks import run_checks, worst
+from designer.checks.ntsm_ude import euler_bound_gf
+from designer.cli import main
+from designer.filters import lowpass, realize, s, transfer
+from designer.lti import hurwitz_conditions
+from designer.model import build_model
+from designer.spec import load_spec, parse_spec
+
+IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "l.sim"]
+
+
+def results_for(doc):
+    spec = parse_spec(to_toml(doc).encode())
+    return {r.id: r for r in run_checks(build_model(spec))}
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
+def test_examples_pass_every_check(path):
+    res = run_checks(build_model(load_spec(path)))
+    assert [r.id for r in res] == IDS
+    assert all(r.severity == "pass" for r in res), [(r.id, r.message) for r in res if r.severity != "pass"]
+
+
+def test_linear_case_p_equals_q():
+    doc = make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 2.0,
+                       "controller.filter.k": 0.5})  # fmt: skip
+    r = results_for(doc)
+    assert r["j"].severity == "warning" and "linear surface" in r["j"].message
+    assert r["f"].severity == "warning"
+    assert r["l"].severity == "pass"
+    # independently: e1' = e2, sigma = e1 + e2, sigma' = -rho sigma + u_n, u_n = -rho sigma/(T^2 s^2 + 2Tks)
+    rho, T, k = sp.symbols("rho T k", positive=True)
+    cubic = T**2 * s**3 + (2 * T * k + rho * T**2) * s**2 + 2 * T * k * rho * s + rho
+    char = sp.sympify(r["l"].data["characteristic_polynomial"], locals={"rho": rho, "T": T, "k": k, "s": s})
+    assert sp.simplify(char * T**2 - (s + 1) * cubic) == 0
+    conds = [sp.sympify(c, locals={"rho": rho, "T": T, "k": k}) for c in r["l"].data["hurwitz_conditions"]]
+    assert any(sp.simplify(c - (4 * k**2 + 2 * k * T * rho - 1)) == 0 for c in conds)
+
+
+def test_linear_case_unstable_is_error(write_spec, tmp_path, capsys):
+    # 4k^2 + 2kT rho = 0.36 + 0.012 < 1: the loop with the estimator is provably unstable
+    doc = make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 2.0,
+                       "controller.filter.k": 0.3})  # fmt: skip
+    r = results_for(doc)
+    assert r["l"].severity == "error" and "UNSTABLE" in r["l"].message
+    path = write_spec(doc)
+    assert main(["check", str(path)]) == 1
+    assert main(["generate", str(path), "--out", str(tmp_path / "out")]) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_paper_text_gains_limit_cycle():
+    # the issue's measurement: rho = 2, T = 0.01, k = 0.5, p/q = 5/3 does not converge
+    doc = make_spec(**{"controller.rho": 2.0, "controller.filter.k": 0.5, "check.duration": 30.0})
+    r = results_for(doc)["l.sim"]
+    assert r.severity in ("warning", "error")
+    amps = [run["amplitude"] for run in r.data["runs"]]
+    assert min(amps) > 0.05  # about 0.19 in e1
+    # rho = 50 settles to errors of order 1e-3 (a limit cycle, not convergence)
+    doc = make_spec(**{"controller.rho": 50.0, "controller.filter.k": 0.5, "check.duration": 30.0})
+    r = results_for(doc)["l.sim"]
+    assert r.severity == "warning"
+    amps = [run["amplitude"] for run in r.data["runs"] if run["kind"] == "limit cycle"]
+    assert amps and all(1e-3 < a < 1e-2 for a in amps)
+
+
+def test_ts_above_euler_bound_is_error(write_spec, capsys):
+    doc = make_spec(**{"controller.filter.T": 1e-4, "controller.filter.k": 0.5})  # 2kT = 1e-4 = Ts
+    r = results_for(doc)
+    assert r["k"].severity == "error"
+    assert main(["check", str(write_spec(doc))]) == 1
+
+
+def test_first_order_filter():
+    doc = make_spec(**{"controller.filter": {"order": 1, "T": 0.01}})
+    r = results_for(doc)
+    assert r["g"].severity == "pass" and "(23)" in r["g"].title
+    assert r["h"].severity == "pass" and "Typo in the source" in r["h"].message
+    assert r["k"].data["euler_max_Ts_filter"] == pytest.approx(0.02)  # Ts < 2T
+
+
+def test_g_not_provably_nonzero():
+    doc = make_spec(**{"plant.g": "cos(x)"})
+    r = results_for(doc)
+    assert r["g0"].severity == "warning"
+    assert r["a"].severity == "pass"
+
+
+def test_pendulum_compensation():
+    doc = make_spec(**{"plant.f": "-(g0/l)*sin(x) - c*y", "plant.g": "1/(m*l**2)",
+                       "plant.params": {"g0": 9.81, "l": 0.5, "c": 0.1, "m": 1.0}})  # fmt: skip
+    r = results_for(doc)
+    assert r["a"].severity == "pass" and r["g0"].severity == "pass"
+
+
+def test_near_two_warns():
+    doc = make_spec(**{"controller.p": 19, "controller.q": 11})  # 2 - p/q = 3/11 > 1/5: still fine
+    assert results_for(doc)["j"].severity == "pass"
+    doc = make_spec(**{"controller.p": 37, "controller.q": 19})  # 2 - p/q = 1/19
+    assert results_for(doc)["j"].severity == "warning"
+
+
+@pytest.mark.parametrize("k", [0.3, 0.5, 1.0, 2.0, 5.0])
+def test_euler_bound_matches_eigenvalues(k):
+    """The symbolic bound of Gf (24) against bisection on the spectral radius of I + Ts*A."""
+    T = 0.01
+    Ts_, Ks = sp.symbols("T k", positive=True)
+    filt = lowpass(2, Ts_, Ks)
+    bounds = euler_bound_gf(filt)
+    b = float((bounds["k<=1"] if k <= 1 else bounds["k>1"]).subs({Ts_: T, Ks: k}))
+    closed = 2 * k * T if k <= 1 else 2 * T / (k + math.sqrt(k * k - 1))
+    assert b == pytest.approx(closed, rel=1e-14)
+    A = np.array([[0.0, 1.0], [-1 / T**2, -2 * k / T]])
+    rad = lambda h: max(abs(np.linalg.eigvals(np.eye(2) + h * A)))  # noqa: E731
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rad(mid) < 1 else (lo, mid)
+    assert lo == pytest.approx(closed, rel=1e-6)
+
+
+def test_first_order_bound():
+    T = sp.Symbol("T", positive=True)
+    assert sp.simplify(euler_bound_gf(lowpass(1, T))["any"] - 2 * T) == 0
+
+
+def test_hurwitz_cubic():
+    a, b, c = sp.symbols("a b c", positive=True)
+    conds = hurwitz_conditions(s**3 + a * s**2 + b * s + c, s)
+    assert any(sp.simplify(x - (a * b - c)) == 0 for x in conds)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_realization_transfer(order):
+    T, k = sp.symbols("T k", positive=True)
+    f = lowpass(order, T, k)
+    A, B, C, D = realize(f.gf)
+    assert sp.simplify(transfer(A, B, C, D) - f.gf) == 0
+    assert list(C) == [1] + [0] * (order - 1)  # first state is the filter output, w_hat
+
+
+def test_severity_ordering():
+    res = run_checks(build_model(load_spec(EXAMPLES / "paper_sim.toml")))
+    assert worst(res) == "pass"

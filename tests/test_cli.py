@@ -1,0 +1,89 @@
+"""The command line as a user meets it: exit codes, one-line errors, nothing half-written."""
+
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import EXAMPLES, make_spec, need_tool, run_cli
+from designer.cli import main
+
+
+def test_check_examples_exit0(capsys):
+    for ex in ("paper_sim", "pneumatic_rig"):
+        assert main(["check", str(EXAMPLES / f"{ex}.toml")]) == 0
+        out = capsys.readouterr().out
+        assert "0 error" in out and "(l.sim)" in out
+
+
+def test_check_json(capsys):
+    assert main(["check", str(EXAMPLES / "paper_sim.toml"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [c["id"] for c in doc["checks"]][:2] == ["a", "g0"]
+
+
+def test_generate_then_verify(tmp_path, capsys):
+    need_tool("gcc")
+    out = tmp_path / "gen"
+    assert main(["generate", str(EXAMPLES / "paper_sim.toml"), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "paper_sim.c", "paper_sim.h", "paper_sim_ref.py"]
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["version"] and len(man["spec_sha256"]) == 64 and set(man["files"]) == {"paper_sim.c", "paper_sim.h", "paper_sim_ref.py"}
+    assert all(c["severity"] == "pass" for c in man["checks"])
+    # regenerating into the same directory keeps other files and rewrites ours identically
+    (out / "user_main.c").write_text("/* mine */\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["generate", str(EXAMPLES / "paper_sim.toml"), "--out", str(out)]) == 0
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert main(["verify", str(out)]) == 0
+    assert "PASS" in capsys.readouterr().out
+
+
+def test_generate_out_is_a_file(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["generate", str(EXAMPLES / "paper_sim.toml"), "--out", str(f)]) == 1
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_warning_recorded_in_manifest(tmp_path, write_spec, capsys):
+    path = write_spec(make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 50.0,
+                                   "controller.filter.k": 2.0}))  # fmt: skip
+    out = tmp_path / "g"
+    assert main(["generate", str(path), "--out", str(out)]) == 0
+    assert "warning (j)" in capsys.readouterr().err
+    man = json.loads((out / "manifest.json").read_text())
+    assert {c["id"] for c in man["checks"] if c["severity"] == "warning"} >= {"j", "f"}
+
+
+def test_bad_command_line():
+    with pytest.raises(SystemExit) as exc:
+        main(["frobnicate"])
+    assert exc.value.code == 2
+
+
+def test_run_without_arguments_from_any_directory(tmp_path):
+    """The README's main job, in a fresh directory, as a subprocess (the installed entry point)."""
+    need_tool("gcc")
+    exe = shutil.which("designer", path=str(Path(sys.executable).parent))
+    cmd_env = dict(os.environ)
+    if exe:
+        import subprocess
+
+        res = subprocess.run([exe, "run"], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=cmd_env)
+    else:
+        res = run_cli("run", cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "summary: paper_sim" in res.stdout and "verify PASS" in res.stdout
+    assert (tmp_path / "designer-out" / "paper_sim" / "paper_sim.c").is_file()
+
+
+def test_invalid_spec_subprocess_no_traceback(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('name = "x"\nsample_time = -1.0\n')
+    res = run_cli("check", p)
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "sample_time" in res.stderr and "Traceback" not in res.stderr

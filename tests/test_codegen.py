@@ -1,0 +1,162 @@
+"""Generated C and Python: strict compilation, layout rules, determinism, the timing contract."""
+
+import ctypes
+import math
+import subprocess
+
+import pytest
+
+from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from designer.generate import build, write_files
+from designer.spec import load_spec, parse_spec
+from designer.verify import CController, compile_shared, load_reference
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-Wconversion", "-Wdouble-promotion",
+          "-Wstrict-prototypes", "-Wmissing-prototypes", "-ffp-contract=off"]  # fmt: skip
+
+SPECS = {
+    "paper_sim": lambda: load_spec(EXAMPLES / "paper_sim.toml"),
+    "pneumatic_rig": lambda: load_spec(EXAMPLES / "pneumatic_rig.toml"),
+    "order1_pendulum": lambda: parse_spec(to_toml(make_spec(**{
+        "name": "pend", "controller.filter": {"order": 1, "T": 0.02},
+        "plant.f": "-(g0/l)*sin(x) - c*y", "plant.g": "1/(m*l**2)",
+        "plant.params": {"g0": 9.81, "l": 0.5, "c": 0.1, "m": 1.0},
+        "actuator": {"u_min": -20.0, "u_max": 20.0}})).encode()),
+}  # fmt: skip
+
+
+@pytest.fixture(params=sorted(SPECS))
+def generated(request, tmp_path):
+    spec = SPECS[request.param]()
+    b = build(spec)
+    assert b.ok
+    out = write_files(b.files, tmp_path / spec.name)
+    return spec, out
+
+
+@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("opt", ["-O0", "-O2"])
+def test_strict_c99(generated, compiler, opt, tmp_path):
+    cc = need_tool(compiler)
+    spec, out = generated
+    res = subprocess.run([cc, *STRICT, opt, "-c", str(out / f"{spec.name}.c"), "-o", str(tmp_path / "x.o")],
+                         capture_output=True, text=True)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+
+
+def test_compiles_as_cpp(generated, tmp_path):
+    gxx = need_tool("g++")
+    spec, out = generated
+    main = tmp_path / "main.cpp"
+    main.write_text(f'#include "{spec.name}.h"\nint main() {{ {spec.name}_params_t p; {spec.name}_state_t s; '
+                    f"{spec.name}_in_t i = {{}}; {spec.name}_out_t o; {spec.name}_params_default(&p); "
+                    f"{spec.name}_init(&s, &p); {spec.name}_step(&s, &p, &i, &o); return 0; }}\n")  # fmt: skip
+    res = subprocess.run([gxx, "-x", "c++", "-std=c++11", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{out}",
+                          str(out / f"{spec.name}.c"), str(main), "-o", str(tmp_path / "a.out")],
+                         capture_output=True, text=True)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+
+
+def test_no_globals_no_heap(generated, tmp_path):
+    gcc = need_tool("gcc")
+    nm = need_tool("nm")
+    spec, out = generated
+    obj = tmp_path / "x.o"
+    subprocess.run([gcc, "-std=c99", "-O2", "-c", str(out / f"{spec.name}.c"), "-o", str(obj)], check=True)
+    lines = subprocess.run([nm, str(obj)], capture_output=True, text=True, check=True).stdout.splitlines()
+    defined = {f[2]: f[1] for f in (ln.split() for ln in lines) if len(f) == 3}
+    undefined = {f[1] for f in (ln.split() for ln in lines) if len(f) == 2 and f[0] == "U"}
+    assert not [n for n, k in defined.items() if k in "BbDdCcGgSs"], defined  # no data: no state in globals
+    assert not undefined & {"malloc", "calloc", "realloc", "free"}, undefined
+    api = {f"{spec.name}_params_default", f"{spec.name}_init", f"{spec.name}_step"}
+    assert {n for n, k in defined.items() if k == "T"} == api  # helpers are static
+
+
+def test_preamble_every_file(generated):
+    spec, out = generated
+    for f in out.iterdir():
+        if f.name == "manifest.json":
+            continue
+        head = "\n".join(f.read_text().splitlines()[:4])
+        assert "DO NOT EDIT" in head and spec.sha256 in head and "templates/" in head
+
+
+def test_same_spec_same_bytes(tmp_path):
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    a, b = build(spec).files, build(load_spec(EXAMPLES / "paper_sim.toml")).files
+    assert a == b
+
+
+def test_two_instances_independent(tmp_path):
+    """No hidden shared state: two C instances with different gains match two Python instances."""
+    need_tool("gcc")
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    out = write_files(build(spec).files, tmp_path / "g")
+    model = build(spec, run_check=False).model
+    lib = compile_shared(out, spec.name, tmp_path)
+    ref = load_reference(out, spec.name)
+    c1, c2 = CController(lib, model), CController(lib, model)
+    c2.params.rho = 10.0
+    c2.reset()
+    p1, p2 = ref.Controller(), ref.Controller(rho=10.0)
+    for kk in range(500):
+        row = (0.3 * math.sin(kk * 1e-2), 0.1, 0.0, 0.0, 0.0, 1)
+        for c, p in ((c1, p1), (c2, p2)):
+            assert c.step_row(row) == list(p.step(*row[:5], ude_enable=row[5]))
+    assert c1.step_row((0.1, 0, 0, 0, 0, 1)) != c2.step_row((0.1, 0, 0, 0, 0, 1))
+
+
+def test_timing_contract(tmp_path):
+    """Outputs at k use the state at k; the state then advances by one forward-Euler step."""
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    out = write_files(build(spec).files, tmp_path / "g")
+    ref = load_reference(out, spec.name)
+    ctl = ref.Controller()
+    P = ref.PARAMS_DEFAULT
+    e1, e2 = 0.2, -0.3
+    o = ctl.step(e1, e2, 0.0, 0.0, 0.0, ude_enable=True)
+    assert o.w_hat == 0.0  # initial state, no feed-through of this sample into w_hat
+    sigma = e1 - abs(e2) ** (5 / 3)  # e2 < 0: real root
+    assert o.sigma == pytest.approx(sigma, rel=1e-15)
+    u_eq = -(3 / 5) * (-(abs(e2) ** (1 / 3))) - P["rho"] * sigma
+    assert o.u_eq == pytest.approx(u_eq, rel=1e-14)
+    # forward Euler of T^2 w'' + 2Tk w' + w = rho sigma - u_n with w(0) = w'(0) = 0
+    zf1 = P["Ts"] * (P["rho"] * sigma) / P["T"] ** 2
+    o2 = ctl.step(e1, e2, 0.0, 0.0, 0.0, ude_enable=True)
+    assert o2.w_hat == 0.0  # zf0 advanced by Ts*zf1(0) = 0
+    assert ctl.state.zf1 == pytest.approx(zf1 + P["Ts"] * ((P["rho"] * sigma - 0.0) / P["T"] ** 2
+                                                          - 2 * P["k"] * zf1 / P["T"]), rel=1e-13)  # fmt: skip
+    assert ctl.state.zf0 == pytest.approx(P["Ts"] * zf1, rel=1e-13)
+    ctl.reset()
+    assert ctl.state.zf0 == 0.0 and ctl.state.zf1 == 0.0
+
+
+def test_estimator_switch(tmp_path):
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    out = write_files(build(spec).files, tmp_path / "g")
+    ref = load_reference(out, spec.name)
+    ctl = ref.Controller()
+    for _ in range(100):
+        on = ctl.step(0.1, 0.0, 0.0, 0.0, 0.0, ude_enable=True)
+    assert on.u_n == -on.w_hat != 0.0
+    off = ctl.step(0.1, 0.0, 0.0, 0.0, 0.0, ude_enable=False)
+    assert off.u_n == 0.0 and off.w_hat != 0.0  # the filter keeps estimating from rho*sigma
+
+
+def test_python_reference_api(tmp_path):
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    out = write_files(build(spec).files, tmp_path / "g")
+    ref = load_reference(out, spec.name)
+    assert ref.Controller(rho=3.0).params.rho == 3.0
+    with pytest.raises(TypeError):
+        ref.Controller(nonsense=1.0)
+    o = ref.Controller().step(0.0, 0.0, 0.0, 0.0, 0.0)
+    assert (o.u, o.sigma, o.w_hat) == (0.0, 0.0, 0.0)
+
+
+def test_saturation(tmp_path):
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    out = write_files(build(spec).files, tmp_path / "g")
+    ref = load_reference(out, spec.name)
+    o = ref.Controller().step(100.0, 0.0, 0.0, 0.0, 0.0)
+    assert o.u == -100.0 and o.u_raw < -100.0
