@@ -74,6 +74,39 @@ def realize(tf: sp.Expr):
     return A, B, C, sp.Matrix([[D]])
 
 
+def realize_miso(tfs):
+    """Observable-canonical realisation of ``y = sum_j tfs[j](s) * u_j`` (proper, one output).
+
+    Returns ``(A, [B_j], C, [D_j])`` with ``C = [1, 0, ...]``: the first state plus the
+    feedthrough is the output.  Used for the classical UDE, whose estimate combines ``s*Gf`` on
+    e2 with ``-Gf`` on tau so that no signal is ever differentiated.
+    """
+    fracs = [sp.fraction(sp.together(sp.cancel(tf))) for tf in tfs]
+    den = sp.Poly(fracs[0][1], s)
+    for _, d in fracs[1:]:
+        den = den.lcm(sp.Poly(d, s))
+    den = sp.Poly(sp.expand(den.as_expr() / den.LC()), s)
+    n = den.degree()
+    a = den.all_coeffs()  # [1, a_{n-1}, ..., a_0]
+    A = sp.zeros(n, n)
+    for i in range(n):
+        A[i, 0] = -a[i + 1]
+        if i + 1 < n:
+            A[i, i + 1] = 1
+    Bs, Ds = [], []
+    for num, d in fracs:
+        full = sp.Poly(sp.expand(num * sp.cancel(den.as_expr() / d)), s)
+        q, r = sp.div(full, den)
+        if q.degree() > 0:
+            raise ValueError("improper transfer function")
+        Ds.append(sp.simplify(q.as_expr()))
+        rc = r.all_coeffs()
+        rc = [0] * (n - len(rc)) + rc  # descending, length n
+        Bs.append(sp.Matrix([sp.simplify(c) for c in rc]))
+    C = sp.Matrix([[1] + [0] * (n - 1)])
+    return A, Bs, C, Ds
+
+
 def transfer(A, B, C, D):
     """``C (sI - A)^-1 B + D`` as a simplified rational function of s (used to verify realize)."""
     n = A.shape[0]

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .model import Model
 
 
 @dataclass(frozen=True)
@@ -47,12 +46,33 @@ class StepIR:
         return [s.name for s, k in self.kinds.items() if k == kind and s in free]
 
 
-def lower(model: Model) -> StepIR:
+def lower(model) -> StepIR:
+    """The controller model as one discrete step."""
+    sig = {s.name: s for s in model.signals}
+    return lower_system(
+        name=model.spec.name,
+        dtype=model.spec.dtype,
+        inputs=[(i.name, i.symbol, i.ctype, i.doc) for i in model.inputs],
+        params=model.params,
+        states=model.states,
+        signals=model.signals,
+        outputs=[(o, sig[o].symbol, sig[o].doc) for o in model.outputs],
+        constants=sorted(model.parts.constants.items()),
+        ts=model.ts,
+    )
+
+
+def lower_system(name, dtype, inputs, params, states, signals, outputs, constants, ts) -> StepIR:
+    """Any system of named signals and states (the controller, or a simulated plant) as one step.
+
+    ``inputs`` are ``(name, symbol, ctype, doc)``; ``params``, ``states``, ``signals`` are the
+    :mod:`designer.laws.base` records; ``outputs`` are ``(field, symbol, doc)``.
+    """
     body_exprs = []  # (name, symbol, expr, kind, doc)
-    for s in model.signals:
+    for s in signals:
         body_exprs.append((s.name, s.symbol, s.expr, "signal", s.doc))
-    for st in model.states:
-        nxt = st.next if st.next is not None else st.symbol + model.ts * st.rate
+    for st in states:
+        nxt = st.next if st.next is not None else st.symbol + ts * st.rate
         sym = sp.Symbol(f"{st.name}_next", real=True)
         body_exprs.append((sym.name, sym, nxt, "next", f"{st.name} at k+1"))
 
@@ -69,35 +89,31 @@ def lower(model: Model) -> StepIR:
                 emitted.add(sym)
                 body.append(Assign(sym.name, sym, temp_deps[sym], "temp"))
 
-    for (name, sym, _, kind, doc), red in zip(body_exprs, reduced):
+    for (aname, sym, _, kind, doc), red in zip(body_exprs, reduced):
         emit_temps(red)
-        body.append(Assign(name, sym, red, kind, doc))
+        body.append(Assign(aname, sym, red, kind, doc))
 
-    body = _live(body, {model.signal(o).symbol for o in model.outputs}
-                 | {sp.Symbol(f"{st.name}_next", real=True) for st in model.states})
+    updates = [(st.name, sp.Symbol(f"{st.name}_next", real=True)) for st in states]
+    body = _live(body, {sym for _, sym, _ in outputs} | {sym for _, sym in updates})
 
     kinds = {}
-    for i in model.inputs:
-        kinds[i.symbol] = "input"
-    for p in model.params:
+    for _, sym, _, _ in inputs:
+        kinds[sym] = "input"
+    for p in params:
         kinds[p.symbol] = "param"
-    for st in model.states:
+    for st in states:
         kinds[st.symbol] = "state"
     for a in body:
         kinds[a.symbol] = "local"
-
-    sig = {s.name: s for s in model.signals}
-    outputs = [(o, sig[o].symbol, sig[o].doc) for o in model.outputs]
-    updates = [(st.name, sp.Symbol(f"{st.name}_next", real=True)) for st in model.states]
     return StepIR(
-        name=model.spec.name,
-        dtype=model.spec.dtype,
-        inputs=[(i.name, i.ctype, i.doc) for i in model.inputs],
-        params=[(p.name, p.value, p.doc) for p in model.params],
-        states=[(st.name, st.init, st.doc) for st in model.states],
-        constants=sorted(model.parts.constants.items()),
+        name=name,
+        dtype=dtype,
+        inputs=[(n, c, d) for n, _, c, d in inputs],
+        params=[(p.name, p.value, p.doc) for p in params],
+        states=[(st.name, st.init, st.doc) for st in states],
+        constants=list(constants),
         body=body,
-        outputs=outputs,
+        outputs=list(outputs),
         updates=updates,
         kinds=kinds,
     )

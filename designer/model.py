@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from .laws import LAWS
-from .laws.base import LawParts, Param, Signal, State, signal
+from .laws.base import LawContext, LawParts, Param, Signal, State, signal
 from .spec import Spec
 from .symbolic import Clamp
 
@@ -98,7 +98,9 @@ def build_model(spec: Spec) -> Model:
     ins = {i.name: i.symbol for i in inputs}
     e1 = signal("e1", ins["x"] - ins["xd"], "position error e1 = x - x_d")
     e2 = signal("e2", ins["y"] - ins["xd_dot"], "velocity error e2 = y - dx_d/dt")
-    parts = law.build(spec, e1.symbol, e2.symbol)
+    ctx = LawContext(spec, e1.symbol, e2.symbol, ins["x"], ins["y"], ins["xd_ddot"], ins["ude_enable"],
+                     spec.plant.f, spec.plant.g, sp.Symbol("u", real=True))  # fmt: skip
+    parts = law.build(ctx)
     names = {s.name for s in parts.signals}
     signals = [e1, e2]
     if "sigma" not in names:

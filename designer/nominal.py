@@ -6,7 +6,8 @@ law's own symbolic ``tau`` and states (estimator on, w = 0), discretises it with
 the spec's Ts -- the rig's solver -- and simulates it from several initial errors with casadi
 (an evaluation path independent of the printers).
 
-Each run is classified from the envelope of |e1| over ten equal windows:
+Each run is classified from the envelope of |e1| over ten equal windows and the zero crossings
+of e1 in the last window:
 
 ``converged``
     the last window's envelope is below ``tolerance * max(|e1(0)|, |e2(0)|)``;
@@ -14,10 +15,13 @@ Each run is classified from the envelope of |e1| over ten equal windows:
     a non-finite value, or the envelope exceeds 1e6 times the initial error;
 ``growing``
     still above tolerance and the envelope grew by more than 10 % over the last window;
-``decaying``
-    above tolerance but shrank by more than 10 % over the last window (converging slowly);
 ``limit cycle``
-    otherwise: a sustained oscillation, reported with its amplitude and frequency.
+    an oscillation (at least two periods in the last window) whose envelope changed by less
+    than 10 % over the last window: sustained, reported with amplitude and frequency (a very
+    lightly damped oscillation lands here too -- over the horizon of the check it does not die);
+``decaying``
+    otherwise: above tolerance but shrinking, or creeping towards zero without oscillating
+    (the sub-exponential convergence of a terminal surface near e2 = 0).
 """
 
 from __future__ import annotations
@@ -44,16 +48,29 @@ class NominalRun:
 
 
 def error_loop(model, w=0.0):
-    """The nominal error loop as symbolic ``(X, Xdot)``: X = (e1, e2, law states), estimator on."""
+    """The nominal error loop as symbolic ``(X, Xdot)``: X = (e1, e2, law states).
+
+    Regulation to a zero reference (x = e1, y = e2, x_d and its derivatives 0), estimator on,
+    nominal plant = true plant, saturation inactive.  With the compensation (2) exact the error
+    dynamics are then e1' = e2, e2' = tau + w for every law.
+    """
+    from .symbolic import Clamp
+
     e1, e2 = model.e1, model.e2
     keep = {e1, e2}
-    ude = model.sym("ude_enable")
-    tau = model.expand(model.sym("tau"), keep=keep).subs(ude, 1)
+    sub = {model.sym("ude_enable"): 1, model.sym("x"): e1, model.sym("y"): e2,
+           model.sym("xd"): 0, model.sym("xd_dot"): 0, model.sym("xd_ddot"): 0}  # fmt: skip
+
+    def closed(expr):
+        ex = model.expand(expr, keep=keep).replace(Clamp, lambda v, lo, hi: v)
+        return sp.expand(ex.subs(sub))
+
+    tau = closed(model.sym("tau"))
     rates = []
     for st in model.states:
         if st.rate is None:
             raise ValueError(f"state {st.name} is discrete; the nominal loop needs rates")
-        rates.append(model.expand(st.rate, keep=keep).subs(ude, 1))
+        rates.append(closed(st.rate))
     X = [e1, e2] + [st.symbol for st in model.states]
     Xdot = [e2, tau + w] + rates
     params = {p.symbol for p in model.params}
@@ -106,12 +123,13 @@ def classify(e1, ts, e0norm, tolerance, e0=()):
     tail = win[-1] - np.mean(win[-1])
     crossings = np.count_nonzero(np.signbit(tail[1:]) != np.signbit(tail[:-1]))
     freq = crossings / (2.0 * len(tail) * ts)
+    oscillating = crossings >= 4
     if last <= tolerance * e0norm:
         kind = "converged"
     elif growth > 1.1:
         kind = "growing"
-    elif growth < 0.9:
-        kind = "decaying"
-    else:
+    elif oscillating and growth >= 0.9:
         kind = "limit cycle"
+    else:
+        kind = "decaying"
     return NominalRun(e0, kind, float(last), growth, float(freq) if kind != "converged" else 0.0)

@@ -48,7 +48,7 @@ C_HEADERS = frozenset(
 #: names the generated code uses for inputs and signals; plant parameters may not take them
 RESERVED_NAMES = frozenset(
     """x y xd xd_dot xd_ddot ude_enable ude_on e1 e2 sigma u u_raw u_eq u_n tau w w_hat v Ts
-    u_min u_max params state in out t s""".split()
+    u_min u_max params state in out t s x0 y0 pp ps cp log row k n""".split()
 )
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
@@ -84,6 +84,24 @@ class CheckSpec:
 
 
 @dataclass(frozen=True)
+class SimulationSpec:
+    """The [simulation] section: the scenario ``designer simulate`` runs (see the README)."""
+
+    duration: float
+    x0: float
+    y0: float
+    reference: sp.Expr  # x_d(t)
+    reference_text: str
+    disturbance: sp.Expr  # w(t, x, y)
+    disturbance_text: str
+    plant: PlantSpec  # the true plant (the nominal one unless [simulation.plant] is given)
+    estimator_off_at: float | None
+    settling_band: float | None
+    compare: dict  # law key -> raw gain table (validated when the spec is loaded)
+    t: sp.Symbol
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     sample_time: float
@@ -94,6 +112,7 @@ class Spec:
     actuator: ActuatorSpec | None
     check: CheckSpec
     source: str = field(repr=False)
+    simulation: SimulationSpec | None = None
     sha256: str = ""
     origin: str = ""
 
@@ -154,6 +173,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         actuator = ActuatorSpec(lo, hi)
 
     check = _check(top.table("check", required=False))
+    simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS)
     top.finish()
     return Spec(
         name=name,
@@ -167,6 +187,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         source=text,
         sha256=hashlib.sha256(data).hexdigest(),
         origin=origin,
+        simulation=simulation,
     )
 
 
@@ -182,7 +203,7 @@ def _name(v: str) -> str:
     return v
 
 
-def _plant(t: Table, reserved: set) -> PlantSpec:
+def _plant(t: Table, reserved: set, extra_reserved=frozenset()) -> PlantSpec:
     x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
     params = {}
     symbols = {"x": x, "y": y}
@@ -202,6 +223,8 @@ def _plant(t: Table, reserved: set) -> PlantSpec:
                 raise SpecError(key, f"{pname!r} is reserved for a signal of the generated code")
             if pname in reserved:
                 raise SpecError(key, f"{pname!r} clashes with a controller gain of the same name")
+            if pname in extra_reserved:
+                raise SpecError(key, f"{pname!r} is reserved in this table")
             val = check_number(value, key)
             params[pname] = val
             # the sign assumption lets the checks prove g != 0; a tuned value keeps the spec's sign
@@ -240,3 +263,50 @@ def _check(t: Table | None) -> CheckSpec:
     tol = t.number("tolerance", 1e-4, gt=0.0, lt=1.0)
     t.finish()
     return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol)
+
+
+MAX_SIM_DURATION = 3600.0
+
+
+def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws) -> SimulationSpec | None:
+    if t is None:
+        return None
+    tsym = sp.Symbol("t", real=True)
+    duration = t.number("duration", gt=0.0, le=MAX_SIM_DURATION)
+    x0 = t.number("x0", 0.0)
+    y0 = t.number("y0", 0.0)
+    ref_text = t.raw("reference", "0")
+    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym})
+    for order in (1, 2):
+        d = sp.diff(reference, tsym, order)
+        if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
+            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
+    pt = t.table("plant", required=False)
+    plant = nominal if pt is None else _plant(pt, reserved=set(), extra_reserved={"t"})
+    dist_text = t.raw("disturbance", "0")
+    names = dict(plant.symbols, t=tsym)
+    disturbance = parse_expression(dist_text, t.key("disturbance"), names)
+    off = t.raw("estimator_off_at", None)
+    if off is not None:
+        off = check_number(off, t.key("estimator_off_at"), ge=0.0)
+    band = t.raw("settling_band", None)
+    if band is not None:
+        band = check_number(band, t.key("settling_band"), gt=0.0)
+    compare = {}
+    ct = t.table("compare", required=False)
+    if ct is not None:
+        for key in ct.data:
+            ct.used.add(key)
+            if key not in laws:
+                raise SpecError(ct.key(key), f"unknown law (one of {', '.join(laws)})")
+            compare[key] = laws[key].parse_compare(Table(ct.data[key], ct.key(key)))
+        ct.finish()
+    for key, law in laws.items():
+        clash = set(law.gain_names) & set(nominal.params)
+        if clash and key != law_key:
+            raise SpecError(
+                f"plant.params.{sorted(clash)[0]}",
+                f"clashes with a gain of the {key} law that --compare all simulates; rename the parameter",
+            )
+    t.finish()
+    return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym)

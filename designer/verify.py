@@ -251,7 +251,12 @@ def run_python(ref, inputs):
 
 # --------------------------------------------------------------------------- the model path
 def model_function(model):
-    """casadi Function (z, inputs) -> (z_next, outputs) built from the model's signals alone."""
+    """casadi Function (z, inputs) -> (z_next, outputs) built from the model's signals alone.
+
+    Signals are converted one by one in the model's order (no CSE, no printer): the definition
+    evaluated directly.  Keeping e1 = x - xd as its own value matters at discontinuities:
+    sign(e1 + e2) with e1 = e2 = 0 must not become sign(x + y - xd - xd_dot) != 0 by rounding.
+    """
     ins = [i.symbol for i in model.inputs]
     zs = [st.symbol for st in model.states]
     zx = ca.SX.sym("z", max(len(zs), 1))
@@ -259,16 +264,20 @@ def model_function(model):
     env = {s: ux[i] for i, s in enumerate(ins)}
     env.update({s: zx[i] for i, s in enumerate(zs)})
     env.update({p.symbol: ca.DM(p.value) for p in model.params})
-    outs = [to_casadi(model.expand(model.sym(o)), env) for o in model.outputs]
+    for sig in model.signals:
+        env[sig.symbol] = to_casadi(sig.expr, env)
+    outs = [env[model.sym(o)] for o in model.outputs]
     ts = model.spec.sample_time
     nxt = []
     for st in model.states:
-        nxt.append(to_casadi(model.expand(st.next), env) if st.next is not None else zx[zs.index(st.symbol)] + ts * to_casadi(model.expand(st.rate), env))
-    z0 = [to_casadi(sp.sympify(st.init).subs(model.param_values), env) for st in model.states]
+        if st.next is not None:
+            nxt.append(to_casadi(st.next, env))
+        else:
+            nxt.append(env[st.symbol] + ts * to_casadi(st.rate, env))
+    z0 = [float(sp.sympify(st.init).subs(model.param_values)) for st in model.states]
     znext = ca.vertcat(*nxt) if nxt else zx
     f = ca.Function("model_step", [zx, ux], [znext, ca.vertcat(*outs)])
-    init = np.array([float(ca.DM(v)) for v in z0]) if z0 else np.zeros(1)
-    return f, init
+    return f, (np.array(z0) if z0 else np.zeros(1))
 
 
 def run_model(fn, z0, inputs):

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import sympy as sp
 
+from .. import nominal
 from . import CheckResult
 
 
@@ -48,3 +51,31 @@ def check_g_nonzero(model) -> CheckResult:
         "g0", "g does not vanish", "warning",
         f"cannot prove g = {g} != 0 for every x, y; u = (tau + xd'' - f)/g is undefined where g = 0",
     )  # fmt: skip
+
+
+def nominal_loop_check(model) -> CheckResult:
+    """(l.sim): the nominal loop simulated from several initial errors (w = 0, Euler at Ts)."""
+    cs = model.spec.check
+    runs = nominal.simulate(model, cs.initial_errors, cs.duration, cs.tolerance)
+    kinds = [r.kind for r in runs]
+    parts = []
+    for r in runs:
+        e0 = f"e(0) = ({r.e0[0]:g}, {r.e0[1]:g})"
+        if r.kind == "converged":
+            parts.append(f"{e0}: converged, |e1| < {r.amplitude:.2g}")
+        elif r.kind == "decaying":
+            parts.append(f"{e0}: still decaying, |e1| {r.amplitude:.2g} (x{r.growth:.2g} over the last "
+                         f"{cs.duration / nominal.N_WINDOWS:g} s)")  # fmt: skip
+        elif r.kind == "diverges":
+            parts.append(f"{e0}: diverges")
+        else:
+            parts.append(f"{e0}: {r.kind}, amplitude {r.amplitude:.2g} at {r.frequency_hz:.2g} Hz")
+    if "diverges" in kinds or "growing" in kinds:
+        sev = "error"
+    elif "limit cycle" in kinds:
+        sev = "warning"
+    else:
+        sev = "pass"
+    msg = f"{cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + "; ".join(parts)
+    data = {"runs": [dataclasses.asdict(r) | {"e1": None} for r in runs]}
+    return CheckResult("l.sim", "nominal loop, simulated", sev, msg, data)

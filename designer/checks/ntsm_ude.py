@@ -20,37 +20,11 @@ from ..filters import s, transfer
 from ..lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
 from ..symbolic import rpow
 from . import CheckResult
+from .common import nominal_loop_check
+from .proof import along as _along, branches as _branches, same as _same
 
 
 # --------------------------------------------------------------------------- helpers
-def _branches(expr, v, t):
-    return {"+": expr.subs(v, t), "-": expr.subs(v, -t), "0": expr.subs(v, 0)}
-
-
-def _d_dv(expr, v, t):
-    """d expr / d v on each sign branch (e2 = t, e2 = -t) and at 0 as the common limit."""
-    dp = sp.diff(expr.subs(v, t), t)
-    dm = -sp.diff(expr.subs(v, -t), t)
-    lp = sp.limit(dp, t, 0, "+")
-    lm = sp.limit(dm, t, 0, "+")
-    d0 = lp if sp.simplify(lp - lm) == 0 else sp.nan
-    return {"+": dp, "-": dm, "0": d0}
-
-
-def _along(expr, e1, e2, e2dot, t):
-    """Time derivative of expr(e1, e2) along e1' = e2, e2' = e2dot, branch by branch."""
-    d2 = _d_dv(expr, e2, t)
-    d1 = sp.diff(expr, e1)
-    out = {}
-    for br, val in (("+", t), ("-", -t), ("0", 0)):
-        out[br] = d1.subs(e2, val) * val + d2[br] * e2dot.subs(e2, val)
-    return out
-
-
-def _same(a: dict, b: dict) -> bool:
-    return all(sp.simplify(a[k] - b[k]) == 0 for k in a)
-
-
 def _fmt(x):
     return f"{float(x):.4g}"
 
@@ -149,7 +123,7 @@ def check_d(c):
     return CheckResult(
         "d", "reaching condition (17)", "pass",
         f"assuming w_hat = w (12): sigma sigma' = -({c.p} rho/{c.q}) |e2|^({c.p - c.q}/{c.q}) sigma^2 <= 0, "
-        f"since p - q = {c.p - c.q} is even{zero}; (12) itself is not given by (11), see (l)",
+        f"since p - q = {c.p - c.q} is even{zero}; (12) itself is not given by the estimator, see (h) and (l)",
     )  # fmt: skip
 
 
@@ -230,8 +204,47 @@ def _realised_estimator(c):
     return sp.simplify(transfer(A, B, C, D)), A
 
 
+def _classical_estimator(c):
+    """Transfers e2 -> w_hat and tau_applied -> w_hat of the generated classical UDE states."""
+    m = c.model
+    e2 = c.e2
+    tau_a = sp.Symbol("tau_a", real=True)
+    f, g = m.plant_fg()
+    # express the applied u through the virtual control the plant received: u = (tau_a + xd'' - f)/g
+    u_of_tau = {m.sym("u"): (tau_a + m.sym("xd_ddot") - f) / g}
+    z = [st.symbol for st in m.states]
+    rates = [sp.simplify(st.rate.xreplace(u_of_tau)) for st in m.states]
+    wh = m.expand(m.sym("w_hat"), keep={e2})
+    A = sp.Matrix([[sp.diff(r, zi) for zi in z] for r in rates])
+    Be2 = sp.Matrix([[sp.diff(r, e2)] for r in rates])
+    Bt = sp.Matrix([[sp.diff(r, tau_a)] for r in rates])
+    C = sp.Matrix([[sp.diff(wh, zi) for zi in z]])
+    De2 = sp.Matrix([[sp.diff(wh, e2)]])
+    return transfer(A, Be2, C, De2), transfer(A, Bt, C, sp.zeros(1, 1)), A
+
+
+def check_g_classical(c):
+    """(g) for the classical UDE: the generated states realise w_hat = Gf (e2' - tau) = Gf w."""
+    t_e2, t_tau, _ = _classical_estimator(c)
+    gf = c.filt.gf
+    ok = sp.simplify(t_e2 - s * gf) == 0 and sp.simplify(t_tau + gf) == 0
+    W = sp.Symbol("W")
+    tau_a = sp.Symbol("tau_a")
+    # in the loop e2' = tau_a + w, i.e. e2 = (tau_a + W)/s in the Laplace domain
+    w_hat = sp.simplify(t_e2 * (tau_a + W) / s + t_tau * tau_a)
+    ok = ok and sp.simplify(w_hat - gf * W) == 0
+    return CheckResult(
+        "g", "classical UDE realises Gf(s)(e2' - tau)", "pass" if ok else "error",
+        "the generated estimator has e2 -> w_hat = s Gf and tau -> w_hat = -Gf, so with e2' = tau + w (4) it gives "
+        "w_hat = Gf w exactly -- no integral of sigma, unlike (14) of the paper's estimator" if ok
+        else "the generated classical estimator does not realise Gf(s)(e2' - tau)",
+    )  # fmt: skip
+
+
 def check_g(c):
     """(g): (14) from (13); (23) for (21), (26) for (24); the generated estimator realises it."""
+    if c.model.parts.info["estimator"] == "classical":
+        return check_g_classical(c)
     G, u_n, sig = sp.Symbol("G"), sp.Symbol("u_n"), sp.Symbol("sigma")
     sol = sp.solve(sp.Eq(u_n, -c.rho * G * sig + G * u_n), u_n)
     ok14 = len(sol) == 1 and sp.simplify(sol[0] - (-G / (1 - G) * c.rho * sig)) == 0
@@ -344,17 +357,22 @@ def check_k(c):
         case = " (k > 1)"
     agrees = sp.simplify(derived - closed) == 0
     bound = float(derived.subs(c.values))
-    # the realised estimator with u_n = -w_hat fed back (estimator on)
-    _, A_est = _realised_estimator(c)
+    # the realised estimator with u_n = -w_hat fed back (estimator on); the classical UDE has no
+    # such inner loop, its states are Gf's own
+    if m.parts.info["estimator"] == "classical":
+        *_, A_est = _classical_estimator(c)
+    else:
+        _, A_est = _realised_estimator(c)
     est_poles = [complex(p) for p in np.linalg.eigvals(np.array(A_est.subs(c.values), dtype=float))]
     est_bound = euler_step_bound_numeric(est_poles)
     # and the generated discrete filter itself: spectral radius of I + Ts*A of the realisation
-    A, *_ = m.parts.info["realization"]
+    A = m.parts.info["realization"][0]
     rad = max(abs(np.linalg.eigvals(np.eye(A.shape[0]) + ts * np.array(A.subs(c.values), dtype=float))))
     ok = agrees and ts < bound and ts < est_bound and rad < 1
     est = f"Ts < {_fmt(est_bound)} s" if math.isfinite(est_bound) else "any Ts (integrator)"
+    inner = "with u_n = -w_hat fed back" if m.parts.info["estimator"] == "paper" else "(Gf's poles, no inner loop)"
     msg = (
-        f"Gf{case}: Ts < {closed} = {_fmt(bound)} s; realised estimator with u_n = -w_hat (poles "
+        f"Gf{case}: Ts < {closed} = {_fmt(bound)} s; realised estimator {inner} (poles "
         f"{', '.join(_fmt(p.real) for p in est_poles)}): {est}; Ts = {ts:g} s, |eig(I + Ts A)| = {rad:.6f}"
     )
     if not agrees:
@@ -418,39 +436,13 @@ def check_l(c):
                                    msg if ok else "UNSTABLE: " + msg, data))  # fmt: skip
     else:
         ok = stable_ct and stable_dt
+        why = ("the paper's (17) assumes w_hat = w although (11) makes w_hat an integral of sigma (14)"
+               if m.parts.info["estimator"] == "paper" else "(17) assumes w_hat = w, true only up to (1 - Gf) w")
         msg = (
-            f"NOT PROVEN for p != q: the loop is nonlinear and not differentiable at e2 = 0, and the paper's (17) "
-            f"assumes w_hat = w although (11) makes w_hat an integral of sigma (14). The p = q counterpart: "
+            f"NOT PROVEN for p != q: the loop is nonlinear and not differentiable at e2 = 0, and {why}. "
+            f"The p = q counterpart: "
             f"{char}; {cond_txt}; {'stable' if ok else 'UNSTABLE'}. See (l.sim) for the measured loop"
         )
         results.append(CheckResult("l", "closed loop with the estimator", "pass" if ok else "warning", msg, data))
-    results.append(check_l_sim(c))
+    results.append(nominal_loop_check(m))
     return results
-
-
-def check_l_sim(c):
-    """(l.sim): the nominal loop simulated from several initial errors (w = 0, Euler at Ts)."""
-    m = c.model
-    cs = m.spec.check
-    runs = nominal.simulate(m, cs.initial_errors, cs.duration, cs.tolerance)
-    kinds = [r.kind for r in runs]
-    parts = []
-    for r in runs:
-        e0 = f"e(0) = ({r.e0[0]:g}, {r.e0[1]:g})"
-        if r.kind == "converged":
-            parts.append(f"{e0}: converged, |e1| < {r.amplitude:.2g}")
-        elif r.kind == "decaying":
-            parts.append(f"{e0}: still decaying, |e1| {r.amplitude:.2g} (x{r.growth:.2g} over the last {cs.duration / nominal.N_WINDOWS:g} s)")
-        elif r.kind == "diverges":
-            parts.append(f"{e0}: diverges")
-        else:
-            parts.append(f"{e0}: {r.kind}, amplitude {r.amplitude:.2g} at {r.frequency_hz:.2g} Hz")
-    if "diverges" in kinds or "growing" in kinds:
-        sev = "error"
-    elif "limit cycle" in kinds:
-        sev = "warning"
-    else:
-        sev = "pass"
-    msg = f"{cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + "; ".join(parts)
-    data = {"runs": [dataclasses.asdict(r) | {"e1": None} for r in runs]}
-    return CheckResult("l.sim", "nominal loop, simulated", sev, msg, data)

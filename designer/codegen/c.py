@@ -13,6 +13,7 @@ from .view import step_view
 
 HEADER_TEMPLATE = "c/header.h.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
+SIM_TEMPLATE = "c/sim.c.jinja"
 
 
 def generate(ir, meta) -> dict[str, str]:
@@ -22,7 +23,7 @@ def generate(ir, meta) -> dict[str, str]:
         ir,
         printer_for=lambda names: CPrinter(names, f"{ir.name}_", real),
         real_type=real,
-        int_type="int",
+        input_ref=lambda n: f"in->{n}",
         param_ref=lambda n: f"params->{n}",
         state_ref=lambda n: f"state->{n}",
     )
@@ -41,3 +42,28 @@ def generate(ir, meta) -> dict[str, str]:
     h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)
     c = render(SOURCE_TEMPLATE, preamble=preamble_lines(SOURCE_TEMPLATE, meta), **common)
     return {f"{ir.name}.h": h, f"{ir.name}.c": c}
+
+
+def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
+    """``<name>_sim.c``: the reference, the true plant and the closed loop around ``<name>_step``."""
+    name = ir.name
+    lit = CPrinter({}, "", "double").literal
+    mk = lambda names: CPrinter(names, f"{name}_sim_", "double")  # noqa: E731
+    ref = step_view(scenario.reference_ir, mk, "double", lambda n: n, lambda n: n, lambda n: n,
+                    local_ref=lambda n: f"{n}_v")  # fmt: skip
+    plant = step_view(scenario.plant_ir, mk, "double", lambda n: n, lambda n: f"pp->{n}", lambda n: f"ps->{n}")
+    text = render(
+        SIM_TEMPLATE,
+        preamble=preamble_lines(SIM_TEMPLATE, meta),
+        name=name,
+        NAME=name.upper(),
+        columns=columns,
+        plant_params=[(n, lit(v), d) for n, v, d in scenario.plant_ir.params],
+        plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
+        helpers=sorted(set(ref["helpers"]) | set(plant["helpers"])),
+        ref=ref,
+        ref_out={line.name: line.code for line in ref["outputs"]},
+        plant=plant,
+        out_names=[n for n, _, _ in ir.outputs],
+    )
+    return {f"{name}_sim.c": text}

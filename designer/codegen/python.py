@@ -12,6 +12,7 @@ from .render import preamble_lines, render
 from .view import step_view
 
 TEMPLATE = "python/ref.py.jinja"
+SIM_TEMPLATE = "python/sim.py.jinja"
 
 
 def generate(ir, meta) -> dict[str, str]:
@@ -20,7 +21,7 @@ def generate(ir, meta) -> dict[str, str]:
         ir,
         printer_for=lambda names: PyPrinter(names, "_"),
         real_type="float",
-        int_type="int",
+        input_ref=lambda n: n,
         param_ref=lambda n: f"prm.{n}",
         state_ref=lambda n: f"st.{n}",
     )
@@ -37,3 +38,23 @@ def generate(ir, meta) -> dict[str, str]:
         **view,
     )
     return {f"{ir.name}_ref.py": text}
+
+
+def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
+    """``<name>_sim.py``: the same closed loop as ``<name>_sim.c``, around the Python reference."""
+    lit = PyPrinter({}, "_").literal
+    mk = lambda names: PyPrinter(names, "_")  # noqa: E731
+    ref = step_view(scenario.reference_ir, mk, "float", lambda n: n, lambda n: n, lambda n: n,
+                    local_ref=lambda n: f"{n}_v")  # fmt: skip
+    plant = step_view(scenario.plant_ir, mk, "float", lambda n: n, lambda n: f"pp.{n}", lambda n: f"ps.{n}")
+    text = render(
+        SIM_TEMPLATE,
+        preamble=preamble_lines(SIM_TEMPLATE, meta),
+        name=ir.name,
+        columns=columns,
+        plant_params=[(n, lit(v), d) for n, v, d in scenario.plant_ir.params],
+        ref=ref,
+        ref_out={line.name: line.code for line in ref["outputs"]},
+        plant=plant,
+    )
+    return {f"{ir.name}_sim.py": text}

@@ -33,6 +33,22 @@ def render(template: str, **context) -> str:
     return environment().get_template(template).render(**context)
 
 
+@lru_cache(maxsize=1)
+def html_environment() -> jinja2.Environment:
+    """For the report: HTML-escaped (messages are full of '<' and '&')."""
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(templates_dir())),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=True,
+    )
+
+
+def render_html(template: str, **context) -> str:
+    return html_environment().get_template(template).render(**context)
+
+
 def preamble_lines(template: str, meta: dict) -> list[str]:
     """The do-not-edit preamble every generated file opens with (comment markers added by the
     template)."""

@@ -13,33 +13,28 @@ class Line:
     doc: str = ""
 
 
-def step_view(ir, printer_for, real_type: str, int_type: str, param_ref, state_ref):
+def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, local_ref=lambda n: n):
     """Print the step body and the init expressions.
 
-    ``printer_for(names)`` makes a printer for a symbol -> text map; ``param_ref(name)`` and
-    ``state_ref(name)`` spell a parameter and a state outside the step body (in init).
+    ``printer_for(names)`` makes a printer for a symbol -> text map; ``input_ref``,
+    ``param_ref`` and ``state_ref`` spell an input, a parameter and a state.  They are read
+    in place rather than copied into locals, so no local can shadow a library function
+    (``gamma``, ``y0`` ... are GCC built-ins).
     """
-    local = {sym: sym.name for sym in ir.kinds}
-    body_printer = printer_for(local)
-    ctypes = {name: (int_type if ctype == "int" else real_type) for name, ctype, _ in ir.inputs}
-    used_inputs = set(ir.used("input"))
-    inputs = [Line(ctypes[n], n, n) for n, _, _ in ir.inputs if n in used_inputs]
-    used_params = set(ir.used("param"))
-    params = [Line(real_type, n, param_ref(n)) for n, _, _ in ir.params if n in used_params]
-    used_states = set(ir.used("state"))
-    states = [Line(real_type, n, state_ref(n)) for n, _, _ in ir.states if n in used_states]
-    body = [Line(real_type, a.name, body_printer.code(a.expr), a.doc) for a in ir.body]
+    ref = {"input": input_ref, "param": param_ref, "state": state_ref, "local": local_ref}
+    names = {sym: ref[kind](sym.name) for sym, kind in ir.kinds.items()}
+    body_printer = printer_for(names)
+    body = [Line(real_type, local_ref(a.name), body_printer.code(a.expr), a.doc) for a in ir.body]
     init_names = {sym: param_ref(sym.name) for sym, kind in ir.kinds.items() if kind == "param"}
     init_printer = printer_for(init_names)
     inits = [Line(real_type, n, init_printer.code(e), d) for n, e, d in ir.states]
     return {
-        "inputs": inputs,
-        "params_used": params,
-        "states_used": states,
         "body": body,
         "inits": inits,
         "init_uses_params": any(e.free_symbols for _, e, _ in ir.states),
-        "outputs": [Line(real_type, n, sym.name, d) for n, sym, d in ir.outputs],
-        "updates": [Line(real_type, n, sym.name) for n, sym in ir.updates],
+        "uses_params": bool(ir.used("param")),
+        "uses_state": bool(ir.used("state")) or bool(ir.updates),
+        "outputs": [Line(real_type, n, names[sym], d) for n, sym, d in ir.outputs],
+        "updates": [Line(real_type, n, names[sym]) for n, sym in ir.updates],
         "helpers": sorted(body_printer.helpers_used | init_printer.helpers_used),
     }

@@ -11,6 +11,7 @@ every law goes through the same pipeline.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -63,6 +64,33 @@ class LawParts:
     info: dict = field(default_factory=dict)  # law-specific objects the checks read
 
 
+@dataclass(frozen=True)
+class LawContext:
+    """What a law may refer to besides its own gains: the errors, the measurements, the nominal
+    plant and the applied (saturated) command ``u``."""
+
+    spec: object
+    e1: sp.Symbol
+    e2: sp.Symbol
+    x: sp.Symbol
+    y: sp.Symbol
+    xd_ddot: sp.Symbol
+    ude_enable: sp.Symbol
+    f: sp.Expr
+    g: sp.Expr
+    u: sp.Symbol
+
+    @property
+    def nominal_acceleration(self):
+        """f + g u with the applied u: what the nominal model says the plant's y' is, minus w."""
+        return self.f + self.g * self.u
+
+    @property
+    def tau_applied(self):
+        """The virtual control the plant actually received (equals tau while u is not saturated)."""
+        return self.nominal_acceleration - self.xd_ddot
+
+
 def signal(name: str, expr, doc: str) -> Signal:
     return Signal(name, sp.Symbol(name, real=True), sp.sympify(expr), doc)
 
@@ -73,11 +101,23 @@ class Law:
     key: str = ""
     title: str = ""
     gain_names: tuple = ()
+    #: gains used by ``designer simulate --compare all`` when [simulation.compare.<key>] omits them
+    defaults: dict = {}
+
+    def parse_compare(self, table) -> dict:
+        """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
+        from ..tables import Table
+
+        merged = Table(copy.deepcopy({**self.defaults, **table.data}), table.path)
+        gains = self.parse(merged)
+        merged.finish()
+        table.used |= set(table.data)
+        return gains
 
     def parse(self, table) -> dict:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def build(self, spec, e1: sp.Symbol, e2: sp.Symbol) -> LawParts:  # pragma: no cover
+    def build(self, ctx: LawContext) -> LawParts:  # pragma: no cover
         raise NotImplementedError
 
     def checks(self, model) -> list:

@@ -2,11 +2,22 @@
 
 Sliding surface (5) ``sigma = e1 + e2^(p/q)``, equivalent control (8)
 ``u_eq = -(q/p) e2^(2-p/q) - rho sigma``, and ``tau = u_eq + u_n`` (7) with ``u_n = -w_hat``
-(13).  The estimate is eq. (11), ``w_hat = G_f(s) (rho sigma - u_n)``, realised as the filter
-G_f -- (21) or (24) -- driven by ``v = rho sigma - u_n``.  Because u_n = -w_hat feeds back into
-v, the estimator as a whole is ``w_hat = G_f/(1 - G_f) rho sigma`` (14): an integral action on
-sigma, eqs. (23) and (26).  With ``ude_enable = 0`` the applied u_n is 0 and the filter keeps
-estimating w from ``rho sigma`` alone, which is (11) with the u_n actually applied.
+(13).  Two estimators, selected by ``controller.estimator``:
+
+``"paper"`` (default) -- eq. (11), ``w_hat = G_f(s) (rho sigma - u_n)``, realised as the filter
+    G_f -- (21) or (24) -- driven by ``v = rho sigma - u_n``.  It approximates w by the sliding
+    dynamics (10), which hold only on the surface; and because u_n = -w_hat feeds back into v,
+    the estimator as a whole is ``w_hat = G_f/(1 - G_f) rho sigma`` (14): an integral action on
+    sigma, eqs. (23) and (26).  The loop's stability then depends on (rho, T, k) -- check (l).
+``"classical"`` -- the UDE of Zhong and Rees, ``w_hat = G_f(s) (e2' - tau)``: from (4),
+    ``e2' - tau = w``, so ``w_hat = G_f w`` exactly and the estimation error (1 - G_f) w does not
+    feed back through sigma.  It is realised without differentiating a signal: ``s G_f`` acts on
+    e2 and ``-G_f`` on tau in one observable-canonical realisation (``s G_f`` is proper for both
+    (21) and (24)).  tau is the virtual control the plant actually received, f + g u - xd''
+    with the saturated u, so saturation cannot wind the estimate up.
+
+With ``ude_enable = 0`` the applied u_n is 0 and either estimator keeps estimating (the paper's
+from ``rho sigma`` alone, i.e. (11) with the u_n actually applied).
 
 p and q are structural: they select the real-root evaluations the code is built from, so they
 are compile-time constants (``<NAME>_P``, ``<NAME>_Q``), not run-time parameters.
@@ -19,17 +30,20 @@ from math import gcd
 import sympy as sp
 
 from ..errors import SpecError
-from ..filters import lowpass, realize
+from ..filters import lowpass, realize, realize_miso, s
 from ..symbolic import Select, positive, rpow
 from .base import Law, LawParts, Param, State, signal
 
 MAX_PQ = 999
+ESTIMATORS = ("paper", "classical")
 
 
 class NtsmUde(Law):
     key = "ntsm_ude"
     title = "NTSM+UDE (eqs. (2), (5), (7), (8), (11), (13))"
-    gain_names = ("p", "q", "rho", "T", "k")
+    gain_names = ("p", "q", "rho", "T", "k", "estimator")
+    # no legible Table 1: the compare defaults are the shipped paper example's gains (our choice)
+    defaults = {"p": 5, "q": 3, "rho": 50.0, "filter": {"order": 2, "T": 0.01, "k": 2.0}}
 
     def parse(self, t):
         p = t.integer("p", ge=1, le=MAX_PQ)
@@ -41,6 +55,7 @@ class NtsmUde(Law):
         if not q <= p <= 2 * q:
             raise SpecError(t.key("p"), f"p/q must satisfy 1 <= p/q <= 2, got {p}/{q} = {p / q:.4g}")
         rho = t.number("rho", gt=0.0)
+        estimator = t.string("estimator", "paper", choices=ESTIMATORS)
         f = t.table("filter")
         order = f.integer("order")
         if order not in (1, 2):
@@ -52,15 +67,17 @@ class NtsmUde(Law):
         elif f.has("k"):
             raise SpecError(f.key("k"), "only a second-order filter (order = 2) has a damping k")
         f.finish()
-        return {"p": p, "q": q, "rho": rho, "order": order, "T": T, "k": k}
+        return {"p": p, "q": q, "rho": rho, "estimator": estimator, "order": order, "T": T, "k": k}
 
     def describe(self, spec):
         g = spec.gains
         filt = f"filter (21), T = {g['T']:g} s" if g["order"] == 1 else f"filter (24), T = {g['T']:g} s, k = {g['k']:g}"
-        return f"NTSM+UDE, p/q = {g['p']}/{g['q']}, rho = {g['rho']:g}, {filt}"
+        est = "" if g["estimator"] == "paper" else ", classical UDE estimator"
+        return f"NTSM+UDE, p/q = {g['p']}/{g['q']}, rho = {g['rho']:g}, {filt}{est}"
 
-    def build(self, spec, e1, e2):
-        g = spec.gains
+    def build(self, ctx):
+        g = ctx.spec.gains
+        e1, e2 = ctx.e1, ctx.e2
         p, q = g["p"], g["q"]
         # reduced p/q keeps the parity facts intact (p, q odd => reduced ones odd as well)
         d = gcd(p, q)
@@ -74,28 +91,44 @@ class NtsmUde(Law):
         if k is not None:
             params.append(Param("k", k, g["k"], "filter damping k of (24)"))
         filt = lowpass(g["order"], T, k)
-        A, B, C, D = realize(filt.gf)
-        n = A.shape[0]
-        z = [sp.Symbol(f"zf{i}", real=True) for i in range(n)]
-        zv = sp.Matrix(z)
 
         sigma = signal("sigma", e1 + rpow(e2, p, q), "sliding variable (5)")
         u_eq = signal("u_eq", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - rho * sigma.symbol, "equivalent control (8)")
-        w_hat = signal("w_hat", (C * zv)[0, 0], "disturbance estimate (11): output of G_f")
-        u_n = signal("u_n", Select(sp.Symbol("ude_enable", real=True), -w_hat.symbol, 0), "u_n = -w_hat (13); 0 when ude_enable = 0")
-        tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
-        v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
-        rates = A * zv + B * v.symbol
-        docs = ["G_f state: w_hat"] + [f"G_f state: d^{i}/dt^{i} w_hat" for i in range(1, n)]
+        if g["estimator"] == "paper":
+            A, B, C, D = realize(filt.gf)
+            z = [sp.Symbol(f"zf{i}", real=True) for i in range(A.shape[0])]
+            zv = sp.Matrix(z)
+            w_hat = signal("w_hat", (C * zv)[0, 0], "disturbance estimate (11): output of G_f")
+            u_n = signal("u_n", Select(ctx.ude_enable, -w_hat.symbol, 0), "u_n = -w_hat (13); 0 when ude_enable = 0")
+            tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
+            v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
+            rates = A * zv + B * v.symbol
+            signals = [sigma, u_eq, w_hat, u_n, tau, v]
+            realization = (A, B, C, D)
+        else:
+            A, (Be2, Btau), C, (De2, _) = realize_miso([s * filt.gf, -filt.gf])
+            z = [sp.Symbol(f"zf{i}", real=True) for i in range(A.shape[0])]
+            zv = sp.Matrix(z)
+            w_hat = signal("w_hat", (C * zv)[0, 0] + De2 * e2, "disturbance estimate Gf(s)(e2' - tau) (classical UDE)")
+            u_n = signal("u_n", Select(ctx.ude_enable, -w_hat.symbol, 0), "u_n = -w_hat; 0 when ude_enable = 0")
+            tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
+            rates = A * zv + Be2 * e2 + Btau * ctx.tau_applied
+            signals = [sigma, u_eq, w_hat, u_n, tau]
+            realization = (A, (Be2, Btau), C, (De2, 0))
+        n = len(z)
+        docs = ["estimator state"] * n
+        if g["estimator"] == "paper":
+            docs = ["G_f state: w_hat"] + [f"G_f state: d^{i}/dt^{i} w_hat".replace("d^1/dt^1", "d/dt") for i in range(1, n)]
         states = [State(f"zf{i}", z[i], sp.S.Zero, docs[i], rate=rates[i]) for i in range(n)]
         return LawParts(
-            title=self.describe(spec),
+            title=self.describe(ctx.spec),
             params=params,
-            signals=[sigma, u_eq, w_hat, u_n, tau, v],
+            signals=signals,
             states=states,
             outputs=["u_eq", "u_n", "tau"],
             constants={"P": g["p"], "Q": g["q"]},
-            info={"p": p, "q": q, "rho": rho, "filter": filt, "realization": (A, B, C, D), "z": z},
+            info={"p": p, "q": q, "rho": rho, "filter": filt, "realization": realization, "z": z,
+                  "estimator": g["estimator"]},  # fmt: skip
         )
 
     def checks(self, model):

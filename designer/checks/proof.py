@@ -1,0 +1,64 @@
+"""Proof helpers: identities in a signed variable, proven on its three sign cases.
+
+Substituting v = t > 0, v = -t < 0 and v = 0 resolves every Abs, sign and signed power of v
+into ordinary powers of the positive symbol t; derivatives in v are taken branch by branch
+(never through a derivative rule of the code's own signed-power function).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+
+def branches(expr, v, t):
+    return {"+": expr.subs(v, t), "-": expr.subs(v, -t), "0": expr.subs(v, 0)}
+
+
+def d_dv(expr, v, t):
+    """d expr / d v on each sign branch (e2 = t, e2 = -t) and at 0 as the common limit."""
+    dp = sp.diff(expr.subs(v, t), t)
+    dm = -sp.diff(expr.subs(v, -t), t)
+    lp = sp.limit(dp, t, 0, "+")
+    lm = sp.limit(dm, t, 0, "+")
+    d0 = lp if sp.simplify(lp - lm) == 0 else sp.nan
+    return {"+": dp, "-": dm, "0": d0}
+
+
+def along(expr, e1, e2, e2dot, t):
+    """Time derivative of expr(e1, e2) along e1' = e2, e2' = e2dot, branch by branch."""
+    d2 = d_dv(expr, e2, t)
+    d1 = sp.diff(expr, e1)
+    out = {}
+    for br, val in (("+", t), ("-", -t), ("0", 0)):
+        out[br] = d1.subs(e2, val) * val + d2[br] * e2dot.subs(e2, val)
+    return out
+
+
+def same(a: dict, b: dict) -> bool:
+    return all(sp.simplify(a[k] - b[k]) == 0 for k in a)
+
+
+def abs_bound(expr, t):
+    """An upper bound of |expr(t)| over every t, or None when none is evident.
+
+    Triangle inequality over the terms; |sin|, |cos| <= 1.  Proven, not sampled -- and so
+    conservative: the bound of 0.5 sin(t) + 0.5 cos(t) is 1, not sqrt(1/2).
+    """
+    expr = sp.expand(sp.sympify(expr))
+    if expr.free_symbols - {t}:
+        return None
+    total = sp.S.Zero
+    for term in sp.Add.make_args(expr):
+        coeff, rest = term.as_coeff_Mul()
+        bound = abs(coeff)
+        for f in sp.Mul.make_args(rest):
+            if f == 1:
+                continue
+            if isinstance(f, (sp.sin, sp.cos)):
+                continue
+            if f.is_number:
+                bound = bound * abs(f)
+                continue
+            return None
+        total += bound
+    return sp.nsimplify(total) if total.is_Rational else total
