@@ -74,6 +74,22 @@ def cmd_verify(args) -> int:
     return 0 if report.ok else 1
 
 
+def cmd_simulate(args) -> int:
+    from .sim import simulate
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        from .run import summary_table
+
+        print(summary_table(doc))
+        print(f"figures and metrics.json in {args.out}")
+    return 0
+
+
 def cmd_run(args) -> int:
     from .run import run
 
@@ -101,7 +117,14 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true", help="report as JSON on stdout")
     v.set_defaults(func=cmd_verify)
 
-    r = sub.add_parser("run", help="the main job: check, generate, verify (and report)")
+    sm = sub.add_parser("simulate", help="closed-loop simulation of the [simulation] scenario")
+    sm.add_argument("spec")
+    sm.add_argument("--compare", choices=("all",), help="also simulate the other five laws and both estimators")
+    sm.add_argument("--out", required=True, metavar="DIR")
+    sm.add_argument("--json", action="store_true", help="metrics as JSON on stdout")
+    sm.set_defaults(func=cmd_simulate)
+
+    r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, report")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
     r.add_argument("--out", default="designer-out", metavar="DIR", help="output directory (default: designer-out)")
     r.set_defaults(func=cmd_run)

@@ -1,4 +1,4 @@
-"""``designer run [SPEC]``: the main job, check -> generate -> verify, with a summary."""
+"""``designer run [SPEC]``: the main job, check -> generate -> verify -> simulate -> report."""
 
 from __future__ import annotations
 
@@ -7,28 +7,54 @@ from pathlib import Path
 
 from .checks import format_results
 from .generate import build, write_files
+from .report import write_report
 from .spec import load_spec
 from .verify import verify
 
 
+def summary_table(sim) -> str:
+    from .sim.figures import style
+
+    head = f"  {'law':<24} {'l2(e1)':>10} {'energy':>10} {'max|u|':>9} {'TV(u)/s':>10} {'settle[s]':>9} {'max|w-w^|':>10}"
+    lines = [head]
+    for key, m in sim["laws"].items():
+        st = f"{m['settling_time']:.3g}" if m["settling_time"] is not None else "never"
+        we = f"{m['max_abs_w_error_steady']:.3g}" if "max_abs_w_error_steady" in m else "-"
+        lines.append(f"  {style(key)[0]:<24} {m['l2']:10.4g} {m['energy']:10.4g} {m['max_abs_u']:9.4g} "
+                     f"{m['tv_u_per_s']:10.4g} {st:>9} {we:>10}")  # fmt: skip
+    return "\n".join(lines)
+
+
 def run(spec_path, out_root) -> int:
     spec = load_spec(spec_path)
-    print(f"[1/3] check     {spec_path}")
+    steps = 5 if spec.simulation is not None else 3
+    print(f"[1/{steps}] check     {spec_path}")
     b = build(spec)
     print(format_results(b.model, b.checks))
     if not b.ok:
         print("designer: a check found an error; stopping before generation", file=sys.stderr)
         return 1
     out = Path(out_root) / spec.name
-    print(f"[2/3] generate  {out}")
+    print(f"[2/{steps}] generate  {out}")
     write_files(b.files, out)
-    print(f"[3/3] verify    {out}")
+    print(f"[3/{steps}] verify    {out}")
     report = verify(out)
     print(report.format())
+    sim = None
+    if spec.simulation is not None:
+        from .sim import simulate
+
+        print(f"[4/{steps}] simulate  all laws, {spec.simulation.duration:g} s each")
+        sim = simulate(spec, compare_all=True, out_dir=out / "simulation")
+        print(f"[5/{steps}] report    {out / 'report.html'}")
+    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim)
     n_warn = sum(r.severity == "warning" for r in b.checks)
-    print(
-        f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
-        f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
-        f"C vs model {report.max_cmodel_rel:.3g})"
-    )
+    print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
+          f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
+          f"C vs model {report.max_cmodel_rel:.3g})")  # fmt: skip
+    if sim is not None:
+        eng = sim["engine"]
+        print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
+        print(summary_table(sim))
+    print(f"report: {path}")
     return 0 if report.ok else 1

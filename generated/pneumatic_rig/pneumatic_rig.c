@@ -29,34 +29,22 @@ void pneumatic_rig_init(pneumatic_rig_state_t *state, const pneumatic_rig_params
 }
 
 void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params,
-                   const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out)
+                        const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out)
 {
-    const double x = in->x;
-    const double y = in->y;
-    const double xd = in->xd;
-    const double xd_dot = in->xd_dot;
-    const double xd_ddot = in->xd_ddot;
-    const int ude_enable = in->ude_enable;
-    const double Ts = params->Ts;
-    const double rho = params->rho;
-    const double T = params->T;
-    const double k = params->k;
-    const double zf0 = state->zf0;
-    const double zf1 = state->zf1;
-    const double e1 = x - xd; /* position error e1 = x - x_d */
-    const double e2 = y - xd_dot; /* velocity error e2 = y - dx_d/dt */
+    const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
+    const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
     const double sigma = e1 + pneumatic_rig_sig(e2, (19.0/17.0)); /* sliding variable (5) */
-    const double cse0 = sigma*rho;
+    const double cse0 = sigma*params->rho;
     const double u_eq = -cse0 - (17.0/19.0)*pneumatic_rig_sig(e2, (15.0/17.0)); /* equivalent control (8) */
-    const double w_hat = zf0; /* disturbance estimate (11): output of G_f */
-    const double u_n = ((ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
+    const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
+    const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     const double tau = u_eq + u_n; /* virtual control (7) */
     const double v = cse0 - u_n; /* estimator input rho*sigma - u_n of (11) */
-    const double u_raw = tau + xd_ddot; /* nominal compensation (2) before saturation */
+    const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
     const double u = u_raw; /* actuator command (no [actuator] limits) */
-    const double zf0_next = zf0 + zf1*Ts; /* zf0 at k+1 */
-    const double cse1 = 1.0/(T*T);
-    const double zf1_next = zf1 + Ts*(cse1*v - cse1*zf0 - (2.0*zf1*k)/T); /* zf1 at k+1 */
+    const double zf0_next = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 */
+    const double cse1 = 1.0/(params->T*params->T);
+    const double zf1_next = state->zf1 + params->Ts*(cse1*v - cse1*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 */
     out->u = u;
     out->sigma = sigma;
     out->w_hat = w_hat;

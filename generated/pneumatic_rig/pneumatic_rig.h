@@ -25,7 +25,7 @@ typedef struct {
 /* Everything that persists between samples; set by pneumatic_rig_init(). */
 typedef struct {
     double zf0; /* G_f state: w_hat */
-    double zf1; /* G_f state: d^1/dt^1 w_hat */
+    double zf1; /* G_f state: d/dt w_hat */
 } pneumatic_rig_state_t;
 
 /* Inputs at sample k. */
@@ -60,7 +60,7 @@ void pneumatic_rig_init(pneumatic_rig_state_t *state, const pneumatic_rig_params
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period. */
 void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params,
-                              const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out);
+                        const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out);
 
 #ifdef __cplusplus
 }

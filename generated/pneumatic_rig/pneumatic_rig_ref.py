@@ -28,9 +28,9 @@ PARAMS_DEFAULT = {
     "k": 0.5,  # filter damping k of (24)
 }
 
-INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable", )
-OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", )
-STATES = ("zf0", "zf1", )
+INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
+OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau",)
+STATES = ("zf0", "zf1",)
 
 Output = _namedtuple("Output", OUTPUTS)
 
@@ -89,7 +89,6 @@ def _clamp(v, lo, hi):
     """v limited to [lo, hi]; NaN propagates."""
     return hi if v > hi else (lo if v < lo else v)
 
-
 class Params:
     """Run-time parameters (the C ``pneumatic_rig_params_t``)."""
 
@@ -132,27 +131,21 @@ class Controller:
         xd_ddot = float(xd_ddot)
         ude_enable = int(ude_enable)
         prm = self.params
-        Ts = prm.Ts
-        rho = prm.rho
-        T = prm.T
-        k = prm.k
         st = self.state
-        zf0 = st.zf0
-        zf1 = st.zf1
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
         sigma = e1 + _sig(e2, (19.0/17.0))  # sliding variable (5)
-        cse0 = sigma*rho
+        cse0 = sigma*prm.rho
         u_eq = -cse0 - (17.0/19.0)*_sig(e2, (15.0/17.0))  # equivalent control (8)
-        w_hat = zf0  # disturbance estimate (11): output of G_f
+        w_hat = st.zf0  # disturbance estimate (11): output of G_f
         u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
         tau = u_eq + u_n  # virtual control (7)
         v = cse0 - u_n  # estimator input rho*sigma - u_n of (11)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = u_raw  # actuator command (no [actuator] limits)
-        zf0_next = zf0 + zf1*Ts  # zf0 at k+1
-        cse1 = _div(1.0, (T*T))
-        zf1_next = zf1 + Ts*(cse1*v - cse1*zf0 - _div((2.0*zf1*k), T))  # zf1 at k+1
+        zf0_next = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1
+        cse1 = _div(1.0, (prm.T*prm.T))
+        zf1_next = st.zf1 + prm.Ts*(cse1*v - cse1*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1
         st.zf0 = zf0_next
         st.zf1 = zf1_next
-        return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, )
+        return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau)

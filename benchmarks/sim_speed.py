@@ -1,0 +1,103 @@
+"""Closed-loop simulation speed: designer's C engine against python-control.
+
+The same loop -- the paper example's NTSM+UDE controller on the double integrator (27), with the
+paper scenario's reference and disturbance, forward Euler at Ts -- is run
+
+* through python-control, the way a python-control user would: one discrete-time ``nlsys``
+  whose update function steps the generated Python reference controller and the Euler plant,
+  simulated by ``control.input_output_response``;
+* through ``designer simulate``'s engine: generated C controller and generated C plant, the loop
+  in C, called once through ctypes.
+
+Both must agree (same arithmetic: the reference is the oracle the C is verified against).  Then
+the six-law comparison (7 loops with both estimators, 20 s each at 1e-4 s) is timed on the
+engine.  Prints steps/s for both and a last line ``ratio: N`` (engine / python-control).
+
+    python benchmarks/sim_speed.py [--seconds 2.0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+from designer.sim import engine, variants
+from designer.spec import load_spec
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def python_control_loop(lb, n):
+    spec = lb.spec
+    ts = spec.sample_time
+    mod = importlib.util.spec_from_file_location("bench_ref", lb.dir / f"{spec.name}_ref.py")
+    ref = importlib.util.module_from_spec(mod)
+    mod.loader.exec_module(ref)
+    ctrl = ref.Controller()
+    names = ref.STATES
+
+    def updfcn(t, x, u, params):
+        # x = [plant x, plant y, controller states...]; reference and disturbance of the scenario
+        xd, xdd, xddd = math.sin(t), math.cos(t), -math.sin(t)
+        for i, nm in enumerate(names):
+            setattr(ctrl.state, nm, x[2 + i])
+        out = ctrl.step(x[0], x[1], xd, xdd, xddd, ude_enable=1)
+        w = 0.5 + 0.5 * math.sin(2 * t) + 0.3 * math.sin(5 * t)
+        nxt = [x[0] + ts * x[1], x[1] + ts * (out.u + w)]
+        return np.array(nxt + [getattr(ctrl.state, nm) for nm in names])
+
+    sys = ct.nlsys(updfcn, lambda t, x, u, params: x, inputs=0, states=2 + len(names), outputs=2 + len(names), dt=ts)
+    T = np.arange(n) * ts
+    x0 = [spec.simulation.x0, spec.simulation.y0] + [0.0] * len(names)
+    t0 = time.perf_counter()
+    resp = ct.input_output_response(sys, T, 0, x0)
+    return resp.states, time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=2.0, help="simulated time for the python-control run")
+    args = ap.parse_args()
+    spec = load_spec(ROOT / "examples" / "paper_sim.toml")
+    assert spec.simulation.reference_text == "sin(t)" and "0.3*sin(5*t)" in spec.simulation.disturbance_text
+    with tempfile.TemporaryDirectory() as work:
+        builds = [engine.prepare(k, s, Path(work), checks=False) for k, s in variants(spec, True)]
+        main_lb = builds[0]
+        n = int(round(args.seconds / spec.sample_time))
+        states, pc_seconds = python_control_loop(main_lb, n)
+        log, _ = engine.run_c(main_lb, n)
+        col = {c: i for i, c in enumerate(main_lb.columns)}
+        # python-control reports the state at each sample; the engine logs the state at sample k
+        dx = float(np.max(np.abs(states[0] - log[:, col["x"]])))
+        dy = float(np.max(np.abs(states[1] - log[:, col["y"]])))
+        print(f"agreement over {n} steps: max |dx| = {dx:.3g}, max |dy| = {dy:.3g}")
+        assert dx <= 1e-12 and dy <= 1e-12, "python-control and the engine disagree"
+        pc_rate = n / pc_seconds
+        print(f"python-control input_output_response (discrete nlsys): {n} steps in {pc_seconds:.2f} s "
+              f"= {pc_rate:.3g} steps/s")  # fmt: skip
+
+        full = engine.samples(spec)
+        best = math.inf
+        for _ in range(5):
+            loops = [engine.CLoop(b, full) for b in builds]
+            t0 = time.perf_counter()
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                list(pool.map(lambda lp: lp.run(), loops))
+            best = min(best, time.perf_counter() - t0)
+        steps = full * len(builds)
+        rate = steps / best
+        print(f"designer engine, six-law comparison ({len(builds)} loops x {full} steps): {steps} steps in "
+              f"{best:.3f} s = {rate:.3g} steps/s (best of 5, 2 threads)")  # fmt: skip
+        print(f"ratio: {rate / pc_rate:.0f}")
+
+
+if __name__ == "__main__":
+    main()

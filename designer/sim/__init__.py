@@ -1,0 +1,160 @@
+"""``designer simulate``: the closed loop of one law, or of all six (and both estimators).
+
+``simulate(spec, compare_all, out_dir)`` prepares each law (controller and loop generated and
+compiled), runs the loops in C -- two at a time, one per core; ctypes releases the GIL --
+computes the metrics at the full sample rate, runs the high-accuracy RK4 reference of each loop
+to measure the discretisation error, cross-checks the main law's C loop against the same loop
+around the Python reference, and writes Figures 1-10 and ``metrics.json`` into out_dir.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DesignerError
+from ..laws import LAWS
+from ..progress import Progress
+from . import engine, figures, metrics
+from .reference import reference_run
+
+ORDER = ("ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc")
+
+
+def variant_key(spec) -> str:
+    if spec.law == "ntsm_ude" and spec.gains.get("estimator") == "classical":
+        return "ntsm_ude_classical"
+    return spec.law
+
+
+def variants(spec, compare_all: bool):
+    """(key, spec) of every law to simulate; the spec's own law first, as written."""
+    main = variant_key(spec)
+    out = [(main, spec)]
+    if not compare_all:
+        return out
+    for key in ORDER:
+        if key == main:
+            continue
+        law = "ntsm_ude" if key.startswith("ntsm_ude") else key
+        if law == spec.law:
+            gains = dict(spec.gains)
+        elif law in spec.simulation.compare:
+            gains = dict(spec.simulation.compare[law])
+        else:
+            from ..tables import Table
+
+            gains = LAWS[law].parse_compare(Table({}, f"simulation.compare.{law}"))
+        if law == "ntsm_ude":
+            gains["estimator"] = "classical" if key == "ntsm_ude_classical" else "paper"
+        out.append((key, dataclasses.replace(spec, name=f"{spec.name}_{key}", law=law, gains=gains)))
+    return out
+
+
+def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True):
+    if spec.simulation is None:
+        raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    todo = variants(spec, compare_all)
+    n = engine.samples(spec)
+    off = spec.simulation.estimator_off_at
+    off = math.inf if off is None else off
+    bar = Progress(len(todo) * (3 if reference else 2) + (1 if python_check else 0) + 1, "simulate") if progress else None
+    tick = (lambda what: bar.step(what)) if bar else (lambda what: None)
+
+    builds = []
+    for key, sp_ in todo:
+        builds.append(engine.prepare(key, sp_, out / "code"))
+        tick(f"generated {key}")
+    loops = [engine.CLoop(b, n, off) for b in builds]
+    wall0 = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda lp: lp.run(), loops))
+    wall = time.perf_counter() - wall0
+    loop_seconds = sum(dt for _, dt in results)
+    steps = sum(len(log) for log, _ in results)
+    runs, laws = [], {}
+    for b, (log, dt) in zip(builds, results):
+        names = {s.name for s in b.model.parts.signals}
+        has_est, has_sigma = "w_hat" in names, "sigma" in names
+        col = {c: i for i, c in enumerate(b.columns)}
+        band = metrics.settling_band(spec, log[:, col["e1"]], log[:, col["xd"]])
+        m = metrics.compute(log, b.columns, spec.sample_time, band, has_est)
+        m["law"] = b.model.parts.title
+        m["checks"] = {r.id: r.severity for r in b.checks}
+        m["diverged_at_sample"] = None if len(log) == n else len(log)
+        laws[b.key] = m
+        runs.append((b.key, b.columns, log, m, has_sigma, has_est))
+        tick(f"metrics {b.key}")
+    if reference:
+        for b, (log, _) in zip(builds, results):
+            t, xr, yr, ur = reference_run(b.model, b.scenario, len(log), off)
+            col = {c: i for i, c in enumerate(b.columns)}
+            dx = np.abs(log[:, col["x"]] - xr)
+            e1r = xr - log[:, col["xd"]]
+            laws[b.key]["discretisation"] = {
+                "max_abs_x_error": float(np.max(dx)),
+                "l2_rk4_reference": math.sqrt(float(np.sum(e1r * e1r)) * spec.sample_time / (len(log) * spec.sample_time)),
+            }
+            tick(f"RK4 reference {b.key}")
+    cross = None
+    if python_check:
+        b, (log, _) = builds[0], results[0]
+        t0 = time.perf_counter()
+        py = engine.run_python(b, len(log), off)
+        py_seconds = time.perf_counter() - t0
+        m = min(len(py), len(log))
+        diff = np.abs(py[:m] - log[:m])
+        scale = np.maximum(np.max(np.abs(log[:m]), axis=0), 1e-300)
+        cross = {
+            "law": b.key,
+            "samples": int(m),
+            "max_abs_difference": float(np.max(diff)),
+            "max_rel_difference": float(np.max(np.max(diff, axis=0) / scale)),
+            "python_steps_per_s": m / py_seconds,
+        }
+        tick("Python loop cross-check")
+    files = figures.write_figures(runs, out)
+    tick("figures")
+    doc = {
+        "laws": laws,
+        "scenario": {
+            "name": spec.name,
+            "duration": spec.simulation.duration,
+            "sample_time": spec.sample_time,
+            "x0": spec.simulation.x0,
+            "y0": spec.simulation.y0,
+            "reference": spec.simulation.reference_text,
+            "disturbance": spec.simulation.disturbance_text,
+            "true_plant": {"f": spec.simulation.plant.f_text, "g": spec.simulation.plant.g_text,
+                           "params": spec.simulation.plant.params},
+            "nominal_plant": {"f": spec.plant.f_text, "g": spec.plant.g_text, "params": spec.plant.params},
+            "estimator_off_at": spec.simulation.estimator_off_at,
+        },
+        "engine": {
+            "closed_loop_steps": steps,
+            "loop_seconds": loop_seconds,  # summed over the laws (each loop's own time)
+            "wall_seconds": wall,  # the parallel section, two loops at a time
+            "steps_per_s": steps / wall if wall > 0 else None,
+            "steps_per_s_single_thread": steps / loop_seconds if loop_seconds > 0 else None,
+            "threads": 2,
+            "python_cross_check": cross,
+        },
+        "figures": files,
+        "definitions": metrics.DEFINITIONS,
+    }
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2, default=_jsonable) + "\n")
+    return doc
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    raise TypeError(type(v).__name__)

@@ -1,0 +1,157 @@
+"""Figures 1-10 of Section V, in the paper's colours, from the engine's logs.
+
+Curves are drawn from min/max envelopes of bins of samples (as an oscilloscope does), not from
+every n-th sample: decimating a signal that chatters at the sample rate would alias it into a
+smooth curve and hide exactly what the comparison is about.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+#: law key -> (label, colour, line style); the paper's colours (proposed blue, FOSM red, ...)
+STYLE = {
+    "ntsm_ude": ("NTSM+UDE (proposed)", "blue", "-"),
+    "ntsm_ude_classical": ("NTSM + classical UDE", "#6a5acd", "--"),
+    "fosm": ("FOSM", "red", "-"),
+    "ntsmc": ("NTSMC", "green", "-"),
+    "pid": ("PID", "magenta", "-"),
+    "ftsmc": ("FTSMC", "cyan", "-"),
+    "cftc": ("CFTC", "#e6c200", "-"),  # yellow, darkened enough to read on white
+}
+MAX_POINTS = 4000
+
+FIGURES = (
+    ("fig01_x.png", "Position x (simulation)"),
+    ("fig02_y.png", "Velocity y (simulation)"),
+    ("fig03_phase.png", "Phase portrait e1 vs e2 (simulation)"),
+    ("fig04_e1.png", "Position error e1 (simulation)"),
+    ("fig05_e2.png", "Velocity error e2 (simulation)"),
+    ("fig06_u.png", "Control signal u (simulation)"),
+    ("fig07_sigma.png", "Sliding variable sigma (simulation)"),
+    ("fig08_w_hat.png", "Estimated perturbation w_hat against w (simulation)"),
+    ("fig09_energy.png", "Energy integral of u^2 dt (simulation)"),
+    ("fig10_l2.png", "Performance index l2(e1) (simulation)"),
+)
+
+
+def style(key):
+    return STYLE.get(key, (key, "black", "-"))
+
+
+def envelope(t, v, max_points=MAX_POINTS):
+    """(t, v) reduced to at most ``max_points`` by keeping each bin's min and max."""
+    n = len(t)
+    if n <= max_points:
+        return t, v
+    m = int(np.ceil(2 * n / max_points))
+    k = n // m
+    tb = t[: k * m].reshape(k, m)
+    vb = v[: k * m].reshape(k, m)
+    lo, hi = vb.min(axis=1), vb.max(axis=1)
+    tt = np.repeat(tb[:, 0], 2)
+    vv = np.empty(2 * k)
+    vv[0::2], vv[1::2] = lo, hi
+    return tt, vv
+
+
+def _axes(title, xlabel, ylabel):
+    fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=110)
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    return fig, ax
+
+
+def _robust_limits(ax, values):
+    """Zoom the y axis on the range after the first 5 % of the run; say so when peaks are cut."""
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return
+    lo, hi = np.percentile(values, [0.2, 99.8])
+    pad = 0.15 * (hi - lo) if hi > lo else max(abs(hi), 1e-12)
+    full_lo, full_hi = ax.get_ylim()
+    new_lo, new_hi = lo - pad, hi + pad
+    if new_lo > full_lo or new_hi < full_hi:
+        ax.set_ylim(max(new_lo, full_lo), min(new_hi, full_hi))
+        ax.annotate(f"y zoomed on the steady range; full range [{full_lo:.3g}, {full_hi:.3g}]",
+                    (0.01, 0.02), xycoords="axes fraction", fontsize=7, color="gray")  # fmt: skip
+
+
+def _save(fig, ax, path, legend=True):
+    if legend and ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
+    """runs: list of (key, columns, log, metrics, has_sigma, has_estimate); returns file names."""
+    out = []
+    first_cols, first_log = runs[0][1], runs[0][2]
+    c0 = {c: i for i, c in enumerate(first_cols)}
+    t0 = first_log[:, c0["t"]]
+
+    def series(name, ylabel, fname, title, ref_col=None, which=lambda r: True, robust=False):
+        fig, ax = _axes(title, "time t [s]", ylabel)
+        tail = []
+        if ref_col is not None:
+            ax.plot(*envelope(t0, first_log[:, c0[ref_col]]), "k--", lw=1.2, label="reference" if ref_col != "w" else "w")
+        for key, cols, log, _m, has_sigma, has_est in runs:
+            if not which((key, has_sigma, has_est)):
+                continue
+            c = {cc: i for i, cc in enumerate(cols)}
+            lab, col, ls = style(key)
+            ax.plot(*envelope(log[:, c["t"]], log[:, c[name]]), color=col, ls=ls, lw=1.0, label=lab)
+            tail.append(log[len(log) // 20 :, c[name]])
+        if robust and tail:
+            _robust_limits(ax, np.concatenate(tail))
+        _save(fig, ax, out_dir / fname)
+        out.append(fname)
+
+    series("x", f"x [{unit_x}]", "fig01_x.png", FIGURES[0][1], ref_col="xd")
+    series("y", f"y [{unit_x}/s]", "fig02_y.png", FIGURES[1][1], ref_col="xd_dot")
+
+    fig, ax = _axes(FIGURES[2][1], f"e1 [{unit_x}]", f"e2 [{unit_x}/s]")
+    for key, cols, log, _m, _s, _e in runs:
+        c = {cc: i for i, cc in enumerate(cols)}
+        lab, col, ls = style(key)
+        step = max(1, len(log) // (4 * MAX_POINTS))
+        ax.plot(log[::step, c["e1"]], log[::step, c["e2"]], color=col, ls=ls, lw=0.9, label=lab)
+    _save(fig, ax, out_dir / "fig03_phase.png")
+    out.append("fig03_phase.png")
+
+    series("e1", f"e1 [{unit_x}]", "fig04_e1.png", FIGURES[3][1])
+    series("e2", f"e2 [{unit_x}/s]", "fig05_e2.png", FIGURES[4][1], robust=True)
+    series("u", f"u {unit_u}".strip(), "fig06_u.png", FIGURES[5][1], robust=True)
+    series("sigma", "sigma", "fig07_sigma.png", FIGURES[6][1], which=lambda r: r[1], robust=True)
+    series("w_hat", f"w, w_hat [{unit_x}/s^2]", "fig08_w_hat.png", FIGURES[7][1], ref_col="w", which=lambda r: r[2],
+           robust=True)  # fmt: skip
+
+    fig, ax = _axes(FIGURES[8][1], "time t [s]", "integral of u^2 dt")
+    for key, cols, log, _m, _s, _e in runs:
+        c = {cc: i for i, cc in enumerate(cols)}
+        lab, col, ls = style(key)
+        ts = log[1, c["t"]] - log[0, c["t"]] if len(log) > 1 else 1.0
+        energy = np.cumsum(log[:, c["u"]] ** 2) * ts
+        ax.plot(*envelope(log[:, c["t"]], energy), color=col, ls=ls, lw=1.0, label=lab)
+    _save(fig, ax, out_dir / "fig09_energy.png")
+    out.append("fig09_energy.png")
+
+    fig, ax = _axes(FIGURES[9][1], "", f"l2(e1) [{unit_x}]")
+    keys = [r[0] for r in runs]
+    vals = [r[3]["l2"] for r in runs]
+    bars = ax.bar(range(len(keys)), vals, color=[style(k)[1] for k in keys], edgecolor="black", lw=0.5)
+    ax.set_xticks(range(len(keys)), [style(k)[0] for k in keys], rotation=20, ha="right", fontsize=8)
+    for b, v in zip(bars, vals):
+        ax.annotate(f"{v:.3g}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=8)
+    _save(fig, ax, out_dir / "fig10_l2.png", legend=False)
+    out.append("fig10_l2.png")
+    return out
