@@ -78,7 +78,14 @@ def test_run_without_arguments_from_any_directory(tmp_path):
         res = run_cli("run", cwd=tmp_path)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "summary: paper_sim" in res.stdout and "verify PASS" in res.stdout
-    assert (tmp_path / "designer-out" / "paper_sim" / "paper_sim.c").is_file()
+    out = tmp_path / "designer-out" / "paper_sim"
+    assert (out / "paper_sim.c").is_file()
+    html = (out / "report.html").read_text()
+    figs = sorted((out / "simulation").glob("fig*.png"))
+    assert len(figs) == 10 and all(f'simulation/{f.name}' in html for f in figs)
+    for label in ("NTSM+UDE (proposed)", "FOSM", "NTSMC", "PID", "FTSMC", "CFTC", "classical UDE"):
+        assert label in html and label in res.stdout
+    assert html.count("<tr><td>") >= 7 + 14  # seven metric rows and the fourteen checks
 
 
 def test_invalid_spec_subprocess_no_traceback(tmp_path):

@@ -15,9 +15,10 @@ Definitions (also in the JSON's ``definitions`` and the README):
     continuous control keeps it near the variation the reference needs, a switching one pays
     2*rho per sign change.
 ``settling_time``
-    the first time after which |e1| stays inside ``settling_band`` until the end of the run
-    (null when it never does); the band is [simulation].settling_band, else 2 % of |e1(0)|
-    (or of max|x_d| when e1(0) = 0).
+    the first time after which |e1| stays inside ``settling_band`` until the end of the run,
+    provided it stays there for at least the last 5 % of the run (null otherwise: a signal that
+    merely passes through the band near the end has not settled); the band is
+    [simulation].settling_band, else 2 % of |e1(0)| (or of max|x_d| when e1(0) = 0).
 ``max_abs_w_error``
     max_k |w[k] - w_hat[k]| for laws with an estimate; ``max_abs_w_error_steady`` the same over
     the second half of the run.
@@ -35,7 +36,8 @@ DEFINITIONS = {
     "energy": "sum_k u[k]^2 * Ts (integral of u^2 dt)",
     "max_abs_u": "max_k |u[k]|",
     "tv_u_per_s": "sum_k |u[k+1] - u[k]| / T_f (total variation of u per second: chattering)",
-    "settling_time": "first t after which |e1| stays within the settling band to the end; null if never",
+    "settling_time": "first t after which |e1| stays within the settling band to the end (for at least the last 5 % "
+    "of the run); null if never",
     "max_abs_w_error": "max_k |w[k] - w_hat[k]| over the run (laws with an estimate)",
     "max_abs_w_error_steady": "max_k |w[k] - w_hat[k]| over the second half of the run",
 }
@@ -70,7 +72,7 @@ def compute(log, columns, ts, band, has_estimate):
     outside = np.nonzero(~(np.abs(e1) <= band))[0]
     if len(outside) == 0:
         out["settling_time"] = 0.0
-    elif outside[-1] < n - 1:
+    elif outside[-1] + 1 <= int(0.95 * n):
         out["settling_time"] = float(t[outside[-1] + 1])
     if has_estimate:
         err = np.abs(log[:, col["w"]] - log[:, col["w_hat"]])

@@ -1,0 +1,175 @@
+"""The simulation engine: C loop vs Python loop, metrics against closed forms, the outputs."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from designer.cli import main
+from designer.sim import engine, metrics, simulate, variants
+from designer.sim.reference import reference_run
+from designer.spec import load_spec, parse_spec
+
+SHORT = {"duration": 1.0, "x0": 0.5, "reference": "sin(t)", "disturbance": "0.5 + 0.5*sin(2*t) + 0.3*sin(5*t)"}
+
+
+def short_spec(**changes):
+    doc = make_spec(**{"name": "s", "simulation": dict(SHORT), "actuator": {"u_min": -100.0, "u_max": 100.0}})
+    for k, v in changes.items():
+        doc.setdefault("simulation", {})[k] = v
+    return parse_spec(to_toml(doc).encode())
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory):
+    need_tool("gcc")
+    work = tmp_path_factory.mktemp("sim")
+    return [engine.prepare(k, s, work, checks=False) for k, s in variants(short_spec(), True)]
+
+
+def test_seven_variants(builds):
+    assert [b.key for b in builds] == ["ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc"]
+
+
+def test_c_loop_matches_python_loop(builds):
+    """The loop in C and the same loop around the Python reference give the same trajectories."""
+    for b in builds:
+        n = engine.samples(b.spec)
+        c_log, _ = engine.run_c(b, n)
+        py_log = engine.run_python(b, n)
+        assert c_log.shape == py_log.shape == (n, len(b.columns))
+        assert np.max(np.abs(c_log - py_log)) <= 1e-12 * max(1.0, np.max(np.abs(py_log))), b.key
+
+
+def test_estimator_switch_off(tmp_path):
+    need_tool("gcc")
+    spec = short_spec(estimator_off_at=0.5)
+    b = engine.prepare("ntsm_ude", spec, tmp_path, checks=False)
+    log, _ = engine.run_c(b, engine.samples(spec), 0.5)
+    col = {c: i for i, c in enumerate(b.columns)}
+    t = log[:, col["t"]]
+    assert np.all(log[t < 0.5, col["ude_enable"]] == 1) and np.all(log[t >= 0.5, col["ude_enable"]] == 0)
+    assert np.all(log[t >= 0.5, col["u_n"]] == 0.0) and np.any(log[t < 0.5, col["u_n"]] != 0.0)
+
+
+def test_discretisation_error_is_first_order(tmp_path):
+    """Euler's global error against the RK4 reference halves when Ts halves."""
+    need_tool("gcc")
+    errs = []
+    for ts in (2e-4, 1e-4):
+        doc = make_spec(**{"name": "d", "sample_time": ts, "simulation": dict(SHORT),
+                           "controller.filter.T": 0.05})  # fmt: skip
+        spec = parse_spec(to_toml(doc).encode())
+        b = engine.prepare("ntsm_ude", spec, tmp_path / str(ts), checks=False)
+        log, _ = engine.run_c(b, engine.samples(spec))
+        _, xr, _, _ = reference_run(b.model, b.scenario, len(log))
+        errs.append(np.max(np.abs(log[:, 1] - xr)))
+    assert 1.6 < errs[0] / errs[1] < 2.5, errs
+
+
+def _log(columns, **cols):
+    n = len(next(iter(cols.values())))
+    out = np.zeros((n, len(columns)))
+    for name, v in cols.items():
+        out[:, columns.index(name)] = v
+    return out
+
+
+COLS = list(engine.BASE_COLUMNS) + ["u", "sigma", "w_hat", "e1", "e2"]
+
+
+def test_metrics_closed_forms():
+    ts, tf = 1e-3, 10.0
+    t = np.arange(int(tf / ts)) * ts
+    e1 = 0.3 * np.sin(2 * math.pi * t)  # ten full periods: RMS = 0.3/sqrt(2)
+    u = np.where((t // 0.5) % 2 == 0, 1.0, -1.0)  # square wave, 19 switches of 2
+    w = np.full_like(t, 0.5)
+    m = metrics.compute(_log(COLS, t=t, e1=e1, u=u, w=w, w_hat=w - 0.1), COLS, ts, 0.01, True)
+    assert m["l2"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-9)
+    assert m["energy"] == pytest.approx(tf, rel=1e-12)
+    assert m["max_abs_u"] == 1.0
+    assert m["tv_u_per_s"] == pytest.approx(19 * 2 / tf, rel=1e-12)
+    assert m["max_abs_w_error"] == pytest.approx(0.1)
+    assert m["settling_time"] is None  # a sinusoid of 0.3 never stays in a band of 0.01
+
+
+def test_settling_time_closed_form():
+    ts = 1e-4
+    t = np.arange(100000) * ts
+    e1 = np.exp(-t)
+    m = metrics.compute(_log(COLS, t=t, e1=e1), COLS, ts, 0.01, False)
+    assert m["settling_time"] == pytest.approx(math.log(100), abs=ts)
+
+
+def test_simulate_outputs(tmp_path):
+    need_tool("gcc")
+    doc = simulate(short_spec(), compare_all=True, out_dir=tmp_path, progress=False)
+    assert len(doc["laws"]) == 7
+    for key, m in doc["laws"].items():
+        assert {"l2", "energy", "max_abs_u", "tv_u_per_s", "settling_time"} <= set(m), key
+        assert m["finite"] and m["discretisation"]["max_abs_x_error"] < 1e-2
+    assert "max_abs_w_error" in doc["laws"]["ntsm_ude"] and "max_abs_w_error" not in doc["laws"]["pid"]
+    assert doc["engine"]["python_cross_check"]["max_abs_difference"] == 0.0
+    assert sorted(p.name for p in tmp_path.glob("fig*.png")) == sorted(doc["figures"]) and len(doc["figures"]) == 10
+    assert json.loads((tmp_path / "metrics.json").read_text())["laws"].keys() == doc["laws"].keys()
+    # chattering: the switching laws' control varies orders of magnitude more than the continuous ones
+    assert doc["laws"]["fosm"]["tv_u_per_s"] > 100 * doc["laws"]["ntsm_ude"]["tv_u_per_s"]
+
+
+def test_simulate_cli(tmp_path, write_spec, capsys):
+    need_tool("gcc")
+    doc = make_spec(**{"name": "c", "simulation": dict(SHORT)})
+    path = write_spec(doc)
+    assert main(["simulate", str(path), "--out", str(tmp_path / "o"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["laws"]) == ["ntsm_ude"]
+    assert main(["simulate", str(path), "--compare", "all", "--out", str(tmp_path / "o2"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"ntsm_ude", "fosm", "ntsmc", "pid", "ftsmc", "cftc"} <= set(out["laws"])
+
+
+def test_simulate_without_section(tmp_path, write_spec, capsys):
+    assert main(["simulate", str(write_spec(make_spec())), "--out", str(tmp_path / "o")]) == 1
+    assert "[simulation]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "changes, key",
+    [
+        ({"simulation.duration": None}, "simulation.duration"),
+        ({"simulation.duration": -1.0}, "simulation.duration"),
+        ({"simulation.reference": "abs(t)"}, "simulation.reference"),
+        ({"simulation.reference": "x"}, "simulation.reference"),
+        ({"simulation.disturbance": "q*t"}, "simulation.disturbance"),
+        ({"simulation.estimator_off_at": -1.0}, "simulation.estimator_off_at"),
+        ({"simulation.compare": {"lqr": {}}}, "simulation.compare.lqr"),
+        ({"simulation.compare": {"ntsmc": {"beta": 2.5}}}, "simulation.compare.ntsmc.beta"),
+        ({"simulation.compare": {"pid": {"kq": 1.0}}}, "simulation.compare.pid.kq"),
+        ({"simulation.plant": {"f": "0"}}, "simulation.plant.g"),
+        ({"simulation.plant": {"f": "0", "g": "1", "params": {"t": 1.0}}}, "simulation.plant.params.t"),
+        ({"simulation.speed": 1}, "simulation.speed"),
+        ({"plant.params": {"h": 1.0}}, "plant.params.h"),  # clashes with the FTSMC gain h of --compare all
+    ],
+)
+def test_bad_simulation_section(changes, key):
+    from designer.errors import SpecError
+
+    doc = make_spec(**{"simulation": dict(SHORT)})
+    doc = make_spec(**{"simulation": dict(SHORT), **changes}) if True else doc
+    with pytest.raises(SpecError) as exc:
+        parse_spec(to_toml(doc).encode())
+    assert exc.value.key == key, exc.value
+
+
+def test_examples_have_scenarios():
+    for ex in ("paper_sim", "pendulum"):
+        spec = load_spec(EXAMPLES / f"{ex}.toml")
+        assert spec.simulation is not None
+    pend = load_spec(EXAMPLES / "pendulum.toml")
+    assert pend.simulation.plant.params != pend.plant.params  # the deliberate mismatch
+    from designer.checks.proof import abs_bound
+
+    paper = load_spec(EXAMPLES / "paper_sim.toml")
+    assert float(abs_bound(paper.simulation.disturbance, paper.simulation.t)) < 2.0  # |w| < 2 = rho of FOSM, NTSMC
