@@ -11,7 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .symbolic import Clamp, Select, Sig
+from .symbolic import Clamp, Finite, Positive, Select, Sig
 
 _FUNCS = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.asin: ca.asin, sp.acos: ca.acos,
@@ -62,6 +62,13 @@ def to_casadi(expr, env: dict):
         if isinstance(e, Select):
             c, a, b = (conv(x) for x in e.args)
             return ca.if_else(c != 0, a, b)
+        if isinstance(e, Finite):
+            flag = ca.DM(1.0)
+            for a in e.args:  # |a| < inf is false for NaN and +-inf
+                flag = flag * ca.if_else(ca.fabs(conv(a)) < ca.inf, 1.0, 0.0)
+            return flag
+        if isinstance(e, Positive):
+            return ca.if_else(conv(e.args[0]) > 0, 1.0, 0.0)
         if isinstance(e, sp.atan2):
             return ca.atan2(conv(e.args[0]), conv(e.args[1]))
         f = _FUNCS.get(e.func)

@@ -21,7 +21,7 @@ from .checks import run_checks, worst
 from .codegen import BACKENDS
 from .errors import DesignerError
 from .lower import lower
-from .model import build_model
+from .model import build_model, discrete_system
 
 
 @dataclass
@@ -51,6 +51,10 @@ def build(spec, run_check=True) -> Build:
     return Build(spec, model, results, ir, files)
 
 
+def output_names(model):
+    return [o for o, _, _ in discrete_system(model).outputs]
+
+
 def sha256(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -66,9 +70,9 @@ def manifest(spec, model, results, files) -> str:
         "files": {name: sha256(text) for name, text in sorted(files.items())},
         "interface": {
             "params": [p.name for p in model.params],
-            "states": [st.name for st in model.states],
+            "states": [st.name for st in discrete_system(model).states],
             "inputs": [i.name for i in model.inputs],
-            "outputs": list(model.outputs),
+            "outputs": output_names(model),
         },
         "checks": [{k: v for k, v in r.as_dict().items() if k != "data"} for r in results],
         "spec_source": spec.source,

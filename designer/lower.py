@@ -37,6 +37,7 @@ class StepIR:
     outputs: list  # (field name, local symbol, doc)
     updates: list  # (state name, local symbol of the next value)
     kinds: dict = field(default_factory=dict)  # sympy Symbol -> "input" | "param" | "state" | "local"
+    output_types: dict = field(default_factory=dict)  # output field -> "real" | "int" (default real)
 
     def used(self, kind):
         """Names of a kind that the body actually reads (only those are copied to locals)."""
@@ -47,19 +48,23 @@ class StepIR:
 
 
 def lower(model) -> StepIR:
-    """The controller model as one discrete step."""
-    sig = {s.name: s for s in model.signals}
-    return lower_system(
+    """The controller model as one discrete step (its :func:`~designer.model.discrete_system`)."""
+    from .model import discrete_system
+
+    ds = discrete_system(model)
+    ir = lower_system(
         name=model.spec.name,
         dtype=model.spec.dtype,
-        inputs=[(i.name, i.symbol, i.ctype, i.doc) for i in model.inputs],
-        params=model.params,
-        states=model.states,
-        signals=model.signals,
-        outputs=[(o, sig[o].symbol, sig[o].doc) for o in model.outputs],
-        constants=sorted(model.parts.constants.items()),
+        inputs=ds.inputs,
+        params=ds.params,
+        states=ds.states,
+        signals=ds.signals,
+        outputs=ds.outputs,
+        constants=sorted(model.parts.constants.items()) + [("INPUT_MAX", model.spec.limits.input_max)],
         ts=model.ts,
     )
+    ir.output_types = ds.output_types
+    return ir
 
 
 def lower_system(name, dtype, inputs, params, states, signals, outputs, constants, ts) -> StepIR:

@@ -21,7 +21,7 @@ import sympy as sp
 from .laws import LAWS
 from .laws.base import LawContext, LawParts, Param, Signal, State, signal
 from .spec import Spec
-from .symbolic import Clamp
+from .symbolic import Clamp, Finite, Select
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,9 @@ INPUTS = (
 
 #: output fields every controller has, in this order (CONTRACT section 3 first)
 BASE_OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw")
+#: fault codes of the output field ``fault`` (0: none)
+FAULT_INPUT = 1  # a non-finite input: x, y, xd, xd_dot or xd_ddot is NaN or infinite
+FAULT_NUMERIC = 2  # a non-finite intermediate: an output or a next state would be NaN or infinite
 
 
 @dataclass
@@ -92,14 +95,40 @@ class Model:
         return self.spec.plant.f, self.spec.plant.g
 
 
+def _topological(signals):
+    """Signals in an order where each comes after the signals it reads, otherwise as given.
+
+    A law may read a signal the model defines after it (the paper estimator's input reads the
+    applied u); the printed step must still compute u first.
+    """
+    by_sym = {s.symbol: s for s in signals}
+    done, out = set(), []
+
+    def visit(s, path=()):
+        if s.symbol in done:
+            return
+        if s.symbol in path:
+            raise ValueError(f"algebraic loop through the signal {s.name}")
+        for dep in sorted(s.expr.free_symbols & set(by_sym), key=lambda d: signals.index(by_sym[d])):
+            visit(by_sym[dep], path + (s.symbol,))
+        done.add(s.symbol)
+        out.append(s)
+
+    for s in signals:
+        visit(s)
+    return out
+
+
 def build_model(spec: Spec) -> Model:
     law = LAWS[spec.law]
     inputs = [Input(n, sp.Symbol(n, real=True), c, d) for n, c, d in INPUTS]
     ins = {i.name: i.symbol for i in inputs}
     e1 = signal("e1", ins["x"] - ins["xd"], "position error e1 = x - x_d")
     e2 = signal("e2", ins["y"] - ins["xd_dot"], "velocity error e2 = y - dx_d/dt")
+    act = spec.actuator
     ctx = LawContext(spec, e1.symbol, e2.symbol, ins["x"], ins["y"], ins["xd_ddot"], ins["ude_enable"],
-                     spec.plant.f, spec.plant.g, sp.Symbol("u", real=True))  # fmt: skip
+                     spec.plant.f, spec.plant.g, sp.Symbol("u", real=True), sp.Symbol("u_raw", real=True),
+                     act is not None, act is not None and act.anti_windup)  # fmt: skip
     parts = law.build(ctx)
     names = {s.name for s in parts.signals}
     signals = [e1, e2]
@@ -126,7 +155,10 @@ def build_model(spec: Spec) -> Model:
         signals.append(signal("u", u_raw, "actuator command (no [actuator] limits)"))
     for pname, val in spec.plant.params.items():
         params.append(Param(pname, spec.plant.symbols[pname], val, "nominal plant parameter"))
+    params.append(Param("state_max", sp.Symbol("state_max", positive=True), spec.limits.state_max,
+                        "every state is kept within [-state_max, state_max]"))  # fmt: skip
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
+    signals = _topological(signals)
     return Model(
         spec=spec,
         law=law,
@@ -139,4 +171,68 @@ def build_model(spec: Spec) -> Model:
         ts=ts,
         e1=e1.symbol,
         e2=e2.symbol,
+    )
+
+
+@dataclass
+class DiscreteSystem:
+    """The controller exactly as one sample executes it: what the printers and every numeric
+    evaluation of the generated step share.
+
+    On top of the model's signals: forward Euler for every state with a rate; every state
+    clamped to [-state_max, state_max]; and the fault guard.  When an input or anything computed
+    from it is not finite, ``fault`` is 1 (input) or 2 (intermediate), ``u`` holds the last valid
+    command (0 before the first), every other real output is 0, and no state changes -- so a NaN
+    never reaches u or the state, and the next sample with finite inputs recovers by itself.
+    """
+
+    inputs: list  # (name, symbol, ctype, doc)
+    params: list
+    states: list  # State records with ``next`` only
+    signals: list
+    outputs: list  # (field, symbol, doc)
+    output_types: dict  # field -> "real" | "int"
+
+
+def discrete_system(model: Model) -> DiscreteSystem:
+    ts = model.ts
+    smax = model.sym("state_max")
+    signals = list(model.signals)
+    raw_next = []
+    for st in model.states:
+        nxt = st.next if st.next is not None else st.symbol + ts * st.rate
+        sig = signal(f"{st.name}_euler", nxt, f"{st.name} at k+1 (forward Euler), before the guard")
+        signals.append(sig)
+        raw_next.append(sig.symbol)
+    reals = [i.symbol for i in model.inputs if i.ctype == "real"]
+    outs = [model.sym(o) for o in model.outputs]
+    fault = signal(
+        "fault",
+        Select(Finite(*reals), Select(Finite(*outs, *raw_next), 0, FAULT_NUMERIC), FAULT_INPUT),
+        "0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)",
+    )
+    signals.append(fault)
+    u_last = sp.Symbol("u_last", real=True)
+    guarded = {}
+    for o, sym in zip(model.outputs, outs):
+        hold = u_last if o == "u" else sp.S.Zero
+        g = signal(f"{o}_out", Select(fault.symbol, hold, sym), f"{o} after the fault guard")
+        signals.append(g)
+        guarded[o] = g.symbol
+    states = []
+    for st, raw in zip(model.states, raw_next):
+        nxt = Select(fault.symbol, st.symbol, Clamp(raw, -smax, smax))
+        states.append(State(st.name, st.symbol, st.init, st.doc, next=nxt))
+    states.append(State("u_last", u_last, sp.S.Zero, "last valid u: the output held on a fault",
+                        next=Select(fault.symbol, u_last, model.sym("u"))))  # fmt: skip
+    sig = {s.name: s for s in model.signals}
+    outputs = [(o, guarded[o], sig[o].doc) for o in model.outputs]
+    outputs.append(("fault", fault.symbol, fault.doc))
+    return DiscreteSystem(
+        inputs=[(i.name, i.symbol, i.ctype, i.doc) for i in model.inputs],
+        params=list(model.params),
+        states=states,
+        signals=signals,
+        outputs=outputs,
+        output_types={o: "int" if o == "fault" else "real" for o, _, _ in outputs},
     )

@@ -48,7 +48,7 @@ C_HEADERS = frozenset(
 #: names the generated code uses for inputs and signals; plant parameters may not take them
 RESERVED_NAMES = frozenset(
     """x y xd xd_dot xd_ddot ude_enable ude_on e1 e2 sigma u u_raw u_eq u_n tau w w_hat v Ts
-    u_min u_max params state in out t s x0 y0 pp ps cp log row k n""".split()
+    u_min u_max params state in out t s x0 y0 fault u_last u_out state_max""".split()
 )
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
@@ -72,6 +72,15 @@ class PlantSpec:
 class ActuatorSpec:
     u_min: float
     u_max: float
+    anti_windup: bool = True
+
+
+@dataclass(frozen=True)
+class LimitsSpec:
+    """[limits]: bounds the generated code guarantees (states) and assumes (inputs, for analysers)."""
+
+    state_max: float = 1e6  # every state is clamped to [-state_max, state_max]
+    input_max: float = 1e3  # |x|, |y|, |xd|, |xd_dot|, |xd_ddot| for static analysis (not enforced)
 
 
 @dataclass(frozen=True)
@@ -113,6 +122,7 @@ class Spec:
     check: CheckSpec
     source: str = field(repr=False)
     simulation: SimulationSpec | None = None
+    limits: LimitsSpec = LimitsSpec()
     sha256: str = ""
     origin: str = ""
 
@@ -169,10 +179,18 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         hi = act.number("u_max")
         if not lo < hi:
             raise SpecError("actuator.u_max", f"must be greater than u_min ({lo!r}), got {hi!r}")
+        aw = act.raw("anti_windup", True)
+        if not isinstance(aw, bool):
+            raise SpecError("actuator.anti_windup", f"must be true or false, got {aw!r}")
         act.finish()
-        actuator = ActuatorSpec(lo, hi)
+        actuator = ActuatorSpec(lo, hi, aw)
 
     check = _check(top.table("check", required=False))
+    lt = top.table("limits", required=False)
+    limits = LimitsSpec()
+    if lt is not None:
+        limits = LimitsSpec(lt.number("state_max", 1e6, gt=0.0), lt.number("input_max", 1e3, gt=0.0))
+        lt.finish()
     simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS)
     top.finish()
     return Spec(
@@ -188,6 +206,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         sha256=hashlib.sha256(data).hexdigest(),
         origin=origin,
         simulation=simulation,
+        limits=limits,
     )
 
 

@@ -67,6 +67,22 @@ class Select(sp.Function):
         return None
 
 
+class Finite(sp.Function):
+    """1 when every argument is finite (not NaN, not +-inf), else 0: the fault detector."""
+
+    @classmethod
+    def eval(cls, *args):
+        if args and all(a.is_number and a.is_finite for a in args):
+            return sp.S.One
+        return None
+
+
+class Positive(sp.Function):
+    """1 when v > 0, else 0 (NaN gives 0): a flag for conditional integration."""
+
+    nargs = 1
+
+
 def rpow(v, m: int, n: int):
     """Real value of ``v**(m/n)`` for odd n (the real root), as :class:`Sig` or ``Abs(v)**r``."""
     r = sp.Rational(m, n)

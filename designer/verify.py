@@ -40,7 +40,7 @@ import sympy as sp
 
 from .casadi_bridge import to_casadi
 from .errors import DesignerError, SpecError
-from .model import build_model
+from .model import build_model, discrete_system
 from .spec import parse_spec
 
 REL_BOUND = 1e-12
@@ -176,13 +176,20 @@ def _ctype(model):
 
 
 def struct_types(model):
+    """ctypes layouts of the four structs, from the model (not from the generated header)."""
+    ds = discrete_system(model)
     real = _ctype(model)
+    ct = lambda kind: ctypes.c_int if kind == "int" else real  # noqa: E731
     mk = lambda n, fields: type(n, (ctypes.Structure,), {"_fields_": fields})  # noqa: E731
-    params = mk("Params", [(p.name, real) for p in model.params])
-    states = mk("State", [(st.name, real) for st in model.states] or [("unused", ctypes.c_int)])
-    ins = mk("In", [(i.name, ctypes.c_int if i.ctype == "int" else real) for i in model.inputs])
-    outs = mk("Out", [(o, real) for o in model.outputs])
+    params = mk("Params", [(p.name, real) for p in ds.params])
+    states = mk("State", [(st.name, real) for st in ds.states] or [("unused", ctypes.c_int)])
+    ins = mk("In", [(i.name, ct(i.ctype)) for i in model.inputs])
+    outs = mk("Out", [(o, ct(ds.output_types[o])) for o, _, _ in ds.outputs])
     return params, states, ins, outs
+
+
+def output_names(model):
+    return [o for o, _, _ in discrete_system(model).outputs]
 
 
 def compiler() -> str:
@@ -217,7 +224,7 @@ class CController:
         for f in (self._default, self._init, self._step):
             f.restype = None
         self._default(ctypes.byref(self.params))
-        self.outputs = list(model.outputs)
+        self.outputs = output_names(model)
         self.input_names = [i.name for i in model.inputs]
         self.reset()
 
@@ -251,30 +258,25 @@ def run_python(ref, inputs):
 
 # --------------------------------------------------------------------------- the model path
 def model_function(model):
-    """casadi Function (z, inputs) -> (z_next, outputs) built from the model's signals alone.
+    """casadi Function (z, inputs) -> (z_next, outputs) built from the model's discrete system.
 
     Signals are converted one by one in the model's order (no CSE, no printer): the definition
     evaluated directly.  Keeping e1 = x - xd as its own value matters at discontinuities:
     sign(e1 + e2) with e1 = e2 = 0 must not become sign(x + y - xd - xd_dot) != 0 by rounding.
     """
+    ds = discrete_system(model)
     ins = [i.symbol for i in model.inputs]
-    zs = [st.symbol for st in model.states]
+    zs = [st.symbol for st in ds.states]
     zx = ca.SX.sym("z", max(len(zs), 1))
     ux = ca.SX.sym("in", len(ins))
     env = {s: ux[i] for i, s in enumerate(ins)}
     env.update({s: zx[i] for i, s in enumerate(zs)})
-    env.update({p.symbol: ca.DM(p.value) for p in model.params})
-    for sig in model.signals:
+    env.update({p.symbol: ca.DM(p.value) for p in ds.params})
+    for sig in ds.signals:
         env[sig.symbol] = to_casadi(sig.expr, env)
-    outs = [env[model.sym(o)] for o in model.outputs]
-    ts = model.spec.sample_time
-    nxt = []
-    for st in model.states:
-        if st.next is not None:
-            nxt.append(to_casadi(st.next, env))
-        else:
-            nxt.append(env[st.symbol] + ts * to_casadi(st.rate, env))
-    z0 = [float(sp.sympify(st.init).subs(model.param_values)) for st in model.states]
+    outs = [env[sym] for _, sym, _ in ds.outputs]
+    nxt = [to_casadi(st.next, env) for st in ds.states]
+    z0 = [float(sp.sympify(st.init).subs(model.param_values)) for st in ds.states]
     znext = ca.vertcat(*nxt) if nxt else zx
     f = ca.Function("model_step", [zx, ux], [znext, ca.vertcat(*outs)])
     return f, (np.array(z0) if z0 else np.zeros(1))
@@ -378,12 +380,13 @@ def verify(out_dir, target="host") -> VerifyReport:
         ]
         report = VerifyReport(name, "host", _compiler_version(), spec.precision, [s.name for s in seqs],
                               sum(len(s.inputs) for s in seqs))  # fmt: skip
-        rows = {o: Comparison(o) for o in model.outputs}
+        names = output_names(model)
+        rows = {o: Comparison(o) for o in names}
         for seq in seqs:
             c_out = cctl.run(seq.inputs)
             py_out = run_python(ref, seq.inputs)
             m_out = run_model(fn, z0, seq.inputs)
-            for j, o in enumerate(model.outputs):
+            for j, o in enumerate(names):
                 ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
                 mab, mrel = _rel_normwise(c_out[:, j], m_out[:, j])
                 r = rows[o]

@@ -18,7 +18,7 @@ import sympy as sp
 from .. import nominal
 from ..filters import s, transfer
 from ..lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
-from ..symbolic import rpow
+from ..symbolic import Clamp, rpow
 from . import CheckResult
 from .common import nominal_loop_check
 from .proof import along as _along, branches as _branches, same as _same
@@ -195,8 +195,12 @@ def _realised_estimator(c):
     sig = m.sym("sigma")
     ude = m.sym("ude_enable")
     z = [st.symbol for st in m.states]
-    rates = [m.expand(st.rate, keep={sig}).subs(ude, 1) for st in m.states]
-    un = m.expand(m.sym("u_n"), keep={sig}).subs(ude, 1)
+
+    def unsat(expr):  # the linear estimator: saturation inactive (where the transfer is defined)
+        return sp.expand(m.expand(expr, keep={sig}).replace(Clamp, lambda v, lo, hi: v).subs(ude, 1))
+
+    rates = [unsat(st.rate) for st in m.states]
+    un = unsat(m.sym("u_n"))
     A = sp.Matrix([[sp.diff(r, zi) for zi in z] for r in rates])
     B = sp.Matrix([[sp.diff(r, sig)] for r in rates])
     C = sp.Matrix([[sp.diff(un, zi) for zi in z]])

@@ -36,7 +36,7 @@ def generate(ir, meta) -> dict[str, str]:
         params=[(n, lit(v), d) for n, v, d in ir.params],
         state_fields=[(n, d) for n, _, d in ir.states],
         in_fields=[(n, "int" if c == "int" else real, d) for n, c, d in ir.inputs],
-        out_fields=[(n, d) for n, _, d in ir.outputs],
+        out_fields=[(n, "int" if ir.output_types.get(n) == "int" else real, d) for n, _, d in ir.outputs],
         **view,
     )
     h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)

@@ -16,7 +16,7 @@ import sympy as sp
 from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..symbolic import Clamp, Select, Sig
+from ..symbolic import Clamp, Finite, Positive, Select, Sig
 
 #: spec function name / sympy class name -> C name (double); float variants append 'f'
 C_FUNCS = {
@@ -159,7 +159,20 @@ class _StepPrinter(CodePrinter):
 
     def _print_Select(self, expr):
         c, a, b = expr.args
-        return "(" + self.cond(self.flag(self._print(c)), self._print(a), self._print(b)) + ")"
+        return "(" + self.cond(self.condition(c), self._print(a), self._print(b)) + ")"
+
+    def condition(self, c) -> str:
+        """A boolean test: Finite and Positive print as tests, anything else as "non-zero"."""
+        if isinstance(c, Finite):
+            return self.all_finite([self._print(a) for a in c.args])
+        if isinstance(c, Positive):
+            return f"({self._print(c.args[0])} > {self.literal(0.0)})"
+        return self.flag(self._print(c))
+
+    def _print_Finite(self, expr):
+        return "(" + self.cond(self.condition(expr), self.literal(1.0), self.literal(0.0)) + ")"
+
+    _print_Positive = _print_Finite
 
 
 class CPrinter(_StepPrinter):
@@ -185,6 +198,9 @@ class CPrinter(_StepPrinter):
     def flag(self, c):
         return f"({c} != 0)"
 
+    def all_finite(self, args):
+        return "(" + " && ".join(f"isfinite({a})" for a in args) + ")"
+
 
 class PyPrinter(_StepPrinter):
     """Python spelling: math-module functions wrapped so that domain errors give the IEEE value
@@ -204,6 +220,9 @@ class PyPrinter(_StepPrinter):
 
     def flag(self, c):
         return c
+
+    def all_finite(self, args):
+        return "(" + " and ".join(f"_m.isfinite({a})" for a in args) + ")"
 
     def divide(self, num, den, den_expr):
         if den_expr.is_number and den_expr != 0:

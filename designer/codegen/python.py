@@ -34,7 +34,7 @@ def generate(ir, meta) -> dict[str, str]:
         params=[(n, lit(v), d) for n, v, d in ir.params],
         state_fields=[(n, d) for n, _, d in ir.states],
         in_fields=[(n, c, d) for n, c, d in ir.inputs],
-        out_fields=[(n, d) for n, _, d in ir.outputs],
+        out_fields=[(n, "int" if ir.output_types.get(n) == "int" else "float", d) for n, _, d in ir.outputs],
         **view,
     )
     return {f"{ir.name}_ref.py": text}

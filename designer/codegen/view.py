@@ -34,7 +34,8 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
         "init_uses_params": any(e.free_symbols for _, e, _ in ir.states),
         "uses_params": bool(ir.used("param")),
         "uses_state": bool(ir.used("state")) or bool(ir.updates),
-        "outputs": [Line(real_type, n, names[sym], d) for n, sym, d in ir.outputs],
+        "outputs": [Line("int" if ir.output_types.get(n) == "int" else real_type, n, names[sym], d)
+                    for n, sym, d in ir.outputs],  # fmt: skip
         "updates": [Line(real_type, n, names[sym]) for n, sym in ir.updates],
         "helpers": sorted(body_printer.helpers_used | init_printer.helpers_used),
     }

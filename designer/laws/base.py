@@ -78,7 +78,10 @@ class LawContext:
     ude_enable: sp.Symbol
     f: sp.Expr
     g: sp.Expr
-    u: sp.Symbol
+    u: sp.Symbol  # the applied (saturated) command
+    u_raw: sp.Symbol  # the command before saturation
+    saturates: bool  # an [actuator] is given
+    anti_windup: bool  # and its anti-windup is on
 
     @property
     def nominal_acceleration(self):
@@ -89,6 +92,11 @@ class LawContext:
     def tau_applied(self):
         """The virtual control the plant actually received (equals tau while u is not saturated)."""
         return self.nominal_acceleration - self.xd_ddot
+
+    @property
+    def windup(self):
+        """u_raw - u: how far the command is beyond the actuator limits (0 when not saturated)."""
+        return self.u_raw - self.u
 
 
 def signal(name: str, expr, doc: str) -> Signal:

@@ -16,6 +16,10 @@ Sliding surface (5) ``sigma = e1 + e2^(p/q)``, equivalent control (8)
     (21) and (24)).  tau is the virtual control the plant actually received, f + g u - xd''
     with the saturated u, so saturation cannot wind the estimate up.
 
+Anti-windup ([actuator] anti_windup = true, the default): the paper's estimator is fed with the
+u_n the plant actually received, tau_applied - u_eq (= u_n while u is not saturated), which bounds
+its integral of sigma during saturation; the classical one needs nothing more.
+
 With ``ude_enable = 0`` the applied u_n is 0 and either estimator keeps estimating (the paper's
 from ``rho sigma`` alone, i.e. (11) with the u_n actually applied).
 
@@ -101,7 +105,14 @@ class NtsmUde(Law):
             w_hat = signal("w_hat", (C * zv)[0, 0], "disturbance estimate (11): output of G_f")
             u_n = signal("u_n", Select(ctx.ude_enable, -w_hat.symbol, 0), "u_n = -w_hat (13); 0 when ude_enable = 0")
             tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
-            v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
+            if ctx.anti_windup:
+                # (11) with the u_n the plant actually received: tau_applied - u_eq.  Equal to u_n
+                # while u is not saturated; during saturation it gives the inner loop a restoring
+                # term instead of integrating sigma without bound (back-calculation anti-windup).
+                v = signal("v", rho * sigma.symbol - (ctx.tau_applied - u_eq.symbol),
+                           "estimator input rho*sigma - u_n(applied) of (11)")  # fmt: skip
+            else:
+                v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
             rates = A * zv + B * v.symbol
             signals = [sigma, u_eq, w_hat, u_n, tau, v]
             realization = (A, B, C, D)
@@ -112,7 +123,9 @@ class NtsmUde(Law):
             w_hat = signal("w_hat", (C * zv)[0, 0] + De2 * e2, "disturbance estimate Gf(s)(e2' - tau) (classical UDE)")
             u_n = signal("u_n", Select(ctx.ude_enable, -w_hat.symbol, 0), "u_n = -w_hat; 0 when ude_enable = 0")
             tau = signal("tau", u_eq.symbol + u_n.symbol, "virtual control (7)")
-            rates = A * zv + Be2 * e2 + Btau * ctx.tau_applied
+            # tau as the plant received it: with saturation the estimate stays Gf w (no windup)
+            tau_in = ctx.tau_applied if ctx.saturates else tau.symbol
+            rates = A * zv + Be2 * e2 + Btau * tau_in
             signals = [sigma, u_eq, w_hat, u_n, tau]
             realization = (A, (Be2, Btau), C, (De2, 0))
         n = len(z)

@@ -24,7 +24,7 @@ from ..codegen import c as cgen
 from ..codegen import python as pygen
 from ..errors import DesignerError
 from ..generate import build
-from ..verify import compiler, struct_types
+from ..verify import compiler, output_names, struct_types
 from .scenario import build_scenario
 
 BASE_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable")
@@ -56,7 +56,7 @@ def prepare(key, spec, work_dir: Path, checks=True) -> LawBuild:
 
     ir = lower(b.model)
     scenario = build_scenario(spec)
-    columns = BASE_COLUMNS + tuple(b.model.outputs)
+    columns = BASE_COLUMNS + tuple(output_names(b.model))
     meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
     files = dict(cgen.generate(ir, meta))
     files.update(pygen.generate(ir, meta))

@@ -12,7 +12,10 @@ extern "C" {
 
 #define PAPER_SIM_P 5 /* structural constant, fixed at generation */
 #define PAPER_SIM_Q 3 /* structural constant, fixed at generation */
-#define PAPER_SIM_N_STATES 2
+#define PAPER_SIM_INPUT_MAX 1000.0 /* assumed bound of |inputs| for static analysis */
+#define PAPER_SIM_N_STATES 3
+#define PAPER_SIM_FAULT_INPUT 1   /* out->fault: a non-finite input */
+#define PAPER_SIM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
 /* Tunable at run time; paper_sim_params_default() fills in the spec's values. */
 typedef struct {
@@ -22,12 +25,14 @@ typedef struct {
     double k; /* filter damping k of (24) */
     double u_min; /* lower actuator limit */
     double u_max; /* upper actuator limit */
+    double state_max; /* every state is kept within [-state_max, state_max] */
 } paper_sim_params_t;
 
 /* Everything that persists between samples; set by paper_sim_init(). */
 typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
+    double u_last; /* last valid u: the output held on a fault */
 } paper_sim_state_t;
 
 /* Inputs at sample k. */
@@ -51,6 +56,7 @@ typedef struct {
     double u_eq; /* equivalent control (8) */
     double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     double tau; /* virtual control (7) */
+    int fault; /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
 } paper_sim_out_t;
 
 /* Fill *params with the spec's values. */
@@ -59,8 +65,15 @@ void paper_sim_params_default(paper_sim_params_t *params);
 /* Reset *state to its initial value (call before the first step, and to restart). */
 void paper_sim_init(paper_sim_state_t *state, const paper_sim_params_t *params);
 
+/* Reset after a fault or a mode change: the same as paper_sim_init(). */
+void paper_sim_reset(paper_sim_state_t *state, const paper_sim_params_t *params);
+
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
- * one forward-Euler step of length params->Ts.  Call once per sample period. */
+ * one forward-Euler step of length params->Ts.  Call once per sample period.
+ * Faults: when an input, or anything computed from it, is NaN or infinite, out->fault is
+ * PAPER_SIM_FAULT_INPUT or PAPER_SIM_FAULT_NUMERIC, out->u holds the last valid u (0 before the
+ * first), the other outputs are 0 and the state does not change; the first sample with finite
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
 void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
                     const paper_sim_in_t *in, paper_sim_out_t *out);
 

@@ -31,6 +31,7 @@ void pendulum_params_default(pendulum_params_t *params)
     params->l = 1.0;
     params->c = 0.1;
     params->m = 1.0;
+    params->state_max = 1000000.0;
 }
 
 void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params)
@@ -38,6 +39,12 @@ void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params)
     (void)params;
     state->zf0 = 0.0;
     state->zf1 = 0.0;
+    state->u_last = 0.0;
+}
+
+void pendulum_reset(pendulum_state_t *state, const pendulum_params_t *params)
+{
+    pendulum_init(state, params);
 }
 
 void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
@@ -51,21 +58,40 @@ void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
     const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
     const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     const double tau = u_eq + u_n; /* virtual control (7) */
-    const double v = cse0 - u_n; /* estimator input rho*sigma - u_n of (11) */
-    const double u_raw = params->m*(params->l*params->l)*(tau + in->xd_ddot + in->y*params->c + (params->g0*sin(in->x))/params->l); /* nominal compensation (2) before saturation */
+    const double cse1 = (params->l*params->l);
+    const double cse2 = in->xd_ddot + in->y*params->c + (params->g0*sin(in->x))/params->l;
+    const double u_raw = cse1*params->m*(cse2 + tau); /* nominal compensation (2) before saturation */
     const double u = pendulum_clamp(u_raw, params->u_min, params->u_max); /* actuator command after saturation */
-    const double zf0_next = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 */
-    const double cse1 = 1.0/(params->T*params->T);
-    const double zf1_next = state->zf1 + params->Ts*(cse1*v - cse1*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 */
-    out->u = u;
-    out->sigma = sigma;
-    out->w_hat = w_hat;
-    out->e1 = e1;
-    out->e2 = e2;
-    out->u_raw = u_raw;
-    out->u_eq = u_eq;
-    out->u_n = u_n;
-    out->tau = tau;
+    const double v = cse0 + cse2 + u_eq - u/(cse1*params->m); /* estimator input rho*sigma - u_n(applied) of (11) */
+    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the guard */
+    const double cse3 = 1.0/(params->T*params->T);
+    const double zf1_euler = state->zf1 + params->Ts*(cse3*v - cse3*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
+    const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
+    const double cse4 = ((fault != 0) ? state->u_last : u);
+    const double u_out = cse4; /* u after the fault guard */
+    const double sigma_out = ((fault != 0) ? 0.0 : sigma); /* sigma after the fault guard */
+    const double w_hat_out = ((fault != 0) ? 0.0 : w_hat); /* w_hat after the fault guard */
+    const double e1_out = ((fault != 0) ? 0.0 : e1); /* e1 after the fault guard */
+    const double e2_out = ((fault != 0) ? 0.0 : e2); /* e2 after the fault guard */
+    const double u_raw_out = ((fault != 0) ? 0.0 : u_raw); /* u_raw after the fault guard */
+    const double u_eq_out = ((fault != 0) ? 0.0 : u_eq); /* u_eq after the fault guard */
+    const double u_n_out = ((fault != 0) ? 0.0 : u_n); /* u_n after the fault guard */
+    const double tau_out = ((fault != 0) ? 0.0 : tau); /* tau after the fault guard */
+    const double cse5 = -params->state_max;
+    const double zf0_next = ((fault != 0) ? state->zf0 : pendulum_clamp(zf0_euler, cse5, params->state_max)); /* zf0 at k+1 */
+    const double zf1_next = ((fault != 0) ? state->zf1 : pendulum_clamp(zf1_euler, cse5, params->state_max)); /* zf1 at k+1 */
+    const double u_last_next = cse4; /* u_last at k+1 */
+    out->u = u_out;
+    out->sigma = sigma_out;
+    out->w_hat = w_hat_out;
+    out->e1 = e1_out;
+    out->e2 = e2_out;
+    out->u_raw = u_raw_out;
+    out->u_eq = u_eq_out;
+    out->u_n = u_n_out;
+    out->tau = tau_out;
+    out->fault = (int)fault;
     state->zf0 = zf0_next;
     state->zf1 = zf1_next;
+    state->u_last = u_last_next;
 }

@@ -12,7 +12,10 @@ extern "C" {
 
 #define PENDULUM_P 5 /* structural constant, fixed at generation */
 #define PENDULUM_Q 3 /* structural constant, fixed at generation */
-#define PENDULUM_N_STATES 2
+#define PENDULUM_INPUT_MAX 1000.0 /* assumed bound of |inputs| for static analysis */
+#define PENDULUM_N_STATES 3
+#define PENDULUM_FAULT_INPUT 1   /* out->fault: a non-finite input */
+#define PENDULUM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
 /* Tunable at run time; pendulum_params_default() fills in the spec's values. */
 typedef struct {
@@ -26,12 +29,14 @@ typedef struct {
     double l; /* nominal plant parameter */
     double c; /* nominal plant parameter */
     double m; /* nominal plant parameter */
+    double state_max; /* every state is kept within [-state_max, state_max] */
 } pendulum_params_t;
 
 /* Everything that persists between samples; set by pendulum_init(). */
 typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
+    double u_last; /* last valid u: the output held on a fault */
 } pendulum_state_t;
 
 /* Inputs at sample k. */
@@ -55,6 +60,7 @@ typedef struct {
     double u_eq; /* equivalent control (8) */
     double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     double tau; /* virtual control (7) */
+    int fault; /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
 } pendulum_out_t;
 
 /* Fill *params with the spec's values. */
@@ -63,8 +69,15 @@ void pendulum_params_default(pendulum_params_t *params);
 /* Reset *state to its initial value (call before the first step, and to restart). */
 void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params);
 
+/* Reset after a fault or a mode change: the same as pendulum_init(). */
+void pendulum_reset(pendulum_state_t *state, const pendulum_params_t *params);
+
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
- * one forward-Euler step of length params->Ts.  Call once per sample period. */
+ * one forward-Euler step of length params->Ts.  Call once per sample period.
+ * Faults: when an input, or anything computed from it, is NaN or infinite, out->fault is
+ * PENDULUM_FAULT_INPUT or PENDULUM_FAULT_NUMERIC, out->u holds the last valid u (0 before the
+ * first), the other outputs are 0 and the state does not change; the first sample with finite
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
 void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
                    const pendulum_in_t *in, pendulum_out_t *out);
 

@@ -12,7 +12,10 @@ extern "C" {
 
 #define PNEUMATIC_RIG_P 19 /* structural constant, fixed at generation */
 #define PNEUMATIC_RIG_Q 17 /* structural constant, fixed at generation */
-#define PNEUMATIC_RIG_N_STATES 2
+#define PNEUMATIC_RIG_INPUT_MAX 1000.0 /* assumed bound of |inputs| for static analysis */
+#define PNEUMATIC_RIG_N_STATES 3
+#define PNEUMATIC_RIG_FAULT_INPUT 1   /* out->fault: a non-finite input */
+#define PNEUMATIC_RIG_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
 /* Tunable at run time; pneumatic_rig_params_default() fills in the spec's values. */
 typedef struct {
@@ -20,12 +23,14 @@ typedef struct {
     double rho; /* reaching gain rho of (8), 1/s */
     double T; /* filter time constant T of G_f, s */
     double k; /* filter damping k of (24) */
+    double state_max; /* every state is kept within [-state_max, state_max] */
 } pneumatic_rig_params_t;
 
 /* Everything that persists between samples; set by pneumatic_rig_init(). */
 typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
+    double u_last; /* last valid u: the output held on a fault */
 } pneumatic_rig_state_t;
 
 /* Inputs at sample k. */
@@ -49,6 +54,7 @@ typedef struct {
     double u_eq; /* equivalent control (8) */
     double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     double tau; /* virtual control (7) */
+    int fault; /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
 } pneumatic_rig_out_t;
 
 /* Fill *params with the spec's values. */
@@ -57,8 +63,15 @@ void pneumatic_rig_params_default(pneumatic_rig_params_t *params);
 /* Reset *state to its initial value (call before the first step, and to restart). */
 void pneumatic_rig_init(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params);
 
+/* Reset after a fault or a mode change: the same as pneumatic_rig_init(). */
+void pneumatic_rig_reset(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params);
+
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
- * one forward-Euler step of length params->Ts.  Call once per sample period. */
+ * one forward-Euler step of length params->Ts.  Call once per sample period.
+ * Faults: when an input, or anything computed from it, is NaN or infinite, out->fault is
+ * PNEUMATIC_RIG_FAULT_INPUT or PNEUMATIC_RIG_FAULT_NUMERIC, out->u holds the last valid u (0 before the
+ * first), the other outputs are 0 and the state does not change; the first sample with finite
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
 void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params,
                         const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out);
 

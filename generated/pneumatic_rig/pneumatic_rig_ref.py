@@ -18,7 +18,8 @@ from collections import namedtuple as _namedtuple
 
 P = 19
 Q = 17
-N_STATES = 2
+INPUT_MAX = 1000.0
+N_STATES = 3
 PRECISION = "double"
 
 PARAMS_DEFAULT = {
@@ -26,11 +27,12 @@ PARAMS_DEFAULT = {
     "rho": 150.0,  # reaching gain rho of (8), 1/s
     "T": 0.01,  # filter time constant T of G_f, s
     "k": 0.5,  # filter damping k of (24)
+    "state_max": 1000000.0,  # every state is kept within [-state_max, state_max]
 }
 
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
-OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau",)
-STATES = ("zf0", "zf1",)
+OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", "fault",)
+STATES = ("zf0", "zf1", "u_last",)
 
 Output = _namedtuple("Output", OUTPUTS)
 
@@ -121,9 +123,10 @@ class Controller:
         st = self.state
         st.zf0 = 0.0
         st.zf1 = 0.0
+        st.u_last = 0.0
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
-        """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau)."""
+        """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, fault)."""
         x = float(x)
         y = float(y)
         xd = float(xd)
@@ -143,9 +146,25 @@ class Controller:
         v = cse0 - u_n  # estimator input rho*sigma - u_n of (11)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = u_raw  # actuator command (no [actuator] limits)
-        zf0_next = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1
+        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the guard
         cse1 = _div(1.0, (prm.T*prm.T))
-        zf1_next = st.zf1 + prm.Ts*(cse1*v - cse1*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1
+        zf1_euler = st.zf1 + prm.Ts*(cse1*v - cse1*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1 (forward Euler), before the guard
+        fault = ((0.0 if (_m.isfinite(u) and _m.isfinite(sigma) and _m.isfinite(w_hat) and _m.isfinite(e1) and _m.isfinite(e2) and _m.isfinite(u_raw) and _m.isfinite(u_eq) and _m.isfinite(u_n) and _m.isfinite(tau) and _m.isfinite(zf0_euler) and _m.isfinite(zf1_euler)) else 2.0) if (_m.isfinite(x) and _m.isfinite(y) and _m.isfinite(xd) and _m.isfinite(xd_dot) and _m.isfinite(xd_ddot)) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
+        cse2 = (st.u_last if fault else u)
+        u_out = cse2  # u after the fault guard
+        sigma_out = (0.0 if fault else sigma)  # sigma after the fault guard
+        w_hat_out = (0.0 if fault else w_hat)  # w_hat after the fault guard
+        e1_out = (0.0 if fault else e1)  # e1 after the fault guard
+        e2_out = (0.0 if fault else e2)  # e2 after the fault guard
+        u_raw_out = (0.0 if fault else u_raw)  # u_raw after the fault guard
+        u_eq_out = (0.0 if fault else u_eq)  # u_eq after the fault guard
+        u_n_out = (0.0 if fault else u_n)  # u_n after the fault guard
+        tau_out = (0.0 if fault else tau)  # tau after the fault guard
+        cse3 = -prm.state_max
+        zf0_next = (st.zf0 if fault else _clamp(zf0_euler, cse3, prm.state_max))  # zf0 at k+1
+        zf1_next = (st.zf1 if fault else _clamp(zf1_euler, cse3, prm.state_max))  # zf1 at k+1
+        u_last_next = cse2  # u_last at k+1
         st.zf0 = zf0_next
         st.zf1 = zf1_next
-        return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau)
+        st.u_last = u_last_next
+        return Output(u_out, sigma_out, w_hat_out, e1_out, e2_out, u_raw_out, u_eq_out, u_n_out, tau_out, int(fault))
