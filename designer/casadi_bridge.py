@@ -77,3 +77,58 @@ def to_casadi(expr, env: dict):
         raise ValueError(f"casadi bridge: unsupported node {e.func.__name__}")
 
     return conv(sp.sympify(expr))
+
+
+def to_casadi_magnitude(expr, env: dict, menv: dict):
+    """The magnitude of the terms that make up ``expr``: sums and products of absolute values.
+
+    A rounding-level difference between two correct evaluation orders is a few ulps of this
+    magnitude, not of the result -- which may be a tiny difference of huge terms (sigma near
+    the surface, rho sigma + u_eq).  ``env`` gives values, ``menv`` magnitudes of the symbols.
+    """
+    memo = {}
+
+    def val(e):
+        return to_casadi(e, env)
+
+    def mag(e):
+        if e in memo:
+            return memo[e]
+        r = _mag(e)
+        memo[e] = r
+        return r
+
+    def _mag(e):
+        if e.is_Symbol:
+            return menv[e]
+        if e.is_Number or e in (sp.pi, sp.E):
+            return ca.DM(abs(float(e)))
+        if e.is_Add:
+            out = mag(e.args[0])
+            for a in e.args[1:]:
+                out = out + mag(a)
+            return out
+        if e.is_Mul:
+            out = mag(e.args[0])
+            for a in e.args[1:]:
+                out = out * mag(a)
+            return out
+        if e.is_Pow:
+            b, x = e.args
+            if x.is_Integer and x > 0:
+                return ca.constpow(mag(b), int(x))
+            if x.is_Number and x > 0:
+                return mag(b) ** float(x)
+            return ca.fabs(val(e))  # a quotient: its magnitude is its value's
+        if isinstance(e, Sig) or isinstance(e, sp.Abs):
+            a = e.args[1] if isinstance(e, Sig) else sp.S.One
+            return mag(e.args[0]) ** to_casadi(a, env)
+        if isinstance(e, Select):
+            c, a, b = e.args
+            return ca.if_else(val(c) != 0, mag(a), mag(b))
+        if isinstance(e, Clamp):
+            v, lo, hi = (mag(x) for x in e.args)
+            return ca.fmin(v, ca.fmax(lo, hi))
+        return ca.fabs(val(e))  # sign, Finite, bounded or elementary functions: their own value
+
+    return mag(sp.sympify(expr))

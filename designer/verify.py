@@ -7,17 +7,20 @@
    the manifest.
 3. Both are driven with the same input sequences: a closed-loop run of the nominal plant (the
    Python reference in the loop, its inputs replayed into the C), seeded random sequences over
-   several decades with the estimator randomly on and off, and edge cases of e2 -- 0, -0,
-   +-1e-300, subnormals -- on and off the surface.
+   several decades with the estimator randomly on and off, edge cases of e2 -- 0, -0,
+   +-1e-300, subnormals -- on and off the surface, and inputs with NaN and +-inf injected.
 4. A third evaluation shares nothing with the printers: the model's signals, substituted into one
    expression per output and evaluated by casadi (:mod:`designer.casadi_bridge`), stepped by
    forward Euler.
 
-Pass criteria (double precision): C vs Python, every sample, ``|c - py| <= 1e-12 max(|c|, |py|)``
-(non-finite values must match exactly); C vs model, per sequence and output, the normwise
-relative difference ``max|c - m| / max|m| <= 1e-12`` (normwise, because near the sliding surface
-sigma is a small difference of large terms and two correct evaluation orders legitimately differ
-there by a few ulps of the terms); and every output finite on the edge cases.
+Pass criteria (double precision): C vs Python, every sample and every output and next state,
+``|c - py| <= 1e-12 max(|c|, |py|)`` (non-finite values must match exactly); C vs model, one
+step at a time from the C's own state (so that legitimate rounding differences cannot
+accumulate through an integrating state), per sequence and output or next state,
+``max|c - m| / max M <= 1e-12`` where M is the magnitude of the terms the value is made of (sums
+and products of absolute values): near the sliding surface sigma is a small difference of large
+terms, and two correct evaluation orders legitimately differ there by a few ulps of the terms; and every output finite on the edge cases.  For float32 see
+:mod:`designer.errbound`.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .casadi_bridge import to_casadi
+from .casadi_bridge import to_casadi, to_casadi_magnitude
 from .errors import DesignerError, SpecError
 from .model import build_model, discrete_system
 from .spec import parse_spec
@@ -77,6 +80,12 @@ class VerifyReport:
     rows: list = field(default_factory=list)
     nonfinite: list = field(default_factory=list)
     mismatched_nonfinite: list = field(default_factory=list)
+    #: float32 only: output -> (max |C - Python|, largest bound, max |C - Python|/bound)
+    float_bound: dict = field(default_factory=dict)
+
+    @property
+    def max_bound_ratio(self):
+        return max((r for _, _, r in self.float_bound.values()), default=0.0)
 
     @property
     def max_cpy_rel(self):
@@ -88,12 +97,11 @@ class VerifyReport:
 
     @property
     def ok(self):
-        return (
-            self.max_cpy_rel <= REL_BOUND
-            and self.max_cmodel_rel <= REL_BOUND
-            and not self.nonfinite
-            and not self.mismatched_nonfinite
-        )
+        if self.precision == "float32":
+            c_ok = self.max_bound_ratio <= 1.0
+        else:
+            c_ok = self.max_cpy_rel <= REL_BOUND
+        return c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
 
     def as_dict(self):
         return {
@@ -114,6 +122,8 @@ class VerifyReport:
                 for r in self.rows
             },
             "nonfinite_on_edge_cases": self.nonfinite,
+            "float32_bound": {o: {"max_abs_difference": d, "max_bound": b, "max_ratio": r}
+                              for o, (d, b, r) in self.float_bound.items()},  # fmt: skip
             "ok": self.ok,
         }
 
@@ -130,10 +140,20 @@ class VerifyReport:
         if self.nonfinite:
             lines.append(f"  NON-FINITE outputs on edge cases: {', '.join(self.nonfinite)}")
         else:
-            lines.append("  every output finite for e2 = 0, -0, +-1e-300 and subnormal e2")
+            lines.append("  every output finite for e2 = 0, -0, +-1e-300, subnormal e2 and NaN/inf inputs")
         if self.mismatched_nonfinite:
             lines.append(f"  non-finite values differ between C and Python: {', '.join(self.mismatched_nonfinite)}")
         verdict = "PASS" if self.ok else "FAIL"
+        if self.precision == "float32":
+            lines.append("  float32, one step at a time from the reference's state: |C - Python| against the derived bound"
+                         " (' = next state):")  # fmt: skip
+            for o, (d, b, r) in self.float_bound.items():
+                lines.append(f"  {o:<8} max |diff| {d:10.3g}   max bound {b:10.3g}   max |diff|/bound {r:8.3g}")
+            lines.append(
+                f"{verdict}: float32 C within its derived bound (max ratio {self.max_bound_ratio:.3g} <= 1); "
+                f"Python vs model max rel {self.max_cmodel_rel:.3g} (bound {REL_BOUND:g})"
+            )
+            return "\n".join(lines)
         lines.append(
             f"{verdict}: C vs Python max rel {self.max_cpy_rel:.3g}, C vs model max rel {self.max_cmodel_rel:.3g} "
             f"(bound {REL_BOUND:g})"
@@ -241,6 +261,16 @@ class CController:
         self.reset()
         return np.array([self.step_row(r) for r in inputs])
 
+    def run_with_states(self, inputs, state_names):
+        """Outputs, and the state before each step and after the last one (rows)."""
+        self.reset()
+        outs, states = [], []
+        for r in inputs:
+            states.append([getattr(self.state, n) for n in state_names])
+            outs.append(self.step_row(r))
+        states.append([getattr(self.state, n) for n in state_names])
+        return np.array(outs), np.array(states)
+
 
 def load_reference(out_dir, name):
     path = Path(out_dir) / f"{name}_ref.py"
@@ -256,13 +286,25 @@ def run_python(ref, inputs):
     return np.array([list(ctrl.step(*r[:5], ude_enable=int(r[5]))) for r in inputs])
 
 
+def run_python_with_states(ref, inputs, state_names):
+    ctrl = ref.Controller()
+    outs, states = [], []
+    for r in inputs:
+        states.append([getattr(ctrl.state, n) for n in state_names])
+        outs.append(list(ctrl.step(*r[:5], ude_enable=int(r[5]))))
+    states.append([getattr(ctrl.state, n) for n in state_names])
+    return np.array(outs), np.array(states)
+
+
 # --------------------------------------------------------------------------- the model path
-def model_function(model):
+def model_function(model, magnitudes=False):
     """casadi Function (z, inputs) -> (z_next, outputs) built from the model's discrete system.
 
     Signals are converted one by one in the model's order (no CSE, no printer): the definition
     evaluated directly.  Keeping e1 = x - xd as its own value matters at discontinuities:
     sign(e1 + e2) with e1 = e2 = 0 must not become sign(x + y - xd - xd_dot) != 0 by rounding.
+    With ``magnitudes`` it also returns the magnitude of the terms of every next state and
+    output (:func:`designer.casadi_bridge.to_casadi_magnitude`), the scale of the comparison.
     """
     ds = discrete_system(model)
     ins = [i.symbol for i in model.inputs]
@@ -272,13 +314,20 @@ def model_function(model):
     env = {s: ux[i] for i, s in enumerate(ins)}
     env.update({s: zx[i] for i, s in enumerate(zs)})
     env.update({p.symbol: ca.DM(p.value) for p in ds.params})
+    menv = {s: ca.fabs(v) for s, v in env.items()}
     for sig in ds.signals:
         env[sig.symbol] = to_casadi(sig.expr, env)
+        if magnitudes:
+            menv[sig.symbol] = to_casadi_magnitude(sig.expr, env, menv)
     outs = [env[sym] for _, sym, _ in ds.outputs]
     nxt = [to_casadi(st.next, env) for st in ds.states]
     z0 = [float(sp.sympify(st.init).subs(model.param_values)) for st in ds.states]
     znext = ca.vertcat(*nxt) if nxt else zx
-    f = ca.Function("model_step", [zx, ux], [znext, ca.vertcat(*outs)])
+    res = [znext, ca.vertcat(*outs)]
+    if magnitudes:
+        mn = [to_casadi_magnitude(st.next, env, menv) for st in ds.states]
+        res += [ca.vertcat(*mn) if mn else ca.DM.zeros(zx.shape[0]), ca.vertcat(*[menv[sym] for _, sym, _ in ds.outputs])]
+    f = ca.Function("model_step", [zx, ux], res)
     return f, (np.array(z0) if z0 else np.zeros(1))
 
 
@@ -286,6 +335,19 @@ def run_model(fn, z0, inputs):
     sim = fn.mapaccum("model_sim", inputs.shape[0])
     _, outs = sim(z0, inputs.T)
     return np.asarray(outs).T
+
+
+def model_per_step(fn, states, inputs):
+    """The model evaluated at given states, one step each: (outputs, next states, magnitudes of
+    the outputs' terms, magnitudes of the next states' terms) as rows.
+
+    Comparing one step at a time from the same state keeps legitimate rounding differences
+    from accumulating through an integrating state over thousands of samples, and still catches
+    a wrong output or a wrong state update in the very step it happens."""
+    n = inputs.shape[0]
+    z = states[:n].T if states.shape[1] else np.zeros((1, n))
+    znext, outs, mnext, mouts = fn.map(n)(z, inputs.T)
+    return np.asarray(outs).T, np.asarray(znext).T, np.asarray(mouts).T, np.asarray(mnext).T
 
 
 # --------------------------------------------------------------------------- sequences
@@ -332,6 +394,18 @@ def random_inputs(n=3000, seed=20261213):
     return rows
 
 
+def fault_inputs(n=600, seed=7):
+    """Random inputs with NaN and +-inf injected into random fields of ~10 % of the samples:
+    every output must stay finite (the guard) and C, Python and the model must agree."""
+    rng = np.random.default_rng(seed)
+    rows = np.column_stack([rng.normal(0, 0.3, (n, 5)), rng.integers(0, 2, n)])
+    bad = rng.random(n) < 0.1
+    cols = rng.integers(0, 5, n)
+    vals = rng.choice([np.nan, np.inf, -np.inf], n)
+    rows[bad, cols[bad]] = vals[bad]
+    return rows
+
+
 def edge_inputs():
     rows = []
     for ude in (1, 0):
@@ -351,10 +425,11 @@ def _rel_elementwise(a, b):
     return float(diff.max(initial=0.0)), float(rel.max(initial=0.0)), bool(same_nonfinite)
 
 
-def _rel_normwise(a, b):
+def _rel_normwise(a, b, mag=None):
+    """max|a - b| over the sequence relative to the largest magnitude of the terms (or of b)."""
     both = np.isfinite(a) & np.isfinite(b)
     diff = np.abs(a - b)[both]
-    scale = np.abs(b[both]).max(initial=0.0)
+    scale = np.abs(b[both] if mag is None else mag[both]).max(initial=0.0)
     mx = float(diff.max(initial=0.0))
     if mx == 0.0:
         return 0.0, 0.0
@@ -365,30 +440,44 @@ def verify(out_dir, target="host") -> VerifyReport:
     if target != "host":
         raise DesignerError(f"--target {target}: cross-compiled verification is not available in this build")
     man, spec, model = load_generated(out_dir)
-    if spec.precision == "float32":
-        raise DesignerError("verify: float32 output has no derived error bound in this build")
     name = spec.name
+    f32 = spec.precision == "float32"
     ref = load_reference(out_dir, name)
-    fn, z0 = model_function(model)
+    fn, z0 = model_function(model, magnitudes=True)
     with tempfile.TemporaryDirectory(prefix="designer-verify-") as work:
         lib = compile_shared(out_dir, name, work)
         cctl = CController(lib, model)
         seqs = [
-            Sequence("closed_loop", closed_loop_inputs(model, ref)),
+            Sequence("closed_loop", closed_loop_inputs(model, ref, duration=0.5 if f32 else 2.0)),
             Sequence("random", random_inputs()),
             Sequence("edge_e2", edge_inputs(), require_finite=True),
+            Sequence("faults", fault_inputs(), require_finite=True),
         ]
         report = VerifyReport(name, "host", _compiler_version(), spec.precision, [s.name for s in seqs],
                               sum(len(s.inputs) for s in seqs))  # fmt: skip
         names = output_names(model)
         rows = {o: Comparison(o) for o in names}
+        snames = [st.name for st in discrete_system(model).states]
+        for st in snames:
+            rows.setdefault(f"{st}'", Comparison(f"{st}'"))
         for seq in seqs:
-            c_out = cctl.run(seq.inputs)
-            py_out = run_python(ref, seq.inputs)
-            m_out = run_model(fn, z0, seq.inputs)
+            c_out, c_states = cctl.run_with_states(seq.inputs, snames)
+            py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
+            # the double build under test: the C; for float32 the (double) Python reference, the
+            # float C being held to its derived bound instead
+            dut_out, dut_states = (py_out, py_states) if f32 else (c_out, c_states)
+            m_out, m_next, m_mag, m_next_mag = model_per_step(fn, dut_states, seq.inputs)
+            if f32:
+                _float_bound(report, model, ref, cctl, seq.inputs, names)
+            for j, st in enumerate(snames):
+                mab, mrel = _rel_normwise(dut_states[1:, j], m_next[:, j], m_next_mag[:, j])
+                ab, rel, _ = _rel_elementwise(c_states[1:, j], py_states[1:, j])
+                r = rows[f"{st}'"]
+                r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+                r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
             for j, o in enumerate(names):
                 ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
-                mab, mrel = _rel_normwise(c_out[:, j], m_out[:, j])
+                mab, mrel = _rel_normwise(dut_out[:, j], m_out[:, j], m_mag[:, j])
                 r = rows[o]
                 r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
                 r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
@@ -398,6 +487,41 @@ def verify(out_dir, target="host") -> VerifyReport:
                     report.nonfinite.append(f"{o} ({seq.name})")
         report.rows = list(rows.values())
     return report
+
+
+def _float_bound(report, model, ref, cctl, inputs, names):
+    """float32, one step at a time: from the double reference's state (rounded to float), every
+    output and next state of the C must lie within the running-error bound of
+    :mod:`designer.errbound`."""
+    from .errbound import ErrorBound
+    from .lower import lower
+
+    ds = discrete_system(model)
+    eb = ErrorBound(lower(model), {p.name: p.value for p in ds.params})
+    py = ref.Controller()
+    snames = [st.name for st in ds.states]
+    in_names = [i.name for i in model.inputs]
+    for row in inputs:
+        before = {n: getattr(py.state, n) for n in snames}
+        for n, v in before.items():
+            setattr(cctl.state, n, v)
+        eb.set_state(before)
+        c_out = cctl.step_row(row)
+        p_out = py.step(*row[:5], ude_enable=int(row[5]))
+        bounds = eb.step(dict(zip(in_names, row)))
+        pairs = [(o, c_out[j], p_out[j], bounds[o][1]) for j, o in enumerate(names)]
+        pairs += [(f"{n}'", getattr(cctl.state, n), getattr(py.state, n), eb.state[eb_sym(eb, n)][1]) for n in snames]
+        for o, c, p, bound in pairs:
+            d = abs(float(c) - float(p))
+            if not math.isfinite(d):
+                d = 0.0 if (math.isnan(c) and math.isnan(p)) else math.inf
+            ratio = 0.0 if d == 0.0 else (d / bound if bound > 0 else math.inf)
+            pd, pb, pr = report.float_bound.get(o, (0.0, 0.0, 0.0))
+            report.float_bound[o] = (max(pd, d), max(pb, bound if math.isfinite(bound) else pb), max(pr, ratio))
+
+
+def eb_sym(eb, name):
+    return next(s for s in eb.ir.kinds if s.name == name)
 
 
 def _compiler_version():
