@@ -16,6 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from .analysis.settings import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
 from .errors import SpecError
 from .expr import CONSTANTS, FUNCTIONS, parse_expression
 from .tables import Table, check_number
@@ -96,6 +97,8 @@ class Spec:
     source: str = field(repr=False)
     sha256: str = ""
     origin: str = ""
+    analysis: AnalysisSpec = field(default_factory=AnalysisSpec)  # [analysis], optional
+    requirements: RequirementsSpec = field(default_factory=RequirementsSpec)  # [requirements], optional
 
     @property
     def dtype(self) -> str:
@@ -154,6 +157,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         actuator = ActuatorSpec(lo, hi)
 
     check = _check(top.table("check", required=False))
+    analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
+    requirements = parse_requirements(top.table("requirements", required=False))
     top.finish()
     return Spec(
         name=name,
@@ -167,6 +172,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         source=text,
         sha256=hashlib.sha256(data).hexdigest(),
         origin=origin,
+        analysis=analysis,
+        requirements=requirements,
     )
 
 
