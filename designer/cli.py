@@ -74,6 +74,24 @@ def cmd_verify(args) -> int:
     return 0 if report.ok else 1
 
 
+def cmd_analyze(args) -> int:
+    from .analysis import analyze, jsonable, write_plots
+    from .analysis.summary import format_summary
+    from .model import build_model
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    if spec.law != "ntsm_ude":
+        raise DesignerError(f"analyze: the estimator analysis is defined for the ntsm_ude law, not {spec.law!r}")
+    result = analyze(build_model(spec))
+    paths = write_plots(result, args.out)
+    if args.json:
+        print(json.dumps(jsonable(result), indent=2, allow_nan=False))
+    else:
+        print(format_summary(result, paths))
+    return 0
+
+
 def cmd_run(args) -> int:
     from .run import run
 
@@ -100,6 +118,12 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--target", choices=("host", "ppc", "armhf"), default="host")
     v.add_argument("--json", action="store_true", help="report as JSON on stdout")
     v.set_defaults(func=cmd_verify)
+
+    a = sub.add_parser("analyze", help="frequency response, margins, (T, k) map, limit cycles; figures into DIR")
+    a.add_argument("spec")
+    a.add_argument("--out", required=True, metavar="DIR")
+    a.add_argument("--json", action="store_true", help="the analysis as JSON on stdout")
+    a.set_defaults(func=cmd_analyze)
 
     r = sub.add_parser("run", help="the main job: check, generate, verify (and report)")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
