@@ -1,0 +1,387 @@
+"""Figures of ``designer analyze`` (matplotlib, Agg backend), written atomically.
+
+=======================  ====================================================================
+file                     what it shows
+=======================  ====================================================================
+bode_gf_e.png            Bode of Gf, of E = 1 - Gf (paper) and of the closed-loop w~/w, with
+                         the disturbance frequencies and the bandwidth marked
+tk_map.png               (T, k) map: estimation error at the disturbance frequencies against
+                         the u_n transient peak, paper's E and closed loop; Pareto fronts, the
+                         spec's design, unstable points
+pole_zero.png            discrete pole-zero maps of the estimator (sigma -> u_n) and of Gf at Ts
+                         by forward Euler, ZOH and Tustin (whole unit circle and near z = 1)
+discretisation.png       continuous vs Euler/ZOH/Tustin frequency response of the estimator, and
+                         the relative departure up to the Nyquist frequency
+nyquist.png              Nyquist of the linearised loop (continuous; sampled with the
+                         one-sample delay)
+loop_bode.png            Bode of the loop with the margins; for p != q the phase margin along
+                         the frozen sweep of the sliding motion
+describing_function.png  harmonic balance: unstable quasi-linear roots vs e2 amplitude, the
+                         predicted cycles and the simulated ones
+=======================  ====================================================================
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display; must precede pyplot
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..errors import DesignerError  # noqa: E402
+from . import discrete  # noqa: E402
+from .margins import freqresp  # noqa: E402
+
+DPI = 110
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _db(x):
+    return 20 * np.log10(np.maximum(np.abs(x), 1e-300))
+
+
+def _omega(res, lo_factor=1e-2, hi_factor=1e2):
+    ctx = res.context
+    bw = res["bandwidth_rad_s"]
+    lo = min(ctx["freqs"] + [bw]) * lo_factor
+    hi = min(max(ctx["freqs"] + [bw]) * hi_factor, math.pi / res["design"]["Ts"])
+    return np.logspace(math.log10(lo), math.log10(hi), 600)
+
+
+def fig_bode_gf_e(res):
+    import control as ct
+
+    ctx = res.context
+    w = _omega(res)
+    gf = freqresp(ct.ss(ctx["Gf"]), w)
+    e = freqresp(ct.ss(ctx["E"]), w)
+    ecl = freqresp(ctx["loop"].estimation_error(), w)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    a1.semilogx(w, _db(gf), label="Gf")
+    a1.semilogx(w, _db(e), label="E = 1 - Gf (paper, (22)/(25))")
+    a1.semilogx(w, _db(ecl), "--", label="w~/w, linearised closed loop")
+    a2.semilogx(w, np.degrees(np.unwrap(np.angle(gf))), label="Gf")
+    a2.semilogx(w, np.degrees(np.unwrap(np.angle(e))), label="E")
+    a2.semilogx(w, np.degrees(np.unwrap(np.angle(ecl))), "--", label="w~/w loop")
+    for item in res["estimation_error_gain"]:
+        for ax in (a1, a2):
+            ax.axvline(item["omega"], color="tab:red", lw=0.8, alpha=0.7)
+        a1.annotate(f"w_d = {item['omega']:.3g}\n|E| = {item['gain']:.3g}", (item["omega"], _db(item["gain"])),
+                    fontsize=8, color="tab:red", xytext=(4, -18), textcoords="offset points")  # fmt: skip
+    bw = res["bandwidth_rad_s"]
+    a1.axvline(bw, color="0.4", ls=":", lw=1)
+    a1.axhline(-20 * math.log10(math.sqrt(2)), color="0.6", ls=":", lw=0.8)
+    a1.annotate(f"bandwidth {bw:.3g} rad/s", (bw, -3), fontsize=8, xytext=(4, 4), textcoords="offset points")
+    a1.set_ylabel("magnitude, dB")
+    a2.set_ylabel("phase, deg")
+    a2.set_xlabel("w, rad/s")
+    a1.legend(fontsize=8, loc="lower left")
+    a1.grid(True, which="both", alpha=0.3)
+    a2.grid(True, which="both", alpha=0.3)
+    a1.set_title(f"{res['name']}: estimator filter and estimation error")
+    return fig
+
+
+def fig_tk_map(res):
+    grid = res.get("tk_map")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=False)
+    if not grid:
+        for ax in axes:
+            ax.text(0.5, 0.5, "no (T, k) map in this result", ha="center", transform=ax.transAxes)
+        return fig
+    pts = grid["_points"]
+    stable = [p for p in pts if p.stable]
+    finite_peaks = [p.un_peak for p in stable if math.isfinite(p.un_peak)]
+    edge = (max(finite_peaks) * 2.0) if finite_peaks else 1.0
+    ks = sorted({p.k for p in pts if p.k is not None})
+    cmap = plt.get_cmap("viridis")
+    for ax, key, title, front_key in ((axes[0], "error_paper", "paper's |E(jw_d)| (assumes (10))", "pareto_paper"),
+                                      (axes[1], "error_loop", "closed-loop |w~/w (jw_d)|", "pareto_loop")):  # fmt: skip
+        groups = {k: [p for p in stable if p.k == k] for k in (ks or [None])}
+        for i, (k, ps) in enumerate(groups.items()):
+            ps = sorted(ps, key=lambda p: p.T)
+            if not ps:
+                continue
+            color = cmap(i / max(len(groups) - 1, 1))
+            ax.plot([p.un_peak for p in ps], [getattr(p, key) for p in ps], "o-", ms=3, lw=0.8, color=color,
+                    label=f"k = {k:.3g}" if k is not None else "T sweep")  # fmt: skip
+        bad = [p for p in pts if not p.stable]
+        if bad:
+            ax.plot([edge] * len(bad), [max(getattr(p, "error_paper"), 1e-12) for p in bad], "x", color="0.5",
+                    label=f"unstable ({len(bad)}), drawn at the edge")  # fmt: skip
+        front = [pts[i] for i in grid[front_key]]
+        ax.plot([p.un_peak for p in front], [getattr(p, key) for p in front], "-", color="tab:red", lw=2, alpha=0.6,
+                label="Pareto front")  # fmt: skip
+        d = grid["design"]
+        ax.plot([d["un_peak"]], [d[key]], "*", ms=16, color="tab:orange", mec="k", label="spec's design")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"u_n transient peak from sigma(0) = {res['sigma0']:.3g}")
+        ax.set_ylabel("estimation error ratio")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best", ncol=2)
+    fig.suptitle(f"{res['name']}: (T, k) trade-off, T in [{grid['T'][0]:.3g}, {grid['T'][-1]:.3g}] s "
+                 "(along each line T grows to the left: smaller error, larger transient)", fontsize=10)  # fmt: skip
+    return fig
+
+
+def fig_pole_zero(res):
+    ctx = res.context
+    ts = res["design"]["Ts"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 9))
+    marks = {"euler": ("tab:blue", "o"), "zoh": ("tab:green", "s"), "tustin": ("tab:red", "^")}
+    th = np.linspace(0, 2 * math.pi, 400)
+    for row, (name, sysc) in enumerate((("estimator sigma -> u_n", ctx["Hss"]), ("filter Gf", ctx["Fss"]))):
+        ds = discrete.discretise(sysc, ts)
+        pz = {k: discrete.pole_zero(v) for k, v in ds.items()}
+        allp = np.array([complex(*p) for v in pz.values() for p in v["poles"]] or [1.0])
+        span = max(float(np.max(np.abs(allp - 1.0))) * 1.3, 5 * ts)
+        for col, zoom in enumerate((False, True)):
+            ax = axes[row, col]
+            ax.plot(np.cos(th), np.sin(th), color="0.6", lw=0.8)
+            for k, v in pz.items():
+                c, mk = marks[k]
+                P = np.array(v["poles"]).reshape(-1, 2)
+                Z = np.array(v["zeros"]).reshape(-1, 2)
+                ax.plot(P[:, 0], P[:, 1], mk, mfc="none", mec=c, ms=8, label=f"{k} poles")
+                if len(Z):
+                    ax.plot(Z[:, 0], Z[:, 1], mk, color=c, ms=4, alpha=0.8, label=f"{k} zeros")
+            if zoom:
+                ax.set_xlim(1 - span, 1 + span * 0.3)
+                ax.set_ylim(-span * 0.65, span * 0.65)
+                ax.set_title(f"{name}: near z = 1", fontsize=10)
+            else:
+                ax.set_xlim(-1.3, 1.3)
+                ax.set_ylim(-1.3, 1.3)
+                ax.set_title(f"{name}: unit circle, Ts = {ts:g} s", fontsize=10)
+            ax.set_aspect("equal", adjustable="box")
+            ax.grid(True, alpha=0.3)
+        axes[row, 0].legend(fontsize=7, loc="lower left")
+    return fig
+
+
+def fig_discretisation(res):
+    ctx = res.context
+    ts = res["design"]["Ts"]
+    sysc = ctx["Hss"]
+    ds = discrete.discretise(sysc, ts)
+    lo = min(ctx["freqs"] + [res["bandwidth_rad_s"]]) / 10
+    w = np.logspace(math.log10(lo), math.log10(math.pi / ts * 0.999), 800)
+    hc = freqresp(sysc, w)
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    a1.semilogx(w, _db(hc), "k", lw=2, label="continuous")
+    a2.semilogx(w, np.degrees(np.angle(hc)), "k", lw=2, label="continuous")
+    for k, sd in ds.items():
+        hd = freqresp(sd, w)
+        a1.semilogx(w, _db(hd), label=k)
+        a2.semilogx(w, np.degrees(np.angle(hd)), label=k)
+        a3.loglog(w, np.abs(hd - hc) / np.abs(hc), label=k)
+    for ax in (a1, a2, a3):
+        ax.axvline(res["bandwidth_rad_s"], color="0.4", ls=":", lw=1)
+        for item in res["estimation_error_gain"]:
+            ax.axvline(item["omega"], color="tab:red", lw=0.8, alpha=0.6)
+        ax.grid(True, which="both", alpha=0.3)
+    a1.set_ylabel("|u_n/sigma|, dB")
+    a2.set_ylabel("phase, deg")
+    a3.set_ylabel("relative departure")
+    a3.set_xlabel("w, rad/s (up to pi/Ts)")
+    a1.legend(fontsize=8)
+    a1.set_title(f"{res['name']}: estimator discretised at Ts = {ts:g} s")
+    return fig
+
+
+def fig_nyquist(res):
+    """Left: near -1 with the unit circle (python-control's Nyquist plot of the continuous loop and
+    the sampled loop with the delay).  Right: the whole curve with the radius compressed,
+    r -> log10(1 + r), so the low-frequency part of a loop with integrators stays visible."""
+    import control as ct
+
+    L = res.context["loop"]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5.8))
+    try:
+        resp = ct.nyquist_response([L.loop()], warn_nyquist=False, warn_encirclements=False)
+        ct.nyquist_plot(resp, ax=ax, label="continuous")
+    except Exception:  # noqa: BLE001 -- fall back to the plain response curve
+        w = np.logspace(-3, 5, 2000)
+        h = freqresp(L.loop(), w)
+        ax.plot(h.real, h.imag, label="continuous")
+    wd = np.logspace(-2, math.log10(math.pi / L.ts), 4000)
+    hd = freqresp(L.loop_sampled(delay=True), wd)
+    ax.plot(hd.real, hd.imag, "--", color="tab:red", lw=1, label="sampled at Ts, one-sample delay")
+    th = np.linspace(0, 2 * math.pi, 300)
+    ax.plot(np.cos(th), np.sin(th), ":", color="0.5", lw=0.8)
+    ax.plot([-1], [0], "r+", ms=14)
+    ax.set_xlim(-3, 2)
+    ax.set_ylim(-3, 3)
+    ax.set_aspect("equal", adjustable="box")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(True, alpha=0.3)
+    wc = np.logspace(-3, math.log10(math.pi / L.ts), 4000)
+    for h, style, label in ((freqresp(L.loop(), wc), "-", "continuous"), (hd, "--", "sampled + delay")):
+        r = np.log10(1.0 + np.abs(h))
+        z = r * np.exp(1j * np.angle(h))
+        bx.plot(z.real, z.imag, style, label=label)
+        bx.plot(z.real, -z.imag, style, color="0.7", lw=0.6)
+    m1 = math.log10(2.0)
+    bx.plot([-m1], [0], "r+", ms=14)
+    bx.plot(m1 * np.cos(th), m1 * np.sin(th), ":", color="0.5", lw=0.8)
+    bx.set_aspect("equal", adjustable="datalim")
+    bx.set_title("whole curve, radius log10(1 + |L|) (mirror: negative frequencies)", fontsize=9)
+    bx.legend(fontsize=8)
+    bx.grid(True, alpha=0.3)
+    lin = res["linearisation"]
+    where = "p = q: exact" if lin["exact"] else f"frozen at e2* = {lin['e2']:.3g}"
+    fig.suptitle(f"{res['name']}: Nyquist of the linearised loop ({where}); sampled with delay: PM "
+                 f"{res['phase_margin_deg']:.3g} deg, GM {res['gain_margin']:.3g}", fontsize=10)  # fmt: skip
+    return fig
+
+
+def fig_loop_bode(res):
+    L = res.context["loop"]
+    lin = res["linearisation"]
+    sweep = lin.get("frozen_sweep")
+    rows = 3 if sweep else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 3 * rows + 0.5))
+    mc = res["margins"]["continuous"]
+    lo = 1e-2 * max(mc["crossover_rad_s"] or 1.0, 1e-3)
+    w = np.logspace(math.log10(lo), math.log10(math.pi / L.ts), 1500)
+    for sys, label, style in ((L.loop(), "continuous", "-"), (L.loop_sampled(delay=True), "sampled + delay", "--")):
+        h = freqresp(sys, w)
+        axes[0].semilogx(w, _db(h), style, label=label)
+        ph = np.degrees(np.unwrap(np.angle(h)))
+        ph -= 360.0 * math.ceil(ph[0] / 360.0)  # start in (-360, 0]: -180 is the critical line
+        axes[1].semilogx(w, ph, style, label=label)
+    axes[0].axhline(0, color="0.5", lw=0.8)
+    axes[1].axhline(-180, color="0.5", lw=0.8)
+    wc = res["crossover_rad_s"]
+    if wc and math.isfinite(wc):
+        for ax in axes[:2]:
+            ax.axvline(wc, color="tab:red", lw=0.8)
+    axes[0].set_title(f"{res['name']}: loop at the plant input; PM {res['phase_margin_deg']:.3g} deg, "
+                      f"GM {res['gain_margin']:.3g} ({res['gain_margin_db']:.3g} dB), delay margin "
+                      f"{res['delay_margin_s']:.3g} s", fontsize=9)  # fmt: skip
+    axes[0].set_ylabel("|L|, dB")
+    axes[1].set_ylabel("arg L, deg")
+    axes[1].set_xlabel("w, rad/s")
+    axes[0].legend(fontsize=8)
+    for ax in axes[:2]:
+        ax.grid(True, which="both", alpha=0.3)
+    if sweep:
+        ax = axes[2]
+        e2 = [p["e2"] for p in sweep]
+        pm = [p.get("phase_margin_deg", math.nan) if p["stable"] else math.nan for p in sweep]
+        ax.semilogx(e2, pm, "o-", label="phase margin (stable points)")
+        for p in sweep:
+            if not p["stable"]:
+                ax.axvline(p["e2"], color="tab:red", alpha=0.4, lw=6)
+        ax.set_xlabel("e2* of the frozen linearisation on sigma = 0 (red: frozen loop unstable)")
+        ax.set_ylabel("PM, deg")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def fig_describing(res):
+    d = res.get("describing_function") or {}
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    if not d.get("applicable"):
+        ax.text(0.5, 0.5, d.get("reason", "no describing-function analysis"), ha="center", va="center",
+                transform=ax.transAxes, wrap=True)  # fmt: skip
+        ax.set_axis_off()
+        return fig
+    scan = d["scan"]
+    ax.step(scan["e2_amplitude"], scan["unstable_roots"], where="post", color="k",
+            label="unstable roots of the quasi-linear loop")  # fmt: skip
+    ax.set_xscale("log")
+    for c in d["cycles"]:
+        ax.axvline(c["e2_amplitude"], color="tab:green" if c["stable"] else "tab:orange", lw=1.5,
+                   label=f"{'stable' if c['stable'] else 'unstable'} cycle: e1 {c['e1_amplitude']:.3g} at "
+                         f"{c['frequency_hz']:.3g} Hz")  # fmt: skip
+    for cmp in d.get("comparison", []):
+        sm = cmp["simulated"]
+        if sm["kind"] == "limit cycle":
+            ax.plot([sm["e2_amplitude"]], [0.5], "D", color="tab:blue", label=f"simulated: e1 {sm['e1_amplitude']:.3g} at "
+                    f"{sm['frequency_hz']:.3g} Hz")  # fmt: skip
+    # the scan spans many decades; show those around the cycles and the spec's error scale
+    cs = res.context["model"].spec.check
+    scale = max(max(abs(a), abs(b)) for a, b in cs.initial_errors)
+    marks = [c["e2_amplitude"] for c in d["cycles"]] + [scale]
+    ax.set_xlim(max(min(marks) * 1e-3, scan["e2_amplitude"][0]), min(max(marks) * 1e3, scan["e2_amplitude"][-1]))
+    ax.set_xlabel("e2 amplitude B (e2 = B sin wt)")
+    ax.set_ylabel("roots in the right half-plane")
+    ax.set_title(f"{res['name']}: harmonic balance (describing functions of sig(e2)^r)", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return fig
+
+
+FIGURES = {
+    "bode_gf_e.png": fig_bode_gf_e,
+    "tk_map.png": fig_tk_map,
+    "pole_zero.png": fig_pole_zero,
+    "discretisation.png": fig_discretisation,
+    "nyquist.png": fig_nyquist,
+    "loop_bode.png": fig_loop_bode,
+    "describing_function.png": fig_describing,
+}
+
+
+def render(result) -> dict:
+    """``{filename: PNG bytes}`` for every figure of ``result`` (the return of ``analyze``)."""
+    if not hasattr(result, "context"):
+        raise DesignerError("write_plots needs the result of designer.analysis.analyze(model) itself")
+    return {name: _png(fn(result)) for name, fn in FIGURES.items()}
+
+
+def write_plots(result, out_dir, json_name="analysis.json") -> list:
+    """Render the figures (and ``json_name`` unless None) and move them into ``out_dir``.
+
+    Files are staged in a temporary directory next to ``out_dir`` and moved into place, so a
+    failure leaves nothing half-written; ``result["plots"]`` lists the figure names.
+    """
+    from .core import jsonable
+
+    files = render(result)
+    result["plots"] = sorted(files)
+    if json_name:
+        files[json_name] = (json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n").encode("utf-8")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
+    parent = out.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    except OSError as exc:
+        raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
+    try:
+        for name, data in files.items():
+            (stage / name).write_bytes(data)
+        if not out.exists():
+            os.rename(stage, out)
+        else:
+            for name in sorted(files, key=lambda n: n == json_name):
+                os.replace(stage / name, out / name)
+    except OSError as exc:
+        raise DesignerError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+    return [out / name for name in sorted(files)]
