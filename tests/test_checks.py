@@ -16,6 +16,12 @@ from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 
 IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "l.sim"]
+#: the frequency-response checks appended after them (designer/analysis/checks.py)
+ANALYSIS_IDS = ["fr", "m", "tk.T", "tk.k", "tk.filter", "df"]
+#: measured, and the truth: the paper's claim that (24) beats (21) at equal estimation error does
+#: not hold for the paper example at its disturbance frequency (1 rad/s by default): (21) with
+#: T = 0.04 gives u_n peak 10.7 against 11.0 for (24) with k = 2
+EXPECTED_WARNINGS = {"paper_sim": {"tk.filter"}, "pneumatic_rig": set()}
 
 
 def results_for(doc):
@@ -26,8 +32,11 @@ def results_for(doc):
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
 def test_examples_pass_every_check(path):
     res = run_checks(build_model(load_spec(path)))
-    assert [r.id for r in res] == IDS
-    assert all(r.severity == "pass" for r in res), [(r.id, r.message) for r in res if r.severity != "pass"]
+    assert [r.id for r in res] == IDS + ANALYSIS_IDS
+    assert all(r.severity == "pass" for r in res if r.id in IDS), [(r.id, r.message) for r in res if r.severity != "pass"]
+    warned = {r.id for r in res if r.severity == "warning"}
+    assert warned == EXPECTED_WARNINGS[path.stem], [(r.id, r.message) for r in res if r.severity != "pass"]
+    assert worst(res) != "error"
 
 
 def test_linear_case_p_equals_q():
@@ -149,5 +158,7 @@ def test_realization_transfer(order):
 
 
 def test_severity_ordering():
-    res = run_checks(build_model(load_spec(EXAMPLES / "paper_sim.toml")))
+    res = run_checks(build_model(load_spec(EXAMPLES / "pneumatic_rig.toml")))
     assert worst(res) == "pass"
+    res = run_checks(build_model(load_spec(EXAMPLES / "paper_sim.toml")))
+    assert worst(res) == "warning"  # tk.filter, see EXPECTED_WARNINGS

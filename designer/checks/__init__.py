@@ -28,6 +28,9 @@ def run_checks(model) -> list[CheckResult]:
     from .common import common_checks
 
     results = common_checks(model) + list(model.law.checks(model))
+    from ..analysis import analysis_checks  # frequency response, margins, (T, k) claims, limit cycles
+
+    results += analysis_checks(model, results)
     for r in results:
         assert r.severity in SEVERITIES, r
     return results
