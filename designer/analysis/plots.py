@@ -358,13 +358,13 @@ def write_plots(result, out_dir, json_name="analysis.json") -> list:
     """
     from .core import jsonable
 
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
     files = render(result)
     result["plots"] = sorted(files)
     if json_name:
         files[json_name] = (json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n").encode("utf-8")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
     parent = out.resolve().parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
