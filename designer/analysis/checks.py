@@ -162,10 +162,12 @@ def check_df(model, results) -> CheckResult:
         else:
             sev = "warning"
             parts.append(f"DISAGREE: {pred}, but the simulation started on it {sm['kind']}")
+    ends = [r["amplitude"] for r in (lsim.data["runs"] if lsim else []) if r["kind"] in ("converged", "decaying")]
     for c in small:
+        seen = f"; (l.sim)'s runs end at |e1| {_f(min(ends))}..{_f(max(ends))}" if ends else ""
         parts.append(
             f"a stable cycle of e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz is predicted, below "
-            f"the convergence tolerance {_f(tol)} of (l.sim): negligible"
+            f"the convergence tolerance {_f(tol)} of (l.sim): negligible{seen}"
         )
     for c in unstable:
         parts.append(

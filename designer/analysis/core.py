@@ -285,6 +285,7 @@ def describing_function(model, simulate=True, lsim_runs=None) -> dict:
     out = dict(hb)
     if hb["applicable"] and simulate:
         out["comparison"] = describing.compare(model, hb, model.spec.check.duration)
+        out["initial_error_runs"] = describing.simulate_initial_errors(model, model.spec.check.duration)
     return out
 
 

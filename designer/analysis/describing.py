@@ -228,8 +228,10 @@ def measure(e1, e2, ts, start_amplitude) -> Measured:
     """Amplitude and frequency of the last quarter of a simulated run.
 
     Half the peak-to-peak of e1 and e2 over the last quarter; the frequency from the mean period
-    between upward zero crossings of ``e1 - mean`` (linearly interpolated).  ``decays`` when the
-    amplitude fell below 1e-3 of its start; ``grows`` when it rose over the last quarter by 10 %.
+    between upward zero crossings of ``e1 - mean`` (linearly interpolated).  The kind compares
+    the last quarter's e1 amplitude with the third quarter's: within 10 % (and oscillating) is a
+    ``limit cycle`` whatever its size, less is ``decays``, more is ``grows``; ``diverges`` on a
+    non-finite value or growth beyond 1e6 times the start.
     """
     n = len(e1)
     if not (np.all(np.isfinite(e1)) and np.all(np.isfinite(e2))) or np.max(np.abs(e1)) > 1e6 * max(start_amplitude, 1e-300):
@@ -245,13 +247,12 @@ def measure(e1, e2, ts, start_amplitude) -> Measured:
         freq = 1.0 / (float(np.mean(np.diff(tc))) * ts)
     else:
         freq = 0.0
-    kind = "limit cycle"
-    if a1 < 1e-3 * start_amplitude:
-        kind = "decays"
-    elif prev > 0 and a1 < 0.9 * prev:
-        kind = "decays"
+    if prev > 0 and 0.9 <= a1 / prev <= 1.1 and freq > 0:
+        kind = "limit cycle"
     elif prev > 0 and a1 > 1.1 * prev:
         kind = "grows"
+    else:
+        kind = "decays"
     return Measured(kind, a1, a2, freq, 2 * math.pi * freq)
 
 
@@ -279,4 +280,19 @@ def compare(model, prediction: dict, duration: float) -> list:
             entry["e2_amplitude_error"] = cyc["e2_amplitude"] / m.e2_amplitude - 1.0
             entry["frequency_error"] = cyc["frequency_hz"] / m.frequency_hz - 1.0 if m.frequency_hz else math.inf
         out.append(entry)
+    return out
+
+
+def simulate_initial_errors(model, duration) -> list:
+    """The nominal loop from each of the spec's ``[check] initial_errors`` (estimator at rest),
+    measured like :func:`measure` -- the runs of check (l.sim), with amplitude and frequency."""
+    out = []
+    step, _ = nominal.euler_map(model)
+    n_states = step.size1_in(0)
+    for e0 in model.spec.check.initial_errors:
+        x0 = np.zeros(n_states)
+        x0[0], x0[1] = e0
+        e1, e2, ts = simulate_from(model, x0, duration)
+        m = measure(e1, e2, ts, max(abs(e0[0]), abs(e0[1])))
+        out.append({"e0": list(e0), **m.as_dict()})
     return out

@@ -43,6 +43,9 @@ def format_summary(res, paths=()) -> str:
             tail = (f" (amplitude {cmp['amplitude_error']:+.1%}, frequency {cmp['frequency_error']:+.1%})"
                     if "amplitude_error" in cmp else "")  # fmt: skip
             lines.append(f"    simulated from it        {sm['kind']}: e1 {_f(sm['e1_amplitude'])} at {_f(sm['frequency_hz'], ' Hz')}{tail}")
+        for run in df.get("initial_error_runs", []):
+            lines.append(f"    from e(0) = ({run['e0'][0]:g}, {run['e0'][1]:g})  {run['kind']}: e1 amplitude "
+                         f"{_f(run['e1_amplitude'])} at {_f(run['frequency_hz'], ' Hz')} over the last quarter")  # fmt: skip
     for r in res.get("requirements", []):
         lines.append(f"  requirement {r['name']:<28} {'ok' if r['ok'] else 'VIOLATED'}: {_f(r['value'])} vs {_f(r['limit'])}")
     if paths:
