@@ -293,6 +293,19 @@ def test_harmonic_balance_finds_the_threshold_cycle():
     assert kinds[0][1] < kinds[1][1]
 
 
+def test_describing_function_misses_the_near_relay_cycle():
+    """A known limit of the method, kept honest: at p/q = 37/19, sig(e2)^(1/19) in u_eq is nearly
+    a relay, the loop cycles (5.4e-3 at 1.6 Hz, measured) and harmonic balance predicts nothing;
+    check (df) reports the disagreement as a warning."""
+    m = model_of(**{"controller.p": 37, "controller.q": 19})
+    assert describing.harmonic_balance(m)["cycles"] == []
+    e1, e2, ts = describing.simulate_from(m, [0.01, -0.01, 0.0, 0.0], 20.0)
+    sim = describing.measure(e1, e2, ts, 0.01)
+    assert sim.kind == "limit cycle" and sim.e1_amplitude == pytest.approx(5.4e-3, rel=0.05)
+    r = {c.id: c for c in run_checks(m)}
+    assert r["df"].severity == "warning" and "DISAGREE" in r["df"].message
+
+
 def test_no_cycle_for_the_paper_example_and_none_for_p_equals_q():
     assert describing.harmonic_balance(build_model(load_spec(EXAMPLES / "paper_sim.toml")))["cycles"] == []
     assert describing.harmonic_balance(linear())["applicable"] is False
@@ -339,8 +352,10 @@ def test_unstable_design_is_analysed_honestly():
     doc = jsonable(res)
     assert doc["un_transient_peak"] is None and doc["closed_loop_stable"] is False
     json.dumps(doc, allow_nan=False)
+    assert all(c["holds_at_design"] is None for c in res["claims"])  # no transient to trade
     r = {c.id: c for c in run_checks(m)}
     assert r["m"].severity == "error" and "UNSTABLE" in r["m"].message
+    assert r["tk.T"].severity == "pass" and "not applicable" in r["tk.T"].message
 
 
 # --------------------------------------------------------------------------- spec tables

@@ -211,6 +211,8 @@ def claim_T(ev: Evaluator, grid: dict) -> dict:
     """Claim T: a smaller T gives a smaller estimation error and a larger u_n transient."""
     T0, k0 = ev.model.spec.gains["T"], ev.model.spec.gains["k"]
     lo, mid, hi = ev.point(T0 / LOCAL, k0), ev.point(T0, k0), ev.point(T0 * LOCAL, k0)
+    if not mid.stable:
+        return _unstable("T")
     err_ok = lo.error_loop < mid.error_loop < hi.error_loop
     err_paper_ok = lo.error_paper < mid.error_paper < hi.error_paper
     tr_ok = lo.stable and mid.stable and hi.stable and lo.un_peak > mid.un_peak > hi.un_peak
@@ -241,6 +243,8 @@ def claim_k(ev: Evaluator, grid: dict) -> dict:
                 "message": "filter (21) has no damping k"}  # fmt: skip
     T0, k0 = ev.model.spec.gains["T"], ev.model.spec.gains["k"]
     lo, mid, hi = ev.point(T0, k0 / LOCAL), ev.point(T0, k0), ev.point(T0, k0 * LOCAL)
+    if not mid.stable:
+        return _unstable("k")
     tr_ok = lo.stable and mid.stable and hi.stable and lo.un_peak > mid.un_peak > hi.un_peak
     steps = _steps(grid, "k")
     cls = {"holds": [], "transient": [], "unstable": []}
@@ -291,6 +295,12 @@ def _equal_error(ev, T0, k, target):
         return None
 
 
+def _unstable(cid):
+    return {"id": cid, "applicable": False, "holds_at_design": None,
+            "message": "the linearised loop is unstable at the design (see (m)): u_n has no bounded transient to "
+                       "trade against the estimation error"}  # fmt: skip
+
+
 def _claim_result(cid, text, holds, paper_holds, local, along, cls, steps):
     lo, mid, hi = local
     n = len(steps)
@@ -333,6 +343,8 @@ def claim_filter(model, ev: Evaluator) -> dict:
 
     g = model.spec.gains
     mine = ev.point(g["T"], g["k"])
+    if not mine.stable:
+        return _unstable("filter")
     other_order = 1 if g["order"] == 2 else 2
     k_other = None if other_order == 1 else 1.0
     spec2 = dataclasses.replace(model.spec, gains=dict(g, order=other_order, k=k_other))
