@@ -45,7 +45,7 @@ def analysis_checks(model, results=()) -> list:
         return []
     res = core.fast(model, full=False)
     out = [check_fr(model, res), check_margins(model, res)]
-    freqs, _, sigma0 = core._settings(model)
+    freqs, _, sigma0 = core.analysis_settings(model)
     ev = tk_map.Evaluator(model, freqs, sigma0, loop=res.context["sloop"])
     grid = tk_map.sweep(ev, *tk_map.default_grid(model, core.CHECK_GRID_POINTS))
     for claim in (tk_map.claim_T(ev, grid), tk_map.claim_k(ev, grid), tk_map.claim_filter(model, ev)):

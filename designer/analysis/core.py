@@ -91,7 +91,8 @@ def jsonable(x):
     return x
 
 
-def _settings(model):
+def analysis_settings(model):
+    """``(frequencies, amplitudes, sigma0)`` of the spec, with the documented defaults."""
     a = model.spec.analysis
     freqs = list(a.disturbance_frequencies)
     amps = list(a.disturbance_amplitudes) if a.disturbance_amplitudes else [1.0] * len(freqs)
@@ -112,7 +113,7 @@ def fast(model, full: bool = True) -> AnalysisResult:
     spec = model.spec
     g = spec.gains
     ts = spec.sample_time
-    freqs, amps, sigma0 = _settings(model)
+    freqs, amps, sigma0 = analysis_settings(model)
     H_expr = estimator_expr(model)
     Gf, E, H = filter_tf(model), error_tf(model), rational_tf(H_expr, model.param_values)
     Hss, Fss = estimator_ss(model), filter_ss(model)
@@ -139,7 +140,7 @@ def fast(model, full: bool = True) -> AnalysisResult:
     stable = bool(stable_ct and rad_euler < 1 and rad_s < 1 and rad_d < 1)
 
     peak, t_peak = response.peak(L.A, L.out["u_n"], L.x0_sigma(sigma0))
-    ov, t_ov = response.step_overshoot(ct.ss(Gf))
+    ov, _ = response.step_overshoot(ct.ss(Gf))
     ov_cl, _ = response.step_overshoot(L.closed("w_hat"))
 
     m_c = margins(L.loop())
@@ -264,7 +265,7 @@ def analyze(model, *, simulate: bool = True, grid_points: int | None = None) -> 
     """
     res = fast(model)
     ctx = res.context
-    freqs, _, sigma0 = _settings(model)
+    freqs, _, sigma0 = analysis_settings(model)
     ev = tk_map.Evaluator(model, freqs, sigma0, loop=ctx["sloop"])
     Ts, ks = tk_map.default_grid(model, grid_points)
     grid = tk_map.sweep(ev, Ts, ks)

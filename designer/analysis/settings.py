@@ -48,7 +48,6 @@ class AnalysisSpec:
     grid_T: tuple | None = None  # None: [T/10, 10 T]
     grid_k: tuple | None = None  # None: [min(0.2, k/2), max(5, 2k)]
     grid_points: int = 9
-    given: frozenset = frozenset()  # keys the spec stated (for reporting)
 
 
 @dataclass(frozen=True)
@@ -90,7 +89,6 @@ def parse_analysis(t: Table | None, gains: dict, sample_time: float) -> Analysis
     """Validate ``[analysis]``; ``gains`` are the law's parsed gains (for the filter order)."""
     if t is None:
         return AnalysisSpec()
-    given = frozenset(t.data)
     freqs = (DEFAULT_FREQUENCY,)
     if t.has("disturbance_frequencies"):
         freqs = _positive_list(t, "disturbance_frequencies", MAX_FREQUENCIES)
@@ -131,7 +129,6 @@ def parse_analysis(t: Table | None, gains: dict, sample_time: float) -> Analysis
         grid_T=grid_T,
         grid_k=grid_k,
         grid_points=points,
-        given=given,
     )
 
 
