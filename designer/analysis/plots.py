@@ -137,7 +137,7 @@ def fig_tk_map(res):
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=7, loc="best", ncol=2)
     fig.suptitle(f"{res['name']}: (T, k) trade-off, T in [{grid['T'][0]:.3g}, {grid['T'][-1]:.3g}] s "
-                 "(along each line T grows to the left: smaller error, larger transient)", fontsize=10)  # fmt: skip
+                 "(along each line T grows up and to the left: larger error, smaller transient)", fontsize=10)  # fmt: skip
     return fig
 
 
