@@ -90,6 +90,25 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_analyze(args) -> int:
+    from .analysis import analyze, jsonable, write_plots
+    from .analysis.summary import format_summary
+    from .model import build_model
+    from .spec import load_spec
+
+    spec = load_spec(args.spec)
+    if spec.law != "ntsm_ude" or spec.gains.get("estimator") != "paper":
+        raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
+                            f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
+    result = analyze(build_model(spec))
+    paths = write_plots(result, args.out)
+    if args.json:
+        print(json.dumps(jsonable(result), indent=2, allow_nan=False))
+    else:
+        print(format_summary(result, paths))
+    return 0
+
+
 def cmd_run(args) -> int:
     from .run import run
 
@@ -124,7 +143,13 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--json", action="store_true", help="metrics as JSON on stdout")
     sm.set_defaults(func=cmd_simulate)
 
-    r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, report")
+    a = sub.add_parser("analyze", help="frequency response, margins, (T, k) map, limit cycles; figures into DIR")
+    a.add_argument("spec")
+    a.add_argument("--out", required=True, metavar="DIR")
+    a.add_argument("--json", action="store_true", help="the analysis as JSON on stdout")
+    a.set_defaults(func=cmd_analyze)
+
+    r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, analyze, report")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
     r.add_argument("--out", default="designer-out", metavar="DIR", help="output directory (default: designer-out)")
     r.set_defaults(func=cmd_run)

@@ -16,9 +16,12 @@ of e1 in the last window:
 ``growing``
     still above tolerance and the envelope grew by more than 10 % over the last window;
 ``limit cycle``
-    an oscillation (at least two periods in the last window) whose envelope changed by less
+    an oscillation (at least one period in the last three windows) whose envelope changed by less
     than 10 % over the last window: sustained, reported with amplitude and frequency (a very
     lightly damped oscillation lands here too -- over the horizon of the check it does not die);
+``stalled``
+    no oscillation, and the envelope changed by less than 3 % over the last window: e1 stays
+    away from zero;
 ``decaying``
     otherwise: above tolerance but shrinking, or creeping towards zero without oscillating
     (the sub-exponential convergence of a terminal surface near e2 = 0).
@@ -120,16 +123,20 @@ def classify(e1, ts, e0norm, tolerance, e0=()):
     env = np.max(np.abs(win), axis=1)
     last, before = env[-1], env[-2]
     growth = float(last / before) if before > 0 else (float("inf") if last > 0 else 1.0)
-    tail = win[-1] - np.mean(win[-1])
+    # oscillation and its frequency over the last three windows (a slow cycle needs the room)
+    tail = win[-3:].ravel()
+    tail = tail - np.mean(tail)
     crossings = np.count_nonzero(np.signbit(tail[1:]) != np.signbit(tail[:-1]))
     freq = crossings / (2.0 * len(tail) * ts)
-    oscillating = crossings >= 4
+    oscillating = crossings >= 2
     if last <= tolerance * e0norm:
         kind = "converged"
     elif growth > 1.1:
         kind = "growing"
     elif oscillating and growth >= 0.9:
         kind = "limit cycle"
+    elif growth >= 0.97:
+        kind = "stalled"
     else:
         kind = "decaying"
     return NominalRun(e0, kind, float(last), growth, float(freq) if kind != "converged" else 0.0)

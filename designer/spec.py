@@ -16,6 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from .analysis.settings import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
 from .errors import SpecError
 from .expr import CONSTANTS, FUNCTIONS, parse_expression
 from .tables import Table, check_number
@@ -125,6 +126,8 @@ class Spec:
     limits: LimitsSpec = LimitsSpec()
     sha256: str = ""
     origin: str = ""
+    analysis: AnalysisSpec = field(default_factory=AnalysisSpec)  # [analysis], optional
+    requirements: RequirementsSpec = field(default_factory=RequirementsSpec)  # [requirements], optional
 
     @property
     def dtype(self) -> str:
@@ -192,6 +195,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         limits = LimitsSpec(lt.number("state_max", 1e6, gt=0.0), lt.number("input_max", 1e3, gt=0.0))
         lt.finish()
     simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS)
+    analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
+    requirements = parse_requirements(top.table("requirements", required=False))
     top.finish()
     return Spec(
         name=name,
@@ -207,6 +212,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         origin=origin,
         simulation=simulation,
         limits=limits,
+        analysis=analysis,
+        requirements=requirements,
     )
 
 

@@ -68,11 +68,13 @@ def nominal_loop_check(model) -> CheckResult:
                          f"{cs.duration / nominal.N_WINDOWS:g} s)")  # fmt: skip
         elif r.kind == "diverges":
             parts.append(f"{e0}: diverges")
+        elif r.kind == "stalled":
+            parts.append(f"{e0}: stalled, |e1| stays at {r.amplitude:.2g}")
         else:
             parts.append(f"{e0}: {r.kind}, amplitude {r.amplitude:.2g} at {r.frequency_hz:.2g} Hz")
     if "diverges" in kinds or "growing" in kinds:
         sev = "error"
-    elif "limit cycle" in kinds:
+    elif "limit cycle" in kinds or "stalled" in kinds:
         sev = "warning"
     else:
         sev = "pass"
