@@ -93,14 +93,14 @@ def cmd_simulate(args) -> int:
 def cmd_analyze(args) -> int:
     from .analysis import analyze, jsonable, write_plots
     from .analysis.summary import format_summary
-    from .model import build_model
+    from .model import law_model
     from .spec import load_spec
 
     spec = load_spec(args.spec)
     if spec.law != "ntsm_ude" or spec.gains.get("estimator") != "paper":
         raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
                             f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
-    result = analyze(build_model(spec))
+    result = analyze(law_model(spec))
     paths = write_plots(result, args.out)
     if args.json:
         print(json.dumps(jsonable(result), indent=2, allow_nan=False))

@@ -47,6 +47,10 @@ def build(spec, run_check=True) -> Build:
     files = {}
     for backend in BACKENDS.values():
         files.update(backend.generate(ir, meta))
+    if spec.io is not None:
+        from .codegen.c import generate_isr
+
+        files.update(generate_isr(spec, ir, meta))
     files["manifest.json"] = manifest(spec, model, results, files)
     return Build(spec, model, results, ir, files)
 

@@ -67,16 +67,17 @@ def lower(model) -> StepIR:
     return ir
 
 
-def lower_system(name, dtype, inputs, params, states, signals, outputs, constants, ts) -> StepIR:
+def lower_system(name, dtype, inputs, params, states, signals, outputs, constants, ts, advance=True) -> StepIR:
     """Any system of named signals and states (the controller, or a simulated plant) as one step.
 
     ``inputs`` are ``(name, symbol, ctype, doc)``; ``params``, ``states``, ``signals`` are the
-    :mod:`designer.laws.base` records; ``outputs`` are ``(field, symbol, doc)``.
+    :mod:`designer.laws.base` records; ``outputs`` are ``(field, symbol, doc)``.  With
+    ``advance=False`` the states are only read (an observation of the state), never updated.
     """
     body_exprs = []  # (name, symbol, expr, kind, doc)
     for s in signals:
         body_exprs.append((s.name, s.symbol, s.expr, "signal", s.doc))
-    for st in states:
+    for st in (states if advance else []):
         nxt = st.next if st.next is not None else st.symbol + ts * st.rate
         sym = sp.Symbol(f"{st.name}_next", real=True)
         body_exprs.append((sym.name, sym, nxt, "next", f"{st.name} at k+1"))
@@ -98,7 +99,7 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
         emit_temps(red)
         body.append(Assign(aname, sym, red, kind, doc))
 
-    updates = [(st.name, sp.Symbol(f"{st.name}_next", real=True)) for st in states]
+    updates = [(st.name, sp.Symbol(f"{st.name}_next", real=True)) for st in states] if advance else []
     body = _live(body, {sym for _, sym, _ in outputs} | {sym for _, sym in updates})
 
     kinds = {}
@@ -115,7 +116,7 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
         dtype=dtype,
         inputs=[(n, c, d) for n, _, c, d in inputs],
         params=[(p.name, p.value, p.doc) for p in params],
-        states=[(st.name, st.init, st.doc) for st in states],
+        states=[(st.name, st.init, st.doc) for st in states] if advance else [],
         constants=list(constants),
         body=body,
         outputs=list(outputs),

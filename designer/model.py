@@ -21,7 +21,7 @@ import sympy as sp
 from .laws import LAWS
 from .laws.base import LawContext, LawParts, Param, Signal, State, signal
 from .spec import Spec
-from .symbolic import Clamp, Finite, Select
+from .symbolic import Clamp, Finite, Select, Sig
 
 
 @dataclass(frozen=True)
@@ -119,30 +119,76 @@ def _topological(signals):
     return out
 
 
+def _differentiator(d, x):
+    """Levant's robust exact differentiator, first order, defined symbolically like the laws:
+
+        z0' = -lambda1 L^(1/2) |z0 - x|^(1/2) sign(z0 - x) + z1,   z1' = -lambda0 L sign(z0 - x)
+
+    z1 is the velocity estimate y_hat.  It is exact after a finite time for |x''| <= L; forward
+    Euler at Ts leaves z1 within about lambda0 L Ts of x'.  A first-sample flag starts z0 at the
+    measured x (and z1 at 0), so the estimate does not begin with a jump from z0 = 0.
+    """
+    L = sp.Symbol("dif_L", positive=True)
+    l1, l0 = sp.Symbol("dif_lambda1", positive=True), sp.Symbol("dif_lambda0", positive=True)
+    z0, z1 = sp.Symbol("zd0", real=True), sp.Symbol("zd1", real=True)
+    first = sp.Symbol("zd_first", real=True)
+    err = signal("zd_err", Select(first, 0, z0 - x), "differentiator error z0 - x (0 on the first sample)")
+    z0_rate = -l1 * sp.sqrt(L) * Sig(err.symbol, sp.Rational(1, 2)) + z1
+    z1_rate = -l0 * L * sp.sign(err.symbol)
+    ts = sp.Symbol("Ts", positive=True)
+    states = [
+        State("zd0", z0, sp.S.Zero, "differentiator: position estimate z0",
+              next=Select(first, x, z0 + ts * z0_rate)),
+        State("zd1", z1, sp.S.Zero, "differentiator: velocity estimate z1", next=Select(first, 0, z1 + ts * z1_rate)),
+        State("zd_first", first, sp.S.One, "1 until the first sample has initialised z0", next=sp.S.Zero),
+    ]  # fmt: skip
+    params = [
+        Param("dif_L", L, d.L, "differentiator: bound L of |x''|, m/s^2"),
+        Param("dif_lambda1", l1, d.lambda1, "differentiator gain lambda1"),
+        Param("dif_lambda0", l0, d.lambda0, "differentiator gain lambda0"),
+    ]
+    y_hat = signal("y_hat", Select(first, 0, z1), "velocity estimate of the differentiator")
+    return states, params, [err, y_hat]
+
+
+def law_model(spec: Spec) -> Model:
+    """The design the law's theory is about: the same spec with an exact velocity (a
+    [differentiator] is checked on its own).  Checks and the frequency analysis read this one."""
+    import dataclasses
+
+    return build_model(dataclasses.replace(spec, differentiator=None) if spec.differentiator else spec)
+
+
 def build_model(spec: Spec) -> Model:
     law = LAWS[spec.law]
     inputs = [Input(n, sp.Symbol(n, real=True), c, d) for n, c, d in INPUTS]
     ins = {i.name: i.symbol for i in inputs}
+    dif_states, dif_params, dif_signals = [], [], []
+    y_used = ins["y"]
+    if spec.differentiator is not None:
+        dif_states, dif_params, dif_signals = _differentiator(spec.differentiator, ins["x"])
+        y_used = dif_signals[-1].symbol  # y_hat: the law never sees the measured y
     e1 = signal("e1", ins["x"] - ins["xd"], "position error e1 = x - x_d")
-    e2 = signal("e2", ins["y"] - ins["xd_dot"], "velocity error e2 = y - dx_d/dt")
+    e2 = signal("e2", y_used - ins["xd_dot"], "velocity error e2 = y - dx_d/dt" if y_used is ins["y"]
+                else "velocity error e2 = y_hat - dx_d/dt (differentiator)")  # fmt: skip
     act = spec.actuator
-    ctx = LawContext(spec, e1.symbol, e2.symbol, ins["x"], ins["y"], ins["xd_ddot"], ins["ude_enable"],
-                     spec.plant.f, spec.plant.g, sp.Symbol("u", real=True), sp.Symbol("u_raw", real=True),
+    f, g = spec.plant.f.subs(ins["y"], y_used), spec.plant.g.subs(ins["y"], y_used)
+    ctx = LawContext(spec, e1.symbol, e2.symbol, ins["x"], y_used, ins["xd_ddot"], ins["ude_enable"],
+                     f, g, sp.Symbol("u", real=True), sp.Symbol("u_raw", real=True),
                      act is not None, act is not None and act.anti_windup)  # fmt: skip
     parts = law.build(ctx)
     names = {s.name for s in parts.signals}
-    signals = [e1, e2]
+    signals = dif_signals + [e1, e2]
     if "sigma" not in names:
         signals.append(signal("sigma", 0, "sliding variable (this law has none)"))
     if "w_hat" not in names:
         signals.append(signal("w_hat", 0, "disturbance estimate (this law has none)"))
     signals += parts.signals
     tau = next(s.symbol for s in signals if s.name == "tau")
-    f, g = spec.plant.f, spec.plant.g
     signals.append(signal("u_raw", -(f - tau - ins["xd_ddot"]) / g, "nominal compensation (2) before saturation"))
     ts = sp.Symbol("Ts", positive=True)
     params = [Param("Ts", ts, spec.sample_time, "sample time Ts of the forward-Euler step, s")]
-    params += parts.params
+    params += parts.params + dif_params
     u_raw = signals[-1].symbol
     if spec.actuator is not None:
         lo, hi = sp.Symbol("u_min", real=True), sp.Symbol("u_max", real=True)
@@ -158,6 +204,8 @@ def build_model(spec: Spec) -> Model:
     params.append(Param("state_max", sp.Symbol("state_max", positive=True), spec.limits.state_max,
                         "every state is kept within [-state_max, state_max]"))  # fmt: skip
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
+    if dif_states:
+        outputs.append("y_hat")
     signals = _topological(signals)
     return Model(
         spec=spec,
@@ -165,7 +213,7 @@ def build_model(spec: Spec) -> Model:
         parts=parts,
         inputs=inputs,
         params=params,
-        states=list(parts.states),
+        states=dif_states + list(parts.states),
         signals=signals,
         outputs=outputs,
         ts=ts,

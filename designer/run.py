@@ -25,6 +25,18 @@ def summary_table(sim) -> str:
     return "\n".join(lines)
 
 
+def _analysis_text(result) -> str:
+    keys = ("bandwidth_rad_s", "un_transient_peak", "step_overshoot", "gain_margin", "phase_margin_deg",
+            "delay_margin_s", "euler_max_Ts_estimator", "euler_max_Ts_loop", "closed_loop_stable")  # fmt: skip
+    parts = []
+    for k in keys:
+        v = result.get(k)
+        parts.append(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}")
+    gains = result.get("estimation_error_gain") or []
+    parts += [f"|E(j{g['omega']:g})| = {g['gain']:.4g}" for g in gains[:3]]
+    return "; ".join(parts) + ". The full numbers are in analysis/analysis.json."
+
+
 def run(spec_path, out_root) -> int:
     spec = load_spec(spec_path)
     steps = 5 if spec.simulation is not None else 3
@@ -44,10 +56,25 @@ def run(spec_path, out_root) -> int:
     if spec.simulation is not None:
         from .sim import simulate
 
-        print(f"[4/{steps}] simulate  all laws, {spec.simulation.duration:g} s each")
-        sim = simulate(spec, compare_all=True, out_dir=out / "simulation")
+        compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
+        print(f"[4/{steps}] simulate  {'all laws' if compare else spec.law}, {spec.simulation.duration:g} s")
+        sim = simulate(spec, compare_all=compare, out_dir=out / "simulation")
         print(f"[5/{steps}] report    {out / 'report.html'}")
-    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim)
+    extra = []
+    if spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper":
+        from .analysis import analyze, write_plots
+        from .model import law_model
+
+        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles")
+        result = analyze(law_model(spec))
+        paths = write_plots(result, out / "analysis")
+        extra.append({
+            "title": "Frequency response, margins and the (T, k) trade-off (designer analyze)",
+            "text": _analysis_text(result),
+            "dir": "analysis",
+            "figures": [p.name for p in paths if str(p).endswith(".png")],
+        })  # fmt: skip
+    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra)
     n_warn = sum(r.severity == "warning" for r in b.checks)
     print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
           f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
@@ -56,5 +83,9 @@ def run(spec_path, out_root) -> int:
         eng = sim["engine"]
         print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
         print(summary_table(sim))
+        if "e1_rms_with_estimator" in sim:
+            print(f"estimator switched off at {sim['experiment']['estimator_off_at']:g} s: e1 RMS "
+                  f"{sim['e1_rms_with_estimator']:.3g} m with, {sim['e1_rms_without_estimator']:.3g} m without "
+                  f"(mean {sim['e1_mean_with_estimator']:.3g} / {sim['e1_mean_without_estimator']:.3g} m)")  # fmt: skip
     print(f"report: {path}")
     return 0 if report.ok else 1

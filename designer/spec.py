@@ -49,7 +49,8 @@ C_HEADERS = frozenset(
 #: names the generated code uses for inputs and signals; plant parameters may not take them
 RESERVED_NAMES = frozenset(
     """x y xd xd_dot xd_ddot ude_enable ude_on e1 e2 sigma u u_raw u_eq u_n tau w w_hat v Ts
-    u_min u_max params state in out t s x0 y0 fault u_last u_out state_max""".split()
+    u_min u_max params state in out t s x0 y0 fault u_last u_out state_max y_hat zd0 zd1 zd_first
+    dif_L dif_lambda0 dif_lambda1""".split()
 )
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
@@ -94,6 +95,34 @@ class CheckSpec:
 
 
 @dataclass(frozen=True)
+class DifferentiatorSpec:
+    """[differentiator]: Levant's first-order robust exact differentiator for the velocity."""
+
+    L: float  # bound of |x''| the differentiator is designed for, m/s^2
+    lambda1: float = 1.5
+    lambda0: float = 1.1
+
+
+@dataclass(frozen=True)
+class IoSpec:
+    """[io]: the code's boundary on the rig -- sensor volts in, valve volts out, the reference."""
+
+    reference: sp.Expr  # x_d(t) the ISR generates
+    reference_text: str
+    sensor_volts_min: float = 0.0  # V at the start of the stroke
+    sensor_volts_max: float = 10.0  # V at its end
+    stroke: float = 0.5  # m
+    position_offset: float = 0.25  # m: controller x = sensor position - offset
+    adc_bits: int = 16
+    adc_volts_min: float = -10.0
+    adc_volts_max: float = 10.0
+    valve_centre: float = 5.0  # V: the valve's centre (no flow)
+    valve_gain: float = 1.0  # V per unit of u
+    valve_volts_min: float = 0.0
+    valve_volts_max: float = 10.0
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     """The [simulation] section: the scenario ``designer simulate`` runs (see the README)."""
 
@@ -109,6 +138,11 @@ class SimulationSpec:
     settling_band: float | None
     compare: dict  # law key -> raw gain table (validated when the spec is loaded)
     t: sp.Symbol
+    plant_model: str = "nominal"  # "nominal": x' = y, y' = f + g u + w;  "pneumatic": the rig
+    pneumatic: dict | None = None  # the rig's parameters (designer.sim.pneumatic.PARAMETERS)
+    sensor_noise: float = 0.0  # RMS noise on the measured position (V with [io], else m)
+    seed: int = 1
+    settle_time: float = 10.0  # s: the part of each phase the experiment metrics leave out
 
 
 @dataclass(frozen=True)
@@ -124,6 +158,8 @@ class Spec:
     source: str = field(repr=False)
     simulation: SimulationSpec | None = None
     limits: LimitsSpec = LimitsSpec()
+    differentiator: DifferentiatorSpec | None = None
+    io: IoSpec | None = None
     sha256: str = ""
     origin: str = ""
     analysis: AnalysisSpec = field(default_factory=AnalysisSpec)  # [analysis], optional
@@ -194,7 +230,15 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     if lt is not None:
         limits = LimitsSpec(lt.number("state_max", 1e6, gt=0.0), lt.number("input_max", 1e3, gt=0.0))
         lt.finish()
-    simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS)
+    dt = top.table("differentiator", required=False)
+    differentiator = None
+    if dt is not None:
+        differentiator = DifferentiatorSpec(
+            dt.number("L", gt=0.0), dt.number("lambda1", 1.5, gt=0.0), dt.number("lambda0", 1.1, gt=0.0)
+        )
+        dt.finish()
+    io = _io(top.table("io", required=False))
+    simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS, io)
     analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
     requirements = parse_requirements(top.table("requirements", required=False))
     top.finish()
@@ -214,6 +258,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         limits=limits,
         analysis=analysis,
         requirements=requirements,
+        differentiator=differentiator,
+        io=io,
     )
 
 
@@ -294,19 +340,62 @@ def _check(t: Table | None) -> CheckSpec:
 MAX_SIM_DURATION = 3600.0
 
 
-def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws) -> SimulationSpec | None:
+def _reference(t: Table, default="0"):
+    tsym = sp.Symbol("t", real=True)
+    ref_text = t.raw("reference", default)
+    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym})
+    for order in (1, 2):
+        d = sp.diff(reference, tsym, order)
+        if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
+            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
+    return reference, ref_text
+
+
+def _io(t: Table | None) -> IoSpec | None:
+    if t is None:
+        return None
+    ref, ref_text = _reference(t, None)
+    d = IoSpec(ref, ref_text)
+    vals = {}
+    for f in ("sensor_volts_min", "sensor_volts_max", "position_offset", "adc_volts_min", "adc_volts_max",
+              "valve_centre", "valve_volts_min", "valve_volts_max"):
+        vals[f] = t.number(f, getattr(d, f))
+    vals["stroke"] = t.number("stroke", d.stroke, gt=0.0)
+    vals["valve_gain"] = t.number("valve_gain", d.valve_gain)
+    if vals["valve_gain"] == 0:
+        raise SpecError(t.key("valve_gain"), "must not be 0 (u would not reach the valve)")
+    vals["adc_bits"] = t.integer("adc_bits", d.adc_bits, ge=1, le=32)
+    for lo, hi in (("sensor_volts_min", "sensor_volts_max"), ("adc_volts_min", "adc_volts_max"),
+                   ("valve_volts_min", "valve_volts_max")):  # fmt: skip
+        if not vals[lo] < vals[hi]:
+            raise SpecError(t.key(hi), f"must be greater than {lo} ({vals[lo]!r}), got {vals[hi]!r}")
+    if not vals["valve_volts_min"] <= vals["valve_centre"] <= vals["valve_volts_max"]:
+        raise SpecError(t.key("valve_centre"), "must lie within [valve_volts_min, valve_volts_max]")
+    t.finish()
+    return IoSpec(ref, ref_text, **vals)
+
+
+def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None) -> SimulationSpec | None:
     if t is None:
         return None
     tsym = sp.Symbol("t", real=True)
     duration = t.number("duration", gt=0.0, le=MAX_SIM_DURATION)
     x0 = t.number("x0", 0.0)
     y0 = t.number("y0", 0.0)
-    ref_text = t.raw("reference", "0")
-    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym})
-    for order in (1, 2):
-        d = sp.diff(reference, tsym, order)
-        if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
-            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
+    reference, ref_text = _reference(t, io.reference_text if io is not None else "0")
+    plant_model = t.string("plant_model", "nominal", choices=("nominal", "pneumatic"))
+    pneumatic = None
+    if plant_model == "pneumatic":
+        from .sim.pneumatic import parse_pneumatic
+
+        if io is None:
+            raise SpecError(t.key("plant_model"), "the pneumatic rig needs an [io] section (sensor and valve volts)")
+        pneumatic = parse_pneumatic(t.table("pneumatic", required=False))
+    elif t.has("pneumatic"):
+        raise SpecError(t.key("pneumatic"), 'only with plant_model = "pneumatic"')
+    noise = t.number("sensor_noise", 0.0, ge=0.0)
+    seed = t.integer("seed", 1, ge=0, le=2**62)
+    settle = t.number("settle_time", 10.0, ge=0.0)
     pt = t.table("plant", required=False)
     plant = nominal if pt is None else _plant(pt, reserved=set(), extra_reserved={"t"})
     dist_text = t.raw("disturbance", "0")
@@ -335,4 +424,5 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws) -> Simu
                 f"clashes with a gain of the {key} law that --compare all simulates; rename the parameter",
             )
     t.finish()
-    return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym)
+    return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym,
+                          plant_model, pneumatic, noise, seed, settle)  # fmt: skip

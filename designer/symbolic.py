@@ -62,7 +62,7 @@ class Select(sp.Function):
 
     @classmethod
     def eval(cls, c, a, b):
-        if c.is_number:
+        if c.is_Number:
             return a if c != 0 else b
         return None
 
@@ -72,8 +72,8 @@ class Finite(sp.Function):
 
     @classmethod
     def eval(cls, *args):
-        if args and all(a.is_number and a.is_finite for a in args):
-            return sp.S.One
+        if args and all(a.is_Number for a in args):
+            return sp.S.One if all(a.is_finite for a in args) else sp.S.Zero
         return None
 
 
@@ -81,6 +81,16 @@ class Positive(sp.Function):
     """1 when v > 0, else 0 (NaN gives 0): a flag for conditional integration."""
 
     nargs = 1
+
+    @classmethod
+    def eval(cls, v):
+        if v.is_Number:
+            return sp.S.One if v > 0 else sp.S.Zero
+        if v.is_positive:
+            return sp.S.One
+        if v.is_nonpositive:
+            return sp.S.Zero
+        return None
 
 
 def rpow(v, m: int, n: int):

@@ -230,6 +230,17 @@ def compile_shared(out_dir, name, workdir) -> Path:
     return lib
 
 
+def compile_object(out_dir, filename, workdir):
+    """Compile one generated file to an object with the strict flags (no linking)."""
+    flags = [f for f in CFLAGS if f not in ("-fPIC", "-shared")]
+    cmd = [compiler(), *flags, f"-I{out_dir}", "-c", str(Path(out_dir) / filename), "-o",
+           str(Path(workdir) / (filename + ".o"))]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        first = (res.stderr.strip().splitlines() or ["(no output)"])[0]
+        raise DesignerError(f"compiling {filename} failed: {first}")
+
+
 class CController:
     """The compiled C controller behind the same step() as the Python reference."""
 
@@ -446,6 +457,8 @@ def verify(out_dir, target="host") -> VerifyReport:
     fn, z0 = model_function(model, magnitudes=True)
     with tempfile.TemporaryDirectory(prefix="designer-verify-") as work:
         lib = compile_shared(out_dir, name, work)
+        if (Path(out_dir) / f"{name}_isr.c").is_file():
+            compile_object(out_dir, f"{name}_isr.c", work)  # the fixed-rate entry builds cleanly too
         cctl = CController(lib, model)
         seqs = [
             Sequence("closed_loop", closed_loop_inputs(model, ref, duration=0.5 if f32 else 2.0)),

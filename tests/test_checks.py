@@ -31,8 +31,9 @@ def results_for(doc):
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
 def test_examples_pass_every_check(path):
-    res = run_checks(build_model(load_spec(path)))
-    assert [r.id for r in res] == IDS + ANALYSIS_IDS
+    spec = load_spec(path)
+    res = run_checks(build_model(spec))
+    assert [r.id for r in res] == IDS + ANALYSIS_IDS + (["dif"] if spec.differentiator else [])
     assert all(r.severity == "pass" for r in res if r.id in IDS), [(r.id, r.message) for r in res if r.severity != "pass"]
     warned = {r.id for r in res if r.severity == "warning"}
     assert warned == EXPECTED_WARNINGS[path.stem], [(r.id, r.message) for r in res if r.severity != "pass"]

@@ -64,7 +64,7 @@ def test_discretisation_error_is_first_order(tmp_path):
         spec = parse_spec(to_toml(doc).encode())
         b = engine.prepare("ntsm_ude", spec, tmp_path / str(ts), checks=False)
         log, _ = engine.run_c(b, engine.samples(spec))
-        _, xr, _, _ = reference_run(b.model, b.scenario, len(log))
+        _, xr, _, _ = reference_run(b, len(log))
         errs.append(np.max(np.abs(log[:, 1] - xr)))
     assert 1.6 < errs[0] / errs[1] < 2.5, errs
 

@@ -25,12 +25,18 @@ class CheckResult:
 
 
 def run_checks(model) -> list[CheckResult]:
-    from .common import common_checks
+    """Every check of the model's law; with a [differentiator], the law's checks run on the
+    same design with an exact velocity, and the differentiator has its own check."""
+    from ..model import law_model as design
+    from .common import common_checks, differentiator_check
 
-    results = common_checks(model) + list(model.law.checks(model))
+    law_model = design(model.spec) if model.spec.differentiator is not None else model
+    results = common_checks(law_model) + list(law_model.law.checks(law_model))
     from ..analysis import analysis_checks  # frequency response, margins, (T, k) claims, limit cycles
 
-    results += analysis_checks(model, results)
+    results += analysis_checks(law_model, results)
+    if model.spec.differentiator is not None:
+        results.append(differentiator_check(model))
     for r in results:
         assert r.severity in SEVERITIES, r
     return results

@@ -81,3 +81,44 @@ def nominal_loop_check(model) -> CheckResult:
     msg = f"{cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + "; ".join(parts)
     data = {"runs": [dataclasses.asdict(r) | {"e1": None} for r in runs]}
     return CheckResult("l.sim", "nominal loop, simulated", sev, msg, data)
+
+
+def differentiator_check(model) -> CheckResult:
+    """(dif): the Levant differentiator's gains, and its accuracy measured at Ts.
+
+    The generated differentiator (its own states, from the model's discrete system through
+    casadi) is driven by x(t) = A sin(w t) with |x''| = A w^2 = L/2, and its velocity error after
+    convergence is compared with Levant's asymptotic accuracy of order lambda0 L Ts.
+    """
+    import math
+
+    import numpy as np
+
+    from ..verify import model_function, output_names
+
+    d = model.spec.differentiator
+    ts = model.spec.sample_time
+    fn, z0 = model_function(model)
+    names = output_names(model)
+    j = names.index("y_hat")
+    w = 2 * math.pi * 2.0  # a 2 Hz test signal
+    A = d.L / (2 * w * w)
+    n = int(round(2.0 / ts))
+    t = np.arange(n) * ts
+    inputs = np.zeros((n, 6))
+    inputs[:, 0] = A * np.sin(w * t)
+    inputs[:, 5] = 1
+    sim = fn.mapaccum("dif_sim", n)
+    _, outs = sim(z0, inputs.T)
+    y_hat = np.asarray(outs)[j]
+    err = np.abs(y_hat - A * w * np.cos(w * t))[n // 2 :]
+    meas = float(np.max(err))
+    scale = d.lambda0 * d.L * ts
+    standard = (d.lambda1, d.lambda0) == (1.5, 1.1)
+    gains = ("lambda1 = 1.5, lambda0 = 1.1: Levant's standard pair, finite-time exact for |x''| <= L"
+             if standard else f"lambda1 = {d.lambda1:g}, lambda0 = {d.lambda0:g} are not the standard pair (1.5, 1.1)")
+    msg = (f"{gains}; measured at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
+           f"convergence, {meas / scale:.2g} x lambda0 L Ts = {scale:.3g}")  # fmt: skip
+    ok = math.isfinite(meas) and meas < 20 * scale + 1e-3 * A * w
+    sev = "pass" if ok and standard else ("warning" if ok else "error")
+    return CheckResult("dif", "Levant differentiator", sev, msg, {"max_velocity_error": meas, "L_Ts": scale})

@@ -44,26 +44,114 @@ def generate(ir, meta) -> dict[str, str]:
     return {f"{ir.name}.h": h, f"{ir.name}.c": c}
 
 
+def _views(ir_list, mk, param_ref, state_ref):
+    # locals get a suffix: the functions' out-parameters carry the plain names (xd, w_ext, ...)
+    return [step_view(ir, mk, "double", lambda n: n, param_ref, state_ref, local_ref=lambda n: f"{n}_v")
+            for ir in ir_list]  # fmt: skip
+
+
+def _outs(view):
+    return {line.name: line.code for line in view["outputs"]}
+
+
 def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
-    """``<name>_sim.c``: the reference, the true plant and the closed loop around ``<name>_step``."""
+    """``<name>_sim.c``: reference, true plant, lumped w, sensor and [io] maps and the loop
+    around ``<name>_step`` (and, with [io], the software-in-the-loop run of the ISR)."""
     name = ir.name
     lit = CPrinter({}, "", "double").literal
     mk = lambda names: CPrinter(names, f"{name}_sim_", "double")  # noqa: E731
-    ref = step_view(scenario.reference_ir, mk, "double", lambda n: n, lambda n: n, lambda n: n,
-                    local_ref=lambda n: f"{n}_v")  # fmt: skip
-    plant = step_view(scenario.plant_ir, mk, "double", lambda n: n, lambda n: f"pp->{n}", lambda n: f"ps->{n}")
+    pref, sref = (lambda n: f"pp->{n}"), (lambda n: f"ps->{n}")
+    ref, observe, plant, lumped = _views([scenario.reference_ir, scenario.observe_ir, scenario.plant_ir,
+                                          scenario.lumped_ir], mk, pref, sref)  # fmt: skip
+    views = [ref, observe, plant, lumped]
+    ctx = {}
+    io = scenario.io
+    if io is not None:
+        sensor, io_pos, io_valve = _views([scenario.sensor_ir, io.position_ir, io.valve_ir], mk, pref, sref)
+        views += [sensor, io_pos, io_valve]
+        ctx.update(sensor=sensor, sensor_out=_outs(sensor), io_pos=io_pos, io_pos_out=_outs(io_pos),
+                   io_valve=io_valve, io_valve_out=_outs(io_valve))  # fmt: skip
+    world = world_params(scenario)
     text = render(
         SIM_TEMPLATE,
         preamble=preamble_lines(SIM_TEMPLATE, meta),
         name=name,
         NAME=name.upper(),
+        io=io is not None,
         columns=columns,
-        plant_params=[(n, lit(v), d) for n, v, d in scenario.plant_ir.params],
+        world_params=[(n, lit(v), d) for n, v, d in world],
         plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
-        helpers=sorted(set(ref["helpers"]) | set(plant["helpers"])),
+        helpers=sorted(set().union(*[v["helpers"] for v in views])),
         ref=ref,
-        ref_out={line.name: line.code for line in ref["outputs"]},
+        ref_out=_outs(ref),
+        observe=observe,
+        observe_out=_outs(observe),
         plant=plant,
+        plant_out=_outs(plant),
+        lumped=lumped,
+        lumped_out=_outs(lumped),
+        lumped_used=set(scenario.lumped_ir.used("input")),
+        plant_used=set(scenario.plant_ir.used("input")),
         out_names=[n for n, _, _ in ir.outputs],
+        **ctx,
     )
     return {f"{name}_sim.c": text}
+
+
+def world_params(scenario):
+    """(name, value, doc) of the simulated world: plant, nominal model, [io], noise and ADC."""
+    seen, out = set(), []
+    irs = [scenario.plant_ir, scenario.lumped_ir] + ([scenario.sensor_ir] if scenario.sensor_ir else [])
+    for ir in irs:
+        for n, v, d in ir.params:
+            if n not in seen:
+                seen.add(n)
+                out.append((n, v, d))
+    if scenario.io is not None:
+        for p in scenario.io.params:
+            if p.name not in seen:
+                seen.add(p.name)
+                out.append((p.name, p.value, p.doc))
+    spec = scenario.spec
+    out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
+    if spec.io is not None:
+        out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
+                ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),
+                ("adc_volts_max", spec.io.adc_volts_max, "ADC range, V")]  # fmt: skip
+    return out
+
+
+ISR_H_TEMPLATE = "c/isr.h.jinja"
+ISR_C_TEMPLATE = "c/isr.c.jinja"
+
+
+def generate_isr(spec, ir, meta) -> dict[str, str]:
+    """``<name>_isr.h``/``.c``: the fixed-rate entry with the [io] scaling and x_d(t)."""
+    from ..io import build_io
+
+    io = build_io(spec)
+    name = ir.name
+    lit = CPrinter({}, "", "double").literal
+    mk = lambda names: CPrinter(names, f"{name}_isr_", "double")  # noqa: E731
+    ref, io_pos, io_valve = _views([io.reference_ir, io.position_ir, io.valve_ir], mk, lambda n: f"pp->{n}",
+                                   lambda n: n)  # fmt: skip
+    common = dict(
+        name=name,
+        NAME=name.upper(),
+        real=ir.dtype,
+        ts=repr(spec.sample_time),
+        vmin=repr(spec.io.valve_volts_min),
+        vmax=repr(spec.io.valve_volts_max),
+        differentiator=spec.differentiator is not None,
+        io_params=[(p.name, lit(p.value), p.doc) for p in io.params],
+        helpers=sorted(set(ref["helpers"]) | set(io_pos["helpers"]) | set(io_valve["helpers"])),
+        ref=ref,
+        ref_out=_outs(ref),
+        io_pos=io_pos,
+        io_pos_out=_outs(io_pos),
+        io_valve=io_valve,
+        io_valve_out=_outs(io_valve),
+    )
+    h = render(ISR_H_TEMPLATE, preamble=preamble_lines(ISR_H_TEMPLATE, meta), **common)
+    c = render(ISR_C_TEMPLATE, preamble=preamble_lines(ISR_C_TEMPLATE, meta), **common)
+    return {f"{name}_isr.h": h, f"{name}_isr.c": c}

@@ -95,13 +95,15 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
         tick(f"metrics {b.key}")
     if reference:
         for b, (log, _) in zip(builds, results):
-            t, xr, yr, ur = reference_run(b.model, b.scenario, len(log), off)
+            t, xr, yr, ur = reference_run(b, len(log), off)
+            m = len(xr)
             col = {c: i for i, c in enumerate(b.columns)}
-            dx = np.abs(log[:, col["x"]] - xr)
-            e1r = xr - log[:, col["xd"]]
+            dx = np.abs(log[:m, col["x"]] - xr)
+            e1r = xr - log[:m, col["xd"]]
             laws[b.key]["discretisation"] = {
                 "max_abs_x_error": float(np.max(dx)),
-                "l2_rk4_reference": math.sqrt(float(np.sum(e1r * e1r)) * spec.sample_time / (len(log) * spec.sample_time)),
+                "l2_rk4_reference": math.sqrt(float(np.sum(e1r * e1r)) / m),
+                "reference_seconds": m * spec.sample_time,
             }
             tick(f"RK4 reference {b.key}")
     cross = None
@@ -122,6 +124,11 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
         }
         tick("Python loop cross-check")
     files = figures.write_figures(runs, out)
+    experiment = None
+    if spec.simulation.estimator_off_at is not None:
+        experiment = switch_off_metrics(spec, builds[0].columns, results[0][0])
+    if spec.io is not None:
+        files += figures.write_rig_figures(runs[0], out, spec)
     tick("figures")
     doc = {
         "laws": laws,
@@ -150,8 +157,30 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
         "figures": files,
         "definitions": metrics.DEFINITIONS,
     }
+    if experiment is not None:
+        doc.update(experiment)
     (out / "metrics.json").write_text(json.dumps(doc, indent=2, default=_jsonable) + "\n")
     return doc
+
+
+def switch_off_metrics(spec, columns, log):
+    """The experiment of Figs. 12-13: e1 over the settled part of each phase (m).
+
+    With the estimator: [settle_time, estimator_off_at); without: [estimator_off_at +
+    settle_time, end).  RMS and mean, as the paper reports a (mean) error with the estimator off.
+    """
+    col = {c: i for i, c in enumerate(columns)}
+    t, e1 = log[:, col["t"]], log[:, col["e1"]]
+    off, settle = spec.simulation.estimator_off_at, spec.simulation.settle_time
+    on = (t >= settle) & (t < off)
+    no = t >= off + settle
+    out = {"experiment": {"estimator_off_at": off, "settle_time": settle,
+                          "window_with_estimator": [settle, off], "window_without_estimator": [off + settle,
+                                                                                                float(t[-1])]}}  # fmt: skip
+    for key, m in (("with", on), ("without", no)):
+        out[f"e1_rms_{key}_estimator"] = float(np.sqrt(np.mean(e1[m] ** 2))) if m.any() else None
+        out[f"e1_mean_{key}_estimator"] = float(np.mean(e1[m])) if m.any() else None
+    return out
 
 
 def _jsonable(v):

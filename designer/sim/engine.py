@@ -27,7 +27,7 @@ from ..generate import build
 from ..verify import compiler, output_names, struct_types
 from .scenario import build_scenario
 
-BASE_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable")
+BASE_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable", "x_meas", "u_plant", "w_ext")
 SIM_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-fPIC", "-shared"]
 
 
@@ -60,6 +60,8 @@ def prepare(key, spec, work_dir: Path, checks=True) -> LawBuild:
     meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
     files = dict(cgen.generate(ir, meta))
     files.update(pygen.generate(ir, meta))
+    if spec.io is not None:
+        files.update(cgen.generate_isr(spec, ir, meta))
     files.update(cgen.generate_sim(scenario, ir, columns, meta))
     files.update(pygen.generate_sim(scenario, ir, columns, meta))
     files["manifest.json"] = manifest(spec, b.model, results, {k: v for k, v in files.items() if "_sim" not in k})
@@ -75,7 +77,8 @@ def prepare(key, spec, work_dir: Path, checks=True) -> LawBuild:
 def _compile(lb: LawBuild) -> Path:
     name = lb.spec.name
     lib = lb.dir / f"lib{name}_sim.so"
-    cmd = [compiler(), *SIM_CFLAGS, "-o", str(lib), str(lb.dir / f"{name}.c"), str(lb.dir / f"{name}_sim.c"), "-lm"]
+    sources = [f"{name}.c", f"{name}_sim.c"] + ([f"{name}_isr.c"] if lb.spec.io is not None else [])
+    cmd = [compiler(), *SIM_CFLAGS, "-o", str(lib), *[str(lb.dir / f) for f in sources], "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         first = (res.stderr.strip().splitlines() or ["(no output)"])[0]
@@ -83,17 +86,18 @@ def _compile(lb: LawBuild) -> Path:
     return lib
 
 
-def _plant_struct(lb: LawBuild):
-    fields = [(n, ctypes.c_double) for n, _, _ in lb.scenario.plant_ir.params]
-    return type("PlantParams", (ctypes.Structure,), {"_fields_": fields})
+def _world_struct(lb: LawBuild):
+    fields = [(n, ctypes.c_double) for n, _, _ in cgen.world_params(lb.scenario)]
+    return type("WorldParams", (ctypes.Structure,), {"_fields_": fields})
 
 
 class CLoop:
     """A compiled loop, loaded, with its parameter structs and its log allocated and paged in,
     so that :meth:`run` times nothing but the C loop."""
 
-    def __init__(self, lb: LawBuild, n: int, ude_off_at=math.inf, params=None):
+    def __init__(self, lb: LawBuild, n: int, ude_off_at=math.inf, params=None, entry="sim_run"):
         self.lb, self.n, self.off = lb, n, float(ude_off_at)
+        self.seed = int(lb.spec.simulation.seed)
         self.lib = ctypes.CDLL(str(lb.lib))
         name = lb.spec.name
         P, _, _, _ = struct_types(lb.model)
@@ -101,27 +105,36 @@ class CLoop:
         getattr(self.lib, f"{name}_params_default")(ctypes.byref(self.cp))
         for k, v in (params or {}).items():
             setattr(self.cp, k, v)
-        self.pp = _plant_struct(lb)()
-        getattr(self.lib, f"{name}_plant_params_default")(ctypes.byref(self.pp))
+        self.pp = _world_struct(lb)()
+        getattr(self.lib, f"{name}_world_params_default")(ctypes.byref(self.pp))
         ncols = getattr(self.lib, f"{name}_sim_ncols")()
         if ncols != len(lb.columns):
             raise DesignerError(f"simulation of {lb.key}: {ncols} log columns, expected {len(lb.columns)}")
         self.log = np.empty((n, ncols))
         self.log.fill(0.0)  # fault the pages in now, not inside the timed loop
-        self.fn = getattr(self.lib, f"{name}_sim_run")
+        self.fn = getattr(self.lib, f"{name}_{entry}")
         self.fn.restype = ctypes.c_long
-        self.fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_void_p]
+        self.fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_ulonglong,
+                            ctypes.c_void_p]  # fmt: skip
 
     def run(self):
         """Returns (log rows, seconds in the loop); ctypes releases the GIL for the call."""
         t0 = time.perf_counter()
-        rows = self.fn(ctypes.addressof(self.cp), ctypes.addressof(self.pp), self.n, self.off, self.log.ctypes.data)
+        rows = self.fn(ctypes.addressof(self.cp), ctypes.addressof(self.pp), self.n, self.off, self.seed,
+                       self.log.ctypes.data)  # fmt: skip
         return self.log[:rows], time.perf_counter() - t0
 
 
 def run_c(lb: LawBuild, n: int, ude_off_at=math.inf, params=None):
     """The closed loop in C: returns (log of shape (rows, ncols), seconds spent in the loop)."""
     return CLoop(lb, n, ude_off_at, params).run()
+
+
+def run_sil(lb: LawBuild, n: int, ude_off_at=math.inf):
+    """Software in the loop: the generated ``<name>_isr()`` against the simulated rig ([io] only)."""
+    if lb.spec.io is None:
+        raise DesignerError("software in the loop needs an [io] section (the ISR is generated from it)")
+    return CLoop(lb, n, ude_off_at, entry="sil_run").run()
 
 
 def _load(path: Path, modname: str):
@@ -136,7 +149,7 @@ def run_python(lb: LawBuild, n: int, ude_off_at=math.inf):
     name = lb.spec.name
     ref = _load(lb.dir / f"{name}_ref.py", f"_dsim_ref_{lb.key}_{id(lb)}")
     sim = _load(lb.dir / f"{name}_sim.py", f"_dsim_sim_{lb.key}_{id(lb)}")
-    rows = sim.run(ref.Controller(), n, ude_off_at)
+    rows = sim.run(ref.Controller(), n, ude_off_at, seed=int(lb.spec.simulation.seed))
     return np.array(rows, dtype=float)
 
 

@@ -155,3 +155,50 @@ def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
     _save(fig, ax, out_dir / "fig10_l2.png", legend=False)
     out.append("fig10_l2.png")
     return out
+
+
+RIG_FIGURES = (
+    ("fig12_x.png", "Position x and reference x_d (simulated rig)"),
+    ("fig13_e1.png", "Position error e1 (simulated rig)"),
+    ("fig16_u_volts.png", "Control signal: valve command in volts (simulated rig)"),
+    ("fig17_w_hat.png", "Estimated disturbance w_hat against the lumped w (simulated rig)"),
+    ("fig_velocity.png", "True velocity and the differentiator's estimate (simulated rig)"),
+)
+
+
+def write_rig_figures(run, out_dir, spec) -> list[str]:
+    """The experiment's figures (paper Figs. 12, 13, 16, 17) and the differentiator's velocity."""
+    key, cols, log, _m, _s, _e = run
+    c = {cc: i for i, cc in enumerate(cols)}
+    t = log[:, c["t"]]
+    off = spec.simulation.estimator_off_at
+    out = []
+
+    def mark(ax):
+        if off is not None:
+            ax.axvline(off, color="gray", ls=":", lw=1.0)
+            ax.annotate("estimator off", (off, 0.98), xycoords=("data", "axes fraction"), fontsize=8, color="gray",
+                        ha="left", va="top")  # fmt: skip
+
+    def one(fname, title, ylabel, curves, robust=False):
+        fig, ax = _axes(title, "time t [s]", ylabel)
+        tail = []
+        for name, style_, label in curves:
+            ax.plot(*envelope(t, log[:, c[name]]), style_, lw=1.0, label=label)
+            tail.append(log[len(log) // 20 :, c[name]])
+        if robust:
+            _robust_limits(ax, np.concatenate(tail))
+        mark(ax)
+        _save(fig, ax, out_dir / fname)
+        out.append(fname)
+
+    lab = style(key)[0]
+    one("fig12_x.png", RIG_FIGURES[0][1], "x [m]", [("xd", "k--", "x_d"), ("x", "b-", f"x ({lab})")])
+    one("fig13_e1.png", RIG_FIGURES[1][1], "e1 [m]", [("e1", "b-", "e1")])
+    one("fig16_u_volts.png", RIG_FIGURES[2][1], "valve command [V]", [("u_plant", "b-", "valve volts")], robust=True)
+    one("fig17_w_hat.png", RIG_FIGURES[3][1], "w, w_hat [m/s^2]", [("w", "k--", "lumped w of (28)"),
+                                                                  ("w_hat", "b-", "w_hat")], robust=True)  # fmt: skip
+    if "y_hat" in c:
+        one("fig_velocity.png", RIG_FIGURES[4][1], "velocity [m/s]", [("y_hat", "c-", "y_hat (differentiator)"),
+                                                                    ("y", "b-", "true y")], robust=True)  # fmt: skip
+    return out

@@ -1,11 +1,17 @@
 """The simulated world of a spec's [simulation] section, as symbolic systems.
 
-Two systems are lowered through the same IR and printers as the controller:
+Each piece is lowered through the same IR and printers as the controller:
 
-* the reference: x_d(t) and its first two derivatives, differentiated symbolically;
-* the true plant: x' = y, y' = f(x, y) + g(x, y) u + w(t, x, y) with the *true* f, g and
-  parameters ([simulation.plant], which may differ from the nominal ones the controller
-  compensates), advanced by forward Euler at Ts -- the rig's solver.
+* ``reference``: x_d(t) and its first two derivatives, differentiated symbolically;
+* ``observe``: the true position and velocity in the controller's frame, from the plant state;
+* ``plant``: the true plant advanced by forward Euler at Ts -- the rig's solver -- either the
+  nominal form x' = y, y' = f(x, y) + g(x, y) u + w with the *true* f, g and parameters
+  ([simulation.plant], which may differ from the nominal ones the controller compensates), or
+  the pneumatic rig of :mod:`designer.sim.pneumatic` driven by the valve volts;
+* ``lumped``: the disturbance w as the design model (1) sees it, acc - f_nom - g_nom u, which
+  is what w_hat estimates (it includes every model error, not only the external w);
+* with [io], ``sensor``: the position sensor's volts (noise and ADC quantisation are added by
+  the loop), and the controller-side maps of :mod:`designer.io`.
 """
 
 from __future__ import annotations
@@ -22,50 +28,92 @@ from ..lower import lower_system
 class Scenario:
     spec: object
     reference_ir: object
+    observe_ir: object
     plant_ir: object
+    lumped_ir: object
+    sensor_ir: object | None
+    sensor_expr: sp.Expr | None  # sensor volts over the symbol xm (true x) and the io params
+    io: object | None  # designer.io.IoSystems
     t: sp.Symbol
-    x: sp.Symbol
-    y: sp.Symbol
-    u: sp.Symbol
+    u: sp.Symbol  # the plant's input (u, or the valve volts with [io])
+    states: list  # State records of the plant (continuous rates)
+    signals: list  # the plant's signals (for the RK4 reference)
+    position: sp.Expr  # observe: x in the controller's frame, over the plant state
+    velocity: sp.Expr
     xd: tuple  # (x_d, x_d', x_d'') as expressions of t
-    acceleration: sp.Expr  # f + g u + w of the true plant
-    disturbance: sp.Expr
-    params: list  # Param records of the true plant (Ts, x0, y0, plant params)
+    params: list  # Param records of the true plant
+
+
+def _sig(name, expr, doc):
+    return Signal(name, sp.Symbol(name, real=True), expr, doc)
 
 
 def build_scenario(spec) -> Scenario:
+    from ..io import build_io, reference_ir
+
     sim = spec.simulation
     if sim is None:
         raise ValueError("the spec has no [simulation] section")
     t = sim.t
-    x, y = sim.plant.symbols["x"], sim.plant.symbols["y"]
-    u = sp.Symbol("u", real=True)
     ts = sp.Symbol("Ts", positive=True)
-    r0 = sim.reference
-    xd = (r0, sp.diff(r0, t), sp.diff(r0, t, 2))
-    ref_signals = [
-        Signal("xd", sp.Symbol("xd", real=True), xd[0], "reference x_d(t)"),
-        Signal("xd_dot", sp.Symbol("xd_dot", real=True), xd[1], "dx_d/dt"),
-        Signal("xd_ddot", sp.Symbol("xd_ddot", real=True), xd[2], "d2x_d/dt2"),
-    ]
-    reference_ir = lower_system(
-        name=f"{spec.name}_ref", dtype="double", inputs=[("t", t, "real", "time, s")], params=[], states=[],
-        signals=ref_signals, outputs=[(s.name, s.symbol, s.doc) for s in ref_signals], constants=[], ts=ts,
-    )  # fmt: skip
+    u = sp.Symbol("u", real=True)
+    x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
     params = [Param("Ts", ts, spec.sample_time, "Euler step of the plant, s"),
-              Param("x0", sp.Symbol("x0", real=True), sim.x0, "initial position"),
+              Param("x0", sp.Symbol("x0", real=True), sim.x0, "initial position (controller frame)"),
               Param("y0", sp.Symbol("y0", real=True), sim.y0, "initial velocity")]  # fmt: skip
-    params += [Param(n, sim.plant.symbols[n], v, "true plant parameter") for n, v in sim.plant.params.items()]
-    w = Signal("w", sp.Symbol("w", real=True), sim.disturbance, "disturbance w(t, x, y)")
-    acc = sim.plant.f + sim.plant.g * u + w.symbol
-    states = [
-        State("x", x, params[1].symbol, "position", rate=y),
-        State("y", y, params[2].symbol, "velocity", rate=acc),
-    ]
+    io = build_io(spec) if spec.io is not None else None
+    if sim.plant_model == "pneumatic":
+        from .pneumatic import build_pneumatic
+
+        volts = sp.Symbol("u", real=True)  # the rig's input is the valve command
+        states, signals, rig_params, position, velocity, acc = build_pneumatic(
+            sim.pneumatic, volts, t, sim.disturbance, sp.Float(spec.io.position_offset))
+        params += rig_params
+        w_ext = next(s.symbol for s in signals if s.name == "w_ext")
+    else:
+        params += [Param(n, sim.plant.symbols[n], v, "true plant parameter") for n, v in sim.plant.params.items()]
+        w = _sig("w_ext", sim.disturbance, "external disturbance w(t, x, y)")
+        a = _sig("acc", sim.plant.f + sim.plant.g * u + w.symbol, "acceleration of the true plant")
+        states = [State("x", x, params[1].symbol, "position", rate=y),
+                  State("y", y, params[2].symbol, "velocity", rate=a.symbol)]  # fmt: skip
+        signals, position, velocity, acc, w_ext = [w, a], x, y, a.symbol, w.symbol
+    acc_sym = next(s.symbol for s in signals if s.name == "acc")
     plant_ir = lower_system(
         name=f"{spec.name}_plant", dtype="double",
-        inputs=[("t", t, "real", "time, s"), ("u", u, "real", "actuator command")],
-        params=params, states=states, signals=[w], outputs=[("w", w.symbol, w.doc)], constants=[], ts=ts,
+        inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
+        params=params, states=states, signals=signals,
+        outputs=[("w_ext", w_ext, "external disturbance"), ("acc", acc_sym, "acceleration")], constants=[], ts=ts,
     )  # fmt: skip
-    return Scenario(spec, reference_ir, plant_ir, t, x, y, u, xd, sim.plant.f + sim.plant.g * u + sim.disturbance,
-                    sim.disturbance, params)  # fmt: skip
+    pos, vel = _sig("x_true", position, "position, controller frame"), _sig("y_true", velocity, "velocity")
+    observe_ir = lower_system(
+        name=f"{spec.name}_observe", dtype="double", inputs=[], params=params, states=states, signals=[pos, vel],
+        outputs=[("x", pos.symbol, pos.doc), ("y", vel.symbol, vel.doc)], constants=[], ts=ts, advance=False,
+    )  # fmt: skip
+    # the lumped w of (1) relative to the NOMINAL model the controller compensates
+    nom = {n: sp.Symbol(f"nom_{n}", real=True) for n in spec.plant.params}
+    nom_params = [Param(f"nom_{n}", nom[n], v, "nominal plant parameter") for n, v in spec.plant.params.items()]
+    xs, ys, us, accs = (sp.Symbol(n, real=True) for n in ("xm", "ym", "um", "accm"))
+    sub = {spec.plant.symbols[n]: nom[n] for n in spec.plant.params}
+    sub.update({sp.Symbol("x", real=True): xs, sp.Symbol("y", real=True): ys})
+    fn, gn = spec.plant.f.xreplace(sub), spec.plant.g.xreplace(sub)
+    wl = _sig("w_lumped", accs - fn - gn * us, "w of (1): acc - f_nom - g_nom u")
+    lumped_ir = lower_system(
+        name=f"{spec.name}_lumped", dtype="double",
+        inputs=[("xm", xs, "real", "x"), ("ym", ys, "real", "y"), ("um", us, "real", "u"), ("accm", accs, "real", "acc")],
+        params=nom_params, states=[], signals=[wl], outputs=[("w", wl.symbol, wl.doc)], constants=[], ts=ts,
+    )  # fmt: skip
+    sensor_ir = volts = None
+    if io is not None:
+        P = {p.name: p.symbol for p in io.params}
+        volts = _sig("v_sensor",
+                     P["io_sensor_volts_min"] + (xs + P["io_position_offset"])
+                     * (P["io_sensor_volts_max"] - P["io_sensor_volts_min"]) / P["io_stroke"],
+                     "sensor volts of the true position (before noise and ADC)")  # fmt: skip
+        sensor_ir = lower_system(
+            name=f"{spec.name}_sensor", dtype="double", inputs=[("xm", xs, "real", "true x")], params=io.params,
+            states=[], signals=[volts], outputs=[("volts", volts.symbol, volts.doc)], constants=[], ts=ts,
+        )  # fmt: skip
+    xd = (sim.reference, sp.diff(sim.reference, t), sp.diff(sim.reference, t, 2))
+    return Scenario(spec, reference_ir(spec.name, sim.reference, t), observe_ir, plant_ir, lumped_ir, sensor_ir,
+                    volts.expr if volts is not None else None, io, t,
+                    u, states, signals, position, velocity, xd, params)  # fmt: skip
