@@ -113,7 +113,8 @@ def parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("verify", help="compile the C and test it against the Python reference")
     v.add_argument("dir")
-    v.add_argument("--target", choices=("host", "ppc", "armhf"), default="host")
+    v.add_argument("--target", choices=("host", "ppc", "armhf", "sanitize"), default="host",
+                   help="host: ctypes; ppc, armhf: cross-compiled, under qemu-user; sanitize: ASan+UBSan build")
     v.add_argument("--json", action="store_true", help="report as JSON on stdout")
     v.set_defaults(func=cmd_verify)
 

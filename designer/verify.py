@@ -62,6 +62,7 @@ class Comparison:
     output: str
     cpy_abs: float = 0.0
     cpy_rel: float = 0.0
+    cpy_rel_norm: float = 0.0  # normwise, as for the model: reported, not a pass criterion
     cmodel_abs: float = 0.0
     cmodel_rel: float = 0.0
 
@@ -108,6 +109,7 @@ class VerifyReport:
                 r.output: {
                     "c_vs_python_max_abs": r.cpy_abs,
                     "c_vs_python_max_rel": r.cpy_rel,
+                    "c_vs_python_max_rel_normwise": r.cpy_rel_norm,
                     "c_vs_model_max_abs": r.cmodel_abs,
                     "c_vs_model_max_rel_normwise": r.cmodel_rel,
                 }
@@ -121,11 +123,12 @@ class VerifyReport:
         lines = [
             f"verify {self.name} ({self.target}, {self.compiler}, {self.precision}): "
             f"{len(self.sequences)} sequences ({', '.join(self.sequences)}), {self.samples} samples",
-            f"  {'output':<8} {'C-Python abs':>13} {'rel':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
+            f"  {'output':<8} {'C-Python abs':>13} {'rel':>9} {'rel(norm)':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
         ]
         for r in self.rows:
             lines.append(
-                f"  {r.output:<8} {r.cpy_abs:13.3g} {r.cpy_rel:9.3g}   {r.cmodel_abs:12.3g} {r.cmodel_rel:9.3g}"
+                f"  {r.output:<8} {r.cpy_abs:13.3g} {r.cpy_rel:9.3g} {r.cpy_rel_norm:9.3g}   {r.cmodel_abs:12.3g} "
+                f"{r.cmodel_rel:9.3g}"
             )
         if self.nonfinite:
             lines.append(f"  NON-FINITE outputs on edge cases: {', '.join(self.nonfinite)}")
@@ -362,41 +365,63 @@ def _rel_normwise(a, b):
 
 
 def verify(out_dir, target="host") -> VerifyReport:
+    """Verify DIR on ``target``: "host" loads the C with ctypes; any other target (an emulated
+    processor, the sanitizer build) runs the generated harness (:mod:`designer.targets`)."""
     if target != "host":
-        raise DesignerError(f"--target {target}: cross-compiled verification is not available in this build")
+        from .targets import verify_target
+
+        return verify_target(out_dir, target)
+    spec, model, ref = prepare(out_dir)
+    seqs = verify_sequences(model, ref)
+    with tempfile.TemporaryDirectory(prefix="designer-verify-") as work:
+        lib = compile_shared(out_dir, spec.name, work)
+        cctl = CController(lib, model)
+        c_outs = [cctl.run(seq.inputs) for seq in seqs]
+    return compare(model, ref, seqs, c_outs, "host", _compiler_version())
+
+
+def prepare(out_dir):
+    """The checked output directory: (spec, model, Python reference module)."""
     man, spec, model = load_generated(out_dir)
     if spec.precision == "float32":
         raise DesignerError("verify: float32 output has no derived error bound in this build")
-    name = spec.name
-    ref = load_reference(out_dir, name)
+    return spec, model, load_reference(out_dir, spec.name)
+
+
+def verify_sequences(model, ref) -> list[Sequence]:
+    """The input sequences every target is driven with (module docstring, item 3)."""
+    return [
+        Sequence("closed_loop", closed_loop_inputs(model, ref)),
+        Sequence("random", random_inputs()),
+        Sequence("edge_e2", edge_inputs(), require_finite=True),
+    ]
+
+
+def compare(model, ref, seqs, c_outs, target, compiler_desc) -> VerifyReport:
+    """The report for C outputs ``c_outs`` (one array per sequence, columns in output order)
+    against the Python reference and the casadi model driven with the same sequences."""
+    spec = model.spec
     fn, z0 = model_function(model)
-    with tempfile.TemporaryDirectory(prefix="designer-verify-") as work:
-        lib = compile_shared(out_dir, name, work)
-        cctl = CController(lib, model)
-        seqs = [
-            Sequence("closed_loop", closed_loop_inputs(model, ref)),
-            Sequence("random", random_inputs()),
-            Sequence("edge_e2", edge_inputs(), require_finite=True),
-        ]
-        report = VerifyReport(name, "host", _compiler_version(), spec.precision, [s.name for s in seqs],
-                              sum(len(s.inputs) for s in seqs))  # fmt: skip
-        names = output_names(model)
-        rows = {o: Comparison(o) for o in names}
-        for seq in seqs:
-            c_out = cctl.run(seq.inputs)
-            py_out = run_python(ref, seq.inputs)
-            m_out = run_model(fn, z0, seq.inputs)
-            for j, o in enumerate(names):
-                ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
-                mab, mrel = _rel_normwise(c_out[:, j], m_out[:, j])
-                r = rows[o]
-                r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
-                r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
-                if not same:
-                    report.mismatched_nonfinite.append(f"{o} ({seq.name})")
-                if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
-                    report.nonfinite.append(f"{o} ({seq.name})")
-        report.rows = list(rows.values())
+    report = VerifyReport(spec.name, target, compiler_desc, spec.precision, [s.name for s in seqs],
+                          sum(len(s.inputs) for s in seqs))  # fmt: skip
+    names = output_names(model)
+    rows = {o: Comparison(o) for o in names}
+    for seq, c_out in zip(seqs, c_outs):
+        py_out = run_python(ref, seq.inputs)
+        m_out = run_model(fn, z0, seq.inputs)
+        for j, o in enumerate(names):
+            ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
+            mab, mrel = _rel_normwise(c_out[:, j], m_out[:, j])
+            _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
+            r = rows[o]
+            r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+            r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)
+            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+            if not same:
+                report.mismatched_nonfinite.append(f"{o} ({seq.name})")
+            if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
+                report.nonfinite.append(f"{o} ({seq.name})")
+    report.rows = list(rows.values())
     return report
 
 

@@ -94,3 +94,19 @@ def run_cli(*args, cwd=None, env=None):
     """Run the installed CLI in a subprocess: what a user types."""
     cmd = [sys.executable, "-m", "designer.cli", *map(str, args)]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
+
+
+@pytest.fixture(scope="session")
+def corpus(tmp_path_factory):
+    """key -> corpus.Entry, materialised on first use (see tests/corpus.py)."""
+    import corpus as _corpus
+
+    root = tmp_path_factory.mktemp("corpus")
+    cache = {}
+
+    def get(key):
+        if key not in cache:
+            cache[key] = _corpus.materialise(key, root)
+        return cache[key]
+
+    return get

@@ -14,14 +14,17 @@ from .view import step_view
 HEADER_TEMPLATE = "c/header.h.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
 SIM_TEMPLATE = "c/sim.c.jinja"
+HARNESS_TEMPLATE = "c/harness.c.jinja"
+EVA_TEMPLATE = "c/eva_driver.c.jinja"
 
 
 def generate(ir, meta) -> dict[str, str]:
     real = ir.dtype
     lit = CPrinter({}, "", real).literal
+    ints = {f"in->{n}" for n, c, _ in ir.inputs if c == "int"}
     view = step_view(
         ir,
-        printer_for=lambda names: CPrinter(names, f"{ir.name}_", real),
+        printer_for=lambda names: CPrinter(names, f"{ir.name}_", real, int_names=ints),
         real_type=real,
         input_ref=lambda n: f"in->{n}",
         param_ref=lambda n: f"params->{n}",
@@ -42,6 +45,34 @@ def generate(ir, meta) -> dict[str, str]:
     h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)
     c = render(SOURCE_TEMPLATE, preamble=preamble_lines(SOURCE_TEMPLATE, meta), **common)
     return {f"{ir.name}.h": h, f"{ir.name}.c": c}
+
+
+def _interface(ir):
+    real = ir.dtype
+    return dict(
+        name=ir.name,
+        NAME=ir.name.upper(),
+        real=real,
+        suffix="f" if real == "float" else "",
+        in_fields=[(n, "int" if c == "int" else real, d) for n, c, d in ir.inputs],
+        out_fields=[(n, "int" if ir.output_types.get(n) == "int" else real, d) for n, _, d in ir.outputs],
+        state_fields=[(n, d) for n, _, d in ir.states],
+    )
+
+
+def generate_harness(ir, meta) -> dict[str, str]:
+    """``<name>_harness.c``: the stdin/stdout test harness (line protocol in the template), from
+    the controller's interface alone -- for the sanitizer run and the emulated targets."""
+    text = render(HARNESS_TEMPLATE, preamble=preamble_lines(HARNESS_TEMPLATE, meta), **_interface(ir))
+    return {f"{ir.name}_harness.c": text}
+
+
+def generate_eva_driver(ir, meta) -> dict[str, str]:
+    """``<name>_eva.c``: the Frama-C EVA analysis driver -- every input over its assumed range
+    [-INPUT_MAX, INPUT_MAX] (ude_enable over {0, 1}), every state over its guaranteed range
+    [-state_max, state_max], the spec's parameters, one call of ``<name>_step``."""
+    text = render(EVA_TEMPLATE, preamble=preamble_lines(EVA_TEMPLATE, meta), **_interface(ir))
+    return {f"{ir.name}_eva.c": text}
 
 
 def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:

@@ -176,11 +176,17 @@ class _StepPrinter(CodePrinter):
 
 
 class CPrinter(_StepPrinter):
-    """C99 spelling; ``dtype`` "float" gives f-suffixed literals and the float functions."""
+    """C99 spelling; ``dtype`` "float" gives f-suffixed literals and the float functions.
 
-    def __init__(self, names, helpers_prefix, dtype="double"):
+    ``int_names``: the spellings of int-typed values (``in->ude_enable``); a flag test on one of
+    them compares with ``0``, on anything else (a real) with ``0.0`` -- operands of one essential
+    type (MISRA C:2012 rule 10.4), the same comparison.
+    """
+
+    def __init__(self, names, helpers_prefix, dtype="double", int_names=frozenset()):
         super().__init__(names, helpers_prefix)
         self.dtype = dtype
+        self.int_names = frozenset(int_names)
 
     def literal(self, value):
         text = repr(float(value))
@@ -196,7 +202,7 @@ class CPrinter(_StepPrinter):
         return f"{c} ? {a} : {b}"
 
     def flag(self, c):
-        return f"({c} != 0)"
+        return f"({c} != {'0' if c in self.int_names else self.literal(0.0)})"
 
     def all_finite(self, args):
         return "(" + " && ".join(f"isfinite({a})" for a in args) + ")"

@@ -61,19 +61,19 @@ void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
     const double cse1 = 1.0/(params->T*params->T);
     const double zf1_euler = state->zf1 + params->Ts*(cse1*v - cse1*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
     const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
-    const double cse2 = ((fault != 0) ? state->u_last : u);
+    const double cse2 = ((fault != 0.0) ? state->u_last : u);
     const double u_out = cse2; /* u after the fault guard */
-    const double sigma_out = ((fault != 0) ? 0.0 : sigma); /* sigma after the fault guard */
-    const double w_hat_out = ((fault != 0) ? 0.0 : w_hat); /* w_hat after the fault guard */
-    const double e1_out = ((fault != 0) ? 0.0 : e1); /* e1 after the fault guard */
-    const double e2_out = ((fault != 0) ? 0.0 : e2); /* e2 after the fault guard */
-    const double u_raw_out = ((fault != 0) ? 0.0 : u_raw); /* u_raw after the fault guard */
-    const double u_eq_out = ((fault != 0) ? 0.0 : u_eq); /* u_eq after the fault guard */
-    const double u_n_out = ((fault != 0) ? 0.0 : u_n); /* u_n after the fault guard */
-    const double tau_out = ((fault != 0) ? 0.0 : tau); /* tau after the fault guard */
+    const double sigma_out = ((fault != 0.0) ? 0.0 : sigma); /* sigma after the fault guard */
+    const double w_hat_out = ((fault != 0.0) ? 0.0 : w_hat); /* w_hat after the fault guard */
+    const double e1_out = ((fault != 0.0) ? 0.0 : e1); /* e1 after the fault guard */
+    const double e2_out = ((fault != 0.0) ? 0.0 : e2); /* e2 after the fault guard */
+    const double u_raw_out = ((fault != 0.0) ? 0.0 : u_raw); /* u_raw after the fault guard */
+    const double u_eq_out = ((fault != 0.0) ? 0.0 : u_eq); /* u_eq after the fault guard */
+    const double u_n_out = ((fault != 0.0) ? 0.0 : u_n); /* u_n after the fault guard */
+    const double tau_out = ((fault != 0.0) ? 0.0 : tau); /* tau after the fault guard */
     const double cse3 = -params->state_max;
-    const double zf0_next = ((fault != 0) ? state->zf0 : paper_sim_clamp(zf0_euler, cse3, params->state_max)); /* zf0 at k+1 */
-    const double zf1_next = ((fault != 0) ? state->zf1 : paper_sim_clamp(zf1_euler, cse3, params->state_max)); /* zf1 at k+1 */
+    const double zf0_next = ((fault != 0.0) ? state->zf0 : paper_sim_clamp(zf0_euler, cse3, params->state_max)); /* zf0 at k+1 */
+    const double zf1_next = ((fault != 0.0) ? state->zf1 : paper_sim_clamp(zf1_euler, cse3, params->state_max)); /* zf1 at k+1 */
     const double u_last_next = cse2; /* u_last at k+1 */
     out->u = u_out;
     out->sigma = sigma_out;

@@ -67,19 +67,19 @@ void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
     const double cse3 = 1.0/(params->T*params->T);
     const double zf1_euler = state->zf1 + params->Ts*(cse3*v - cse3*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
     const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
-    const double cse4 = ((fault != 0) ? state->u_last : u);
+    const double cse4 = ((fault != 0.0) ? state->u_last : u);
     const double u_out = cse4; /* u after the fault guard */
-    const double sigma_out = ((fault != 0) ? 0.0 : sigma); /* sigma after the fault guard */
-    const double w_hat_out = ((fault != 0) ? 0.0 : w_hat); /* w_hat after the fault guard */
-    const double e1_out = ((fault != 0) ? 0.0 : e1); /* e1 after the fault guard */
-    const double e2_out = ((fault != 0) ? 0.0 : e2); /* e2 after the fault guard */
-    const double u_raw_out = ((fault != 0) ? 0.0 : u_raw); /* u_raw after the fault guard */
-    const double u_eq_out = ((fault != 0) ? 0.0 : u_eq); /* u_eq after the fault guard */
-    const double u_n_out = ((fault != 0) ? 0.0 : u_n); /* u_n after the fault guard */
-    const double tau_out = ((fault != 0) ? 0.0 : tau); /* tau after the fault guard */
+    const double sigma_out = ((fault != 0.0) ? 0.0 : sigma); /* sigma after the fault guard */
+    const double w_hat_out = ((fault != 0.0) ? 0.0 : w_hat); /* w_hat after the fault guard */
+    const double e1_out = ((fault != 0.0) ? 0.0 : e1); /* e1 after the fault guard */
+    const double e2_out = ((fault != 0.0) ? 0.0 : e2); /* e2 after the fault guard */
+    const double u_raw_out = ((fault != 0.0) ? 0.0 : u_raw); /* u_raw after the fault guard */
+    const double u_eq_out = ((fault != 0.0) ? 0.0 : u_eq); /* u_eq after the fault guard */
+    const double u_n_out = ((fault != 0.0) ? 0.0 : u_n); /* u_n after the fault guard */
+    const double tau_out = ((fault != 0.0) ? 0.0 : tau); /* tau after the fault guard */
     const double cse5 = -params->state_max;
-    const double zf0_next = ((fault != 0) ? state->zf0 : pendulum_clamp(zf0_euler, cse5, params->state_max)); /* zf0 at k+1 */
-    const double zf1_next = ((fault != 0) ? state->zf1 : pendulum_clamp(zf1_euler, cse5, params->state_max)); /* zf1 at k+1 */
+    const double zf0_next = ((fault != 0.0) ? state->zf0 : pendulum_clamp(zf0_euler, cse5, params->state_max)); /* zf0 at k+1 */
+    const double zf1_next = ((fault != 0.0) ? state->zf1 : pendulum_clamp(zf1_euler, cse5, params->state_max)); /* zf1 at k+1 */
     const double u_last_next = cse4; /* u_last at k+1 */
     out->u = u_out;
     out->sigma = sigma_out;
