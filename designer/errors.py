@@ -1,5 +1,16 @@
 """Exceptions that the command line turns into one line and an exit code."""
 
+import unicodedata
+
+
+def printable(text: str) -> str:
+    """``text`` with control, separator and format characters (newlines, NUL, U+2028 ...) but
+    the plain space escaped, so that it prints as one line."""
+    return "".join(
+        c if c == " " or unicodedata.category(c)[0] not in "CZ" else c.encode("unicode_escape").decode("ascii")
+        for c in str(text)
+    )
+
 
 class SpecError(Exception):
     """An invalid design spec: the CLI prints one line naming the key and exits 2.
@@ -13,8 +24,8 @@ class SpecError(Exception):
     """
 
     def __init__(self, key: str, message: str):
-        self.key = key
-        self.message = " ".join(str(message).split())  # always one line
+        self.key = printable(key)  # a key is spec text: a TOML key may hold a newline
+        self.message = printable(" ".join(str(message).split()))  # always one line
         super().__init__(f"{key}: {self.message}")
 
 

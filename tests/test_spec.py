@@ -1,13 +1,41 @@
-"""Spec loading: every malformed spec is one line naming the key, exit 2, nothing written."""
+"""Spec loading: every malformed spec is one line naming the key, exit 2, nothing written,
+nothing executed (issue 6, item 1)."""
+
+import os
+import tempfile
 
 import pytest
 
 from conftest import EXAMPLES, make_spec, to_toml
 from designer.cli import main
 from designer.errors import SpecError
-from designer.spec import load_spec, parse_spec
+from designer.spec import MAX_SPEC_BYTES, load_spec, parse_spec
 
-MARK = "/tmp/designer_pwned_marker"
+#: the injection payloads below would create this file if anything ever executed them
+MARK = os.path.join(tempfile.gettempdir(), f"designer_pwned_marker_{os.getpid()}")
+TOUCH = f"__import__('os').system('touch {MARK}')"
+C_TOUCH = f'"; system("touch {MARK}"); "'
+
+
+class Raw(str):
+    """A row given as TOML text (for keys to_toml cannot spell: quotes, newlines, non-ASCII)."""
+
+
+_BASE_TOML = to_toml(make_spec())
+
+
+def with_param(line: str) -> Raw:
+    """The base spec with one raw line in [plant.params]."""
+    return Raw(_BASE_TOML.replace("[plant.params]\n", f"[plant.params]\n{line}\n", 1))
+
+
+def spec_bytes(row) -> bytes:
+    if isinstance(row, bytes):
+        return row
+    if isinstance(row, Raw):
+        return row.encode("utf-8")
+    return to_toml(make_spec(**row)).encode("utf-8")
+
 
 # (changes to the base spec, key the message must name)
 BAD = [
@@ -78,27 +106,191 @@ BAD = [
     ({"check": {"initial_errors": [[1.0]]}}, "check.initial_errors[0]"),
     ({"check": {"duration": -1.0}}, "check.duration"),
     ({"unknown_top": 1}, "unknown_top"),
+    # --- every required key missing / of the wrong type / out of range
+    ({"controller.q": None}, "controller.q"),
+    ({"controller.rho": None}, "controller.rho"),
+    ({"controller.filter.order": None}, "controller.filter.order"),
+    ({"controller.filter.T": None}, "controller.filter.T"),
+    ({"controller.q": 4}, "controller.q"),
+    ({"controller.q": 0}, "controller.q"),
+    ({"controller.q": 3.0}, "controller.q"),
+    ({"controller.p": 3, "controller.q": 5}, "controller.p"),
+    ({"controller.p": 9, "controller.q": 3}, "controller.p"),
+    ({"controller.p": True}, "controller.p"),
+    ({"controller.filter.order": 0}, "controller.filter.order"),
+    ({"controller.filter.order": 1.5}, "controller.filter.order"),
+    ({"controller.filter.order": "2"}, "controller.filter.order"),
+    ({"controller.filter.T": "0.01"}, "controller.filter.T"),
+    ({"controller.filter.k": -1.0}, "controller.filter.k"),
+    ({"controller.filter.k": True}, "controller.filter.k"),
+    ({"controller.filter": 2}, "controller.filter"),
+    ({"controller.estimator": "magic"}, "controller.estimator"),
+    ({"controller.law": 3}, "controller.law"),
+    ({"controller.law": "NTSM_UDE"}, "controller.law"),
+    ({"plant": "x"}, "plant"),
+    ({"plant.params": [1.0]}, "plant.params"),
+    ({"precision": 64}, "precision"),
+    ({"actuator": "on"}, "actuator"),
+    ({"actuator": {"u_min": -1.0, "u_max": 1.0, "anti_windup": "yes"}}, "actuator.anti_windup"),
+    ({"actuator": {"u_min": -1.0, "u_max": 1.0, "extra": 1}}, "actuator.extra"),
+    ({"limits": {"state_max": 0.0}}, "limits.state_max"),
+    ({"limits": {"input_max": -1.0}}, "limits.input_max"),
+    ({"limits": {"extra": 1.0}}, "limits.extra"),
+    ({"check": {"tolerance": 2.0}}, "check.tolerance"),
+    ({"simulation": {"duration": 1e9}}, "simulation.duration"),
+    ({"simulation": {"x0": 0.0}}, "simulation.duration"),
+    ({"simulation": {"duration": 1.0, "compare": {"lqr": {}}}}, "simulation.compare.lqr"),
+    # --- NaN and inf (TOML spells them nan, inf)
+    ({"controller.rho": float("inf")}, "controller.rho"),
+    ({"controller.filter.T": float("nan")}, "controller.filter.T"),
+    ({"controller.filter.k": float("-inf")}, "controller.filter.k"),
+    ({"actuator": {"u_min": float("-inf"), "u_max": 1.0}}, "actuator.u_min"),
+    ({"limits": {"state_max": float("inf")}}, "limits.state_max"),
+    ({"check": {"duration": float("nan")}}, "check.duration"),
+    (with_param("m = nan"), "plant.params.m"),
+    (with_param("m = -inf"), "plant.params.m"),
+    ({"plant.f": "nan"}, "plant.f"),
+    ({"plant.f": "1e999*x"}, "plant.f"),
+    ({"plant.f": "exp(1000)"}, "plant.f"),
+    ({"plant.f": "1/0"}, "plant.f"),
+    # --- unknown symbols, syntax errors, size limits
+    ({"plant.f": "sin(x"}, "plant.f"),
+    ({"plant.f": "x ^ 2"}, "plant.f"),
+    ({"plant.f": "x if y else 1"}, "plant.f"),
+    ({"plant.f": "[x]"}, "plant.f"),
+    ({"plant.f": "x[0]"}, "plant.f"),
+    ({"plant.f": "sin(x=1)"}, "plant.f"),
+    ({"plant.f": "(z := 1)"}, "plant.f"),
+    ({"plant.f": ""}, "plant.f"),
+    ({"plant.f": "sin"}, "plant.f"),
+    ({"plant.f": "x" * 1001}, "plant.f"),
+    ({"plant.f": "x+" * 150 + "x"}, "plant.f"),
+    ({"plant.f": "-" * 150 + "x"}, "plant.f"),
+    ({"plant.f": "(" * 300 + "x" + ")" * 300}, "plant.f"),
+    ({"plant.f": "x**1000"}, "plant.f"),
+    ({"plant.f": "9**9**9"}, "plant.f"),
+    ({"plant.f": "1" * 400}, "plant.f"),
+    ({"simulation": {"duration": 1.0, "disturbance": "q"}}, "simulation.disturbance"),
+    ({"simulation": {"duration": 1.0, "reference": "abs(t)"}}, "simulation.reference"),
+    # --- Python injection in expressions
+    ({"plant.g": TOUCH}, "plant.g"),
+    ({"plant.f": f"(lambda: {TOUCH})()"}, "plant.f"),
+    ({"plant.f": "().__class__.__bases__[0].__subclasses__()"}, "plant.f"),
+    ({"plant.f": "sin.__globals__"}, "plant.f"),
+    ({"plant.g": "eval('1')"}, "plant.g"),
+    ({"plant.g": "open('/etc/passwd')"}, "plant.g"),
+    ({"plant.f": "x; import os"}, "plant.f"),
+    ({"simulation": {"duration": 1.0, "reference": TOUCH}}, "simulation.reference"),
+    ({"simulation": {"duration": 1.0, "disturbance": f"[{TOUCH} for t in (1,)]"}}, "simulation.disturbance"),
+    # --- C injection, comment terminators and newlines in expressions
+    ({"plant.f": "x" + C_TOUCH}, "plant.f"),
+    ({"plant.f": 'x */ system("ls"); /*'}, "plant.f"),
+    ({"plant.f": "x // comment"}, "plant.f"),
+    ({"plant.f": "x\n+ y"}, "plant.f"),
+    ({"plant.f": "x\u00b7y"}, "plant.f"),
+    ({"plant.f": "x\u2028+y"}, "plant.f"),
+    # --- injection, keywords, case and non-ASCII in parameter names (TOML keys)
+    (with_param(f'"{TOUCH}" = 1.0'), f"plant.params.{TOUCH}"),
+    (with_param('"m\\"; system(\\"ls" = 1.0'), 'plant.params.m"; system("ls'),
+    (with_param('"m*/" = 1.0'), "plant.params.m*/"),
+    (with_param('"m/*" = 1.0'), "plant.params.m/*"),
+    (with_param('"m\\nn" = 1.0'), "plant.params.m\\nn"),
+    (with_param('"m\\u0000" = 1.0'), "plant.params.m\\x00"),
+    (with_param('"\u03bc" = 1.0'), "plant.params.\u03bc"),
+    (with_param('"x.real" = 1.0'), "plant.params.x.real"),
+    (with_param("None = 1.0"), "plant.params.None"),
+    (with_param("static = 1.0"), "plant.params.static"),
+    (with_param("_m = 1.0"), "plant.params._m"),
+    (with_param("a" * 40 + " = 1.0"), "plant.params." + "a" * 40),
+    (with_param("m = true"), "plant.params.m"),
+    (with_param("m = {a = 1}"), "plant.params.m"),
+    (Raw(_BASE_TOML + '"a\\nb" = 1\n'), "check.a\\nb"),
+    # --- injection, keywords, case and non-ASCII in `name`
+    ({"name": TOUCH}, "name"),
+    ({"name": "a" + C_TOUCH}, "name"),
+    ({"name": "a/*"}, "name"),
+    ({"name": "a\r\nb"}, "name"),
+    ({"name": "a\u0000b"}, "name"),
+    ({"name": ""}, "name"),
+    ({"name": "static"}, "name"),
+    ({"name": "_Bool"}, "name"),
+    ({"name": "Paper_sim"}, "name"),
+    ({"name": "PAPER"}, "name"),
+    ({"name": "\u00e9t\u00e9"}, "name"),
+    ({"name": "stdio"}, "name"),
+    ({"name": ["a"]}, "name"),
+    # --- bytes that are not TOML (or not a spec)
+    (b"\xff\xfe\x00garbage", "spec"),
+    (b"\x00\x01\x02", "spec"),
+    (b"name = \n", "spec"),
+    (b"[[[", "spec"),
+    (b"name = 'a'\nname = 'b'\n", "spec"),
+    (b"name = 'unterminated\n", "spec"),
+    (b"\xef\xbb\xbf" + _BASE_TOML.encode(), "spec"),
+    (b"# " + b"x" * MAX_SPEC_BYTES + b"\n", "spec"),
+    (b"a = [" * 5000, "spec"),
+    (b"", "name"),
+    (b"[plant]\nf = '0'\n[plant]\ng = '1'\n", "spec"),
 ]
 
 
-@pytest.mark.parametrize("changes, key", BAD, ids=[f"{k}-{i}" for i, (_, k) in enumerate(BAD)])
-def test_bad_spec_names_key(changes, key):
-    doc = make_spec(**changes)
+IDS = [f"{i}-{key[:40]}" for i, (_, key) in enumerate(BAD)]
+
+
+@pytest.mark.parametrize("row, key", BAD, ids=IDS)
+def test_bad_spec_names_key(row, key):
     with pytest.raises(SpecError) as exc:
-        parse_spec(to_toml(doc).encode())
+        parse_spec(spec_bytes(row))
     assert exc.value.key == key, exc.value
 
 
-@pytest.mark.parametrize("changes, key", BAD[::5], ids=[k for _, k in BAD[::5]])
-def test_bad_spec_cli_exit2_nothing_written(changes, key, write_spec, tmp_path, capsys):
-    path = write_spec(make_spec(**changes))
+@pytest.mark.parametrize("row, key", BAD, ids=IDS)
+def test_bad_spec_cli(row, key, tmp_path, monkeypatch, capsys):
+    """check and generate: exit 2, exactly one stderr line naming the key, nothing on stdout,
+    no traceback, nothing written (no out dir, no staging dir, nothing in the working
+    directory), nothing executed (no marker file)."""
+    assert not os.path.exists(MARK)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    path = tmp_path / "spec.toml"
+    path.write_bytes(spec_bytes(row))
     out = tmp_path / "out"
-    for argv in (["check", str(path)], ["generate", str(path), "--out", str(out)]):
-        assert main(argv) == 2
-        err = capsys.readouterr().err
-        assert err.count("\n") == 1 and key in err and "Traceback" not in err
-    assert not out.exists()
-    assert not list(tmp_path.glob(".out.*")), "no staging directory left behind"
+    for argv in (["check", str(path)], ["check", str(path), "--json"], ["generate", str(path), "--out", str(out)]):
+        assert main(argv) == 2, argv
+        cap = capsys.readouterr()
+        assert cap.out == "", cap.out
+        lines = cap.err.split("\n")
+        assert len(lines) == 2 and lines[1] == "", cap.err  # exactly one line
+        assert lines[0].startswith(f"designer: invalid spec: {key}: "), cap.err
+        assert "Traceback" not in cap.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spec.toml", "work"], "something was written"
+    assert not list(work.iterdir())
+    assert not os.path.exists(MARK), "an injected payload was executed"
+
+
+def test_table_size():
+    """The issue asks for at least 30; every category it lists is in the table."""
+    assert len(BAD) >= 150
+
+
+@pytest.mark.parametrize(
+    "changes, check",
+    [
+        ({"sample_time": 0.05}, "(k)"),  # Ts above the filter's forward-Euler bound
+        ({"controller.p": 3, "controller.q": 3, "controller.rho": 2.0, "controller.filter.k": 0.1}, "(l)"),  # unstable
+    ],
+    ids=["euler_bound", "unstable"],
+)
+def test_check_error_is_exit1_not_2(changes, check, tmp_path, capsys):
+    path = tmp_path / "spec.toml"
+    path.write_text(to_toml(make_spec(**changes)))
+    out = tmp_path / "out"
+    assert main(["check", str(path)]) == 1
+    assert any(ln.startswith("  error") and check in ln for ln in capsys.readouterr().out.splitlines())
+    assert main(["generate", str(path), "--out", str(out)]) == 1
+    assert "nothing written" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spec.toml"]
 
 
 @pytest.mark.parametrize(
@@ -123,9 +315,7 @@ def test_missing_file(capsys, tmp_path):
 
 
 def test_nothing_executed():
-    import os
-
-    doc = make_spec(**{"plant.f": f"__import__('os').system('touch {MARK}')"})
+    doc = make_spec(**{"plant.f": TOUCH})
     with pytest.raises(SpecError):
         parse_spec(to_toml(doc).encode())
     assert not os.path.exists(MARK)
