@@ -311,7 +311,10 @@ def closed_loop_inputs(model, ref, duration=2.0):
         rows[kk] = (xs, ys, xd, xdd, xddd, ude)
         out = ctrl.step(xs, ys, xd, xdd, xddd, ude_enable=ude)
         w = 0.5 * math.sin(3.0 * t) + 0.2
-        xs, ys = xs + ts * ys, ys + ts * (f(xs, ys) + g(xs, ys) * out.u + w)
+        try:
+            xs, ys = xs + ts * ys, ys + ts * (f(xs, ys) + g(xs, ys) * out.u + w)
+        except (OverflowError, ZeroDivisionError, ValueError):  # math raises where C gives inf/nan
+            xs = math.nan
         if not (math.isfinite(xs) and math.isfinite(ys)):
             rows = rows[: kk + 1]
             break

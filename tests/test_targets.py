@@ -125,7 +125,7 @@ def test_harness_protocol(corpus, tmp_path):
     round-trip exactly (including -0, subnormals and inf)."""
     import subprocess
 
-    from designer.verify import compiler, load_generated
+    from designer.verify import load_generated
 
     e = corpus("paper_sim")
     _, spec, model = load_generated(e.dir)
@@ -136,4 +136,3 @@ def test_harness_protocol(corpus, tmp_path):
     assert res.returncode == 2 and lines[-1] == "E 6", res.stdout
     assert lines[0] == lines[2] != lines[1]  # R: the same answer as from the initial state
     assert lines[3].split()[-1] == "1"  # a non-finite input: fault 1
-    assert compiler()

@@ -16,6 +16,7 @@ SOURCE_TEMPLATE = "c/source.c.jinja"
 SIM_TEMPLATE = "c/sim.c.jinja"
 HARNESS_TEMPLATE = "c/harness.c.jinja"
 EVA_TEMPLATE = "c/eva_driver.c.jinja"
+SOAK_TEMPLATE = "c/soak.c.jinja"
 
 
 def generate(ir, meta) -> dict[str, str]:
@@ -98,3 +99,13 @@ def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
         out_names=[n for n, _, _ in ir.outputs],
     )
     return {f"{name}_sim.c": text}
+
+
+def generate_soak(scenario, ir, meta) -> dict[str, str]:
+    """``<name>_soak.c``: the long-run driver of benchmarks/soak.py; it includes
+    ``<name>_sim.c`` (reference and true plant) and keeps statistics instead of a log."""
+    mk = lambda names: CPrinter(names, f"{ir.name}_sim_", "double")  # noqa: E731
+    plant = step_view(scenario.plant_ir, mk, "double", lambda n: n, lambda n: f"pp->{n}", lambda n: f"ps->{n}")
+    text = render(SOAK_TEMPLATE, preamble=preamble_lines(SOAK_TEMPLATE, meta), plant_inits=plant["inits"],
+                  out_names=[n for n, _, _ in ir.outputs], **_interface(ir))  # fmt: skip
+    return {f"{ir.name}_soak.c": text}
