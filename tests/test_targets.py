@@ -127,6 +127,7 @@ def test_harness_protocol(corpus, tmp_path):
 
     from designer.verify import load_generated
 
+    need_tool("gcc")
     e = corpus("paper_sim")
     _, spec, model = load_generated(e.dir)
     run, _ = targets.build_harness(e.dir, model, targets.Target("host", "host", None, None, None), tmp_path)
@@ -136,3 +137,16 @@ def test_harness_protocol(corpus, tmp_path):
     assert res.returncode == 2 and lines[-1] == "E 6", res.stdout
     assert lines[0] == lines[2] != lines[1]  # R: the same answer as from the initial state
     assert lines[3].split()[-1] == "1"  # a non-finite input: fault 1
+
+
+def test_ppc_fused_multiply_add_is_caught(monkeypatch):
+    """Why -ffp-contract=off: with contraction PowerPC gcc fuses a*b + c into fmadd (one
+    rounding instead of two) and the C no longer performs the Python reference's operations --
+    measured 8.6e-9 relative on the rig example's u."""
+    _need("ppc")
+    from conftest import ROOT
+
+    flags = tuple("-ffp-contract=fast" if f == "-ffp-contract=off" else f for f in targets.HARNESS_CFLAGS)
+    monkeypatch.setattr(targets, "HARNESS_CFLAGS", flags)
+    rep = verify(ROOT / "generated" / "pneumatic_rig", target="ppc")
+    assert rep.max_cpy_rel > REL_BOUND and not rep.ok
