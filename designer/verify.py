@@ -65,6 +65,8 @@ class Comparison:
     output: str
     cpy_abs: float = 0.0
     cpy_rel: float = 0.0
+    cpy_rel_norm: float = 0.0  # normwise to the output's own scale: reported
+    cpy_rel_mag: float = 0.0  # normwise to the magnitude of the terms: the criterion off the host
     cmodel_abs: float = 0.0
     cmodel_rel: float = 0.0
 
@@ -88,6 +90,10 @@ class VerifyReport:
         return max((r for _, _, r in self.float_bound.values()), default=0.0)
 
     @property
+    def max_cpy_rel_mag(self):
+        return max((r.cpy_rel_mag for r in self.rows), default=0.0)
+
+    @property
     def max_cpy_rel(self):
         return max((r.cpy_rel for r in self.rows), default=0.0)
 
@@ -99,8 +105,12 @@ class VerifyReport:
     def ok(self):
         if self.precision == "float32":
             c_ok = self.max_bound_ratio <= 1.0
+        elif self.target in ("host", "sanitize"):
+            c_ok = self.max_cpy_rel <= REL_BOUND  # the same libm: bit for bit, sample by sample
         else:
-            c_ok = self.max_cpy_rel <= REL_BOUND
+            # another processor's libm rounds pow/sin/exp differently by an ulp: the bound is then
+            # 1e-12 of the magnitude of the terms, as for the model
+            c_ok = self.max_cpy_rel_mag <= REL_BOUND
         return c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
 
     def as_dict(self):
@@ -116,6 +126,8 @@ class VerifyReport:
                 r.output: {
                     "c_vs_python_max_abs": r.cpy_abs,
                     "c_vs_python_max_rel": r.cpy_rel,
+                    "c_vs_python_max_rel_normwise": r.cpy_rel_norm,
+                    "c_vs_python_max_rel_magnitude": r.cpy_rel_mag,
                     "c_vs_model_max_abs": r.cmodel_abs,
                     "c_vs_model_max_rel_normwise": r.cmodel_rel,
                 }
@@ -131,11 +143,12 @@ class VerifyReport:
         lines = [
             f"verify {self.name} ({self.target}, {self.compiler}, {self.precision}): "
             f"{len(self.sequences)} sequences ({', '.join(self.sequences)}), {self.samples} samples",
-            f"  {'output':<8} {'C-Python abs':>13} {'rel':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
+            f"  {'output':<8} {'C-Python abs':>13} {'rel':>9} {'rel(norm)':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
         ]
         for r in self.rows:
             lines.append(
-                f"  {r.output:<8} {r.cpy_abs:13.3g} {r.cpy_rel:9.3g}   {r.cmodel_abs:12.3g} {r.cmodel_rel:9.3g}"
+                f"  {r.output:<8} {r.cpy_abs:13.3g} {r.cpy_rel:9.3g} {r.cpy_rel_norm:9.3g}   {r.cmodel_abs:12.3g} "
+                f"{r.cmodel_rel:9.3g}"
             )
         if self.nonfinite:
             lines.append(f"  NON-FINITE outputs on edge cases: {', '.join(self.nonfinite)}")
@@ -381,7 +394,10 @@ def closed_loop_inputs(model, ref, duration=2.0):
         rows[kk] = (xs, ys, xd, xdd, xddd, ude)
         out = ctrl.step(xs, ys, xd, xdd, xddd, ude_enable=ude)
         w = 0.5 * math.sin(3.0 * t) + 0.2
-        xs, ys = xs + ts * ys, ys + ts * (f(xs, ys) + g(xs, ys) * out.u + w)
+        try:
+            xs, ys = xs + ts * ys, ys + ts * (f(xs, ys) + g(xs, ys) * out.u + w)
+        except (OverflowError, ZeroDivisionError, ValueError):  # math raises where C gives inf/nan
+            xs = math.nan
         if not (math.isfinite(xs) and math.isfinite(ys)):
             rows = rows[: kk + 1]
             break
@@ -448,57 +464,90 @@ def _rel_normwise(a, b, mag=None):
 
 
 def verify(out_dir, target="host") -> VerifyReport:
+    """Verify DIR on ``target``: "host" loads the C with ctypes; any other target (an emulated
+    processor, the sanitizer build) runs the generated harness (:mod:`designer.targets`)."""
     if target != "host":
-        raise DesignerError(f"--target {target}: cross-compiled verification is not available in this build")
-    man, spec, model = load_generated(out_dir)
-    name = spec.name
-    f32 = spec.precision == "float32"
-    ref = load_reference(out_dir, name)
-    fn, z0 = model_function(model, magnitudes=True)
+        from .targets import verify_target
+
+        return verify_target(out_dir, target)
+    spec, model, ref = prepare(out_dir)
+    seqs = verify_sequences(model, ref)
+    snames = [st.name for st in discrete_system(model).states]
     with tempfile.TemporaryDirectory(prefix="designer-verify-") as work:
-        lib = compile_shared(out_dir, name, work)
-        if (Path(out_dir) / f"{name}_isr.c").is_file():
-            compile_object(out_dir, f"{name}_isr.c", work)  # the fixed-rate entry builds cleanly too
+        lib = compile_shared(out_dir, spec.name, work)
+        if (Path(out_dir) / f"{spec.name}_isr.c").is_file():
+            compile_object(out_dir, f"{spec.name}_isr.c", work)  # the fixed-rate entry builds cleanly too
         cctl = CController(lib, model)
-        seqs = [
-            Sequence("closed_loop", closed_loop_inputs(model, ref, duration=0.5 if f32 else 2.0)),
-            Sequence("random", random_inputs()),
-            Sequence("edge_e2", edge_inputs(), require_finite=True),
-            Sequence("faults", fault_inputs(), require_finite=True),
-        ]
-        report = VerifyReport(name, "host", _compiler_version(), spec.precision, [s.name for s in seqs],
-                              sum(len(s.inputs) for s in seqs))  # fmt: skip
-        names = output_names(model)
-        rows = {o: Comparison(o) for o in names}
-        snames = [st.name for st in discrete_system(model).states]
-        for st in snames:
-            rows.setdefault(f"{st}'", Comparison(f"{st}'"))
-        for seq in seqs:
-            c_out, c_states = cctl.run_with_states(seq.inputs, snames)
-            py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
-            # the double build under test: the C; for float32 the (double) Python reference, the
-            # float C being held to its derived bound instead
-            dut_out, dut_states = (py_out, py_states) if f32 else (c_out, c_states)
-            m_out, m_next, m_mag, m_next_mag = model_per_step(fn, dut_states, seq.inputs)
-            if f32:
-                _float_bound(report, model, ref, cctl, seq.inputs, names)
-            for j, st in enumerate(snames):
-                mab, mrel = _rel_normwise(dut_states[1:, j], m_next[:, j], m_next_mag[:, j])
-                ab, rel, _ = _rel_elementwise(c_states[1:, j], py_states[1:, j])
-                r = rows[f"{st}'"]
+        runs = [cctl.run_with_states(seq.inputs, snames) for seq in seqs]
+        return compare(model, ref, seqs, [o for o, _ in runs], "host", _compiler_version(),
+                       c_states=[st for _, st in runs], cctl=cctl)  # fmt: skip
+
+
+def prepare(out_dir):
+    """The checked output directory: (spec, model, Python reference module)."""
+    man, spec, model = load_generated(out_dir)
+    return spec, model, load_reference(out_dir, spec.name)
+
+
+def verify_sequences(model, ref) -> list[Sequence]:
+    """The input sequences every target is driven with (module docstring, item 3)."""
+    f32 = model.spec.precision == "float32"
+    return [
+        Sequence("closed_loop", closed_loop_inputs(model, ref, duration=0.5 if f32 else 2.0)),
+        Sequence("random", random_inputs()),
+        Sequence("edge_e2", edge_inputs(), require_finite=True),
+        Sequence("faults", fault_inputs(), require_finite=True),
+    ]
+
+
+def compare(model, ref, seqs, c_outs, target, compiler_desc, c_states=None, cctl=None) -> VerifyReport:
+    """The report for C outputs ``c_outs`` (one array per sequence, columns in output order).
+
+    The C is compared with the Python reference sample by sample (outputs, and next states when
+    the target reports them); the reference is compared with the casadi model one step at a time
+    from its own state.  A bug in one printer shows in the first comparison, a bug both printers
+    share in the second.  For float32 (host only) the C is held to the derived bound instead.
+    """
+    spec = model.spec
+    f32 = spec.precision == "float32"
+    if f32 and cctl is None:
+        raise DesignerError(f"--target {target}: a float32 build is verified on the host only (its bound needs "
+                            "the C's state at every step)")  # fmt: skip
+    fn, _ = model_function(model, magnitudes=True)
+    report = VerifyReport(spec.name, target, compiler_desc, spec.precision, [s.name for s in seqs],
+                          sum(len(s.inputs) for s in seqs))  # fmt: skip
+    names = output_names(model)
+    rows = {o: Comparison(o) for o in names}
+    snames = [st.name for st in discrete_system(model).states]
+    for st in snames:
+        rows[f"{st}'"] = Comparison(f"{st}'")
+    for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
+        py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
+        m_out, m_next, m_mag, m_next_mag = model_per_step(fn, py_states, seq.inputs)
+        if f32 and cctl is not None:
+            _float_bound(report, model, ref, cctl, seq.inputs, names)
+        for j, st in enumerate(snames):
+            r = rows[f"{st}'"]
+            mab, mrel = _rel_normwise(py_states[1:, j], m_next[:, j], m_next_mag[:, j])
+            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+            if c_states is not None and not f32:
+                ab, rel, _ = _rel_elementwise(c_states[k][1:, j], py_states[1:, j])
                 r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
-                r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
-            for j, o in enumerate(names):
-                ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
-                mab, mrel = _rel_normwise(dut_out[:, j], m_out[:, j], m_mag[:, j])
-                r = rows[o]
-                r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
-                r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
-                if not same:
-                    report.mismatched_nonfinite.append(f"{o} ({seq.name})")
-                if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
-                    report.nonfinite.append(f"{o} ({seq.name})")
-        report.rows = list(rows.values())
+        for j, o in enumerate(names):
+            ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
+            mab, mrel = _rel_normwise(py_out[:, j], m_out[:, j], m_mag[:, j])
+            _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
+            _, mgrel = _rel_normwise(c_out[:, j], py_out[:, j], m_mag[:, j])
+            r = rows[o]
+            r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+            r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)
+            r.cpy_rel_mag = max(r.cpy_rel_mag, mgrel)
+            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+            if not same and not f32:
+                report.mismatched_nonfinite.append(f"{o} ({seq.name})")
+            if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
+                report.nonfinite.append(f"{o} ({seq.name})")
+    report.rows = list(rows.values())
     return report
 
 

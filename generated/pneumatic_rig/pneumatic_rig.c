@@ -56,8 +56,8 @@ void pneumatic_rig_reset(pneumatic_rig_state_t *state, const pneumatic_rig_param
 void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params,
                         const pneumatic_rig_in_t *in, pneumatic_rig_out_t *out)
 {
-    const double zd_err = ((state->zd_first != 0) ? 0.0 : state->zd0 - in->x); /* differentiator error z0 - x (0 on the first sample) */
-    const double y_hat = ((state->zd_first != 0) ? 0.0 : state->zd1); /* velocity estimate of the differentiator */
+    const double zd_err = ((state->zd_first != 0.0) ? 0.0 : state->zd0 - in->x); /* differentiator error z0 - x (0 on the first sample) */
+    const double y_hat = ((state->zd_first != 0.0) ? 0.0 : state->zd1); /* velocity estimate of the differentiator */
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = y_hat - in->xd_dot; /* velocity error e2 = y_hat - dx_d/dt (differentiator) */
     const double sigma = e1 + pneumatic_rig_sig(e2, (19.0/17.0)); /* sliding variable (5) */
@@ -70,30 +70,30 @@ void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
     const double u = u_raw; /* actuator command (no [actuator] limits) */
     const double cse1 = -state->zd1;
-    const double zd0_euler = ((state->zd_first != 0) ? in->x : state->zd0 + params->Ts*(-cse1 - params->dif_lambda1*sqrt(params->dif_L)*pneumatic_rig_sig(zd_err, (1.0/2.0)))); /* zd0 at k+1 (forward Euler), before the guard */
-    const double zd1_euler = ((state->zd_first != 0) ? 0.0 : -cse1 - params->Ts*params->dif_L*params->dif_lambda0*pneumatic_rig_sign(zd_err)); /* zd1 at k+1 (forward Euler), before the guard */
+    const double zd0_euler = ((state->zd_first != 0.0) ? in->x : state->zd0 + params->Ts*(-cse1 - params->dif_lambda1*sqrt(params->dif_L)*pneumatic_rig_sig(zd_err, (1.0/2.0)))); /* zd0 at k+1 (forward Euler), before the guard */
+    const double zd1_euler = ((state->zd_first != 0.0) ? 0.0 : -cse1 - params->Ts*params->dif_L*params->dif_lambda0*pneumatic_rig_sign(zd_err)); /* zd1 at k+1 (forward Euler), before the guard */
     const double zd_first_euler = 0.0; /* zd_first at k+1 (forward Euler), before the guard */
     const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the guard */
     const double cse2 = 1.0/(params->T*params->T);
     const double zf1_euler = state->zf1 + params->Ts*(cse2*v - cse2*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
     const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(y_hat) && isfinite(zd0_euler) && isfinite(zd1_euler) && isfinite(zd_first_euler) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
-    const double cse3 = ((fault != 0) ? state->u_last : u);
+    const double cse3 = ((fault != 0.0) ? state->u_last : u);
     const double u_out = cse3; /* u after the fault guard */
-    const double sigma_out = ((fault != 0) ? 0.0 : sigma); /* sigma after the fault guard */
-    const double w_hat_out = ((fault != 0) ? 0.0 : w_hat); /* w_hat after the fault guard */
-    const double e1_out = ((fault != 0) ? 0.0 : e1); /* e1 after the fault guard */
-    const double e2_out = ((fault != 0) ? 0.0 : e2); /* e2 after the fault guard */
-    const double u_raw_out = ((fault != 0) ? 0.0 : u_raw); /* u_raw after the fault guard */
-    const double u_eq_out = ((fault != 0) ? 0.0 : u_eq); /* u_eq after the fault guard */
-    const double u_n_out = ((fault != 0) ? 0.0 : u_n); /* u_n after the fault guard */
-    const double tau_out = ((fault != 0) ? 0.0 : tau); /* tau after the fault guard */
-    const double y_hat_out = ((fault != 0) ? 0.0 : y_hat); /* y_hat after the fault guard */
+    const double sigma_out = ((fault != 0.0) ? 0.0 : sigma); /* sigma after the fault guard */
+    const double w_hat_out = ((fault != 0.0) ? 0.0 : w_hat); /* w_hat after the fault guard */
+    const double e1_out = ((fault != 0.0) ? 0.0 : e1); /* e1 after the fault guard */
+    const double e2_out = ((fault != 0.0) ? 0.0 : e2); /* e2 after the fault guard */
+    const double u_raw_out = ((fault != 0.0) ? 0.0 : u_raw); /* u_raw after the fault guard */
+    const double u_eq_out = ((fault != 0.0) ? 0.0 : u_eq); /* u_eq after the fault guard */
+    const double u_n_out = ((fault != 0.0) ? 0.0 : u_n); /* u_n after the fault guard */
+    const double tau_out = ((fault != 0.0) ? 0.0 : tau); /* tau after the fault guard */
+    const double y_hat_out = ((fault != 0.0) ? 0.0 : y_hat); /* y_hat after the fault guard */
     const double cse4 = -params->state_max;
-    const double zd0_next = ((fault != 0) ? state->zd0 : pneumatic_rig_clamp(zd0_euler, cse4, params->state_max)); /* zd0 at k+1 */
-    const double zd1_next = ((fault != 0) ? state->zd1 : pneumatic_rig_clamp(zd1_euler, cse4, params->state_max)); /* zd1 at k+1 */
-    const double zd_first_next = ((fault != 0) ? state->zd_first : pneumatic_rig_clamp(zd_first_euler, cse4, params->state_max)); /* zd_first at k+1 */
-    const double zf0_next = ((fault != 0) ? state->zf0 : pneumatic_rig_clamp(zf0_euler, cse4, params->state_max)); /* zf0 at k+1 */
-    const double zf1_next = ((fault != 0) ? state->zf1 : pneumatic_rig_clamp(zf1_euler, cse4, params->state_max)); /* zf1 at k+1 */
+    const double zd0_next = ((fault != 0.0) ? state->zd0 : pneumatic_rig_clamp(zd0_euler, cse4, params->state_max)); /* zd0 at k+1 */
+    const double zd1_next = ((fault != 0.0) ? state->zd1 : pneumatic_rig_clamp(zd1_euler, cse4, params->state_max)); /* zd1 at k+1 */
+    const double zd_first_next = ((fault != 0.0) ? state->zd_first : pneumatic_rig_clamp(zd_first_euler, cse4, params->state_max)); /* zd_first at k+1 */
+    const double zf0_next = ((fault != 0.0) ? state->zf0 : pneumatic_rig_clamp(zf0_euler, cse4, params->state_max)); /* zf0 at k+1 */
+    const double zf1_next = ((fault != 0.0) ? state->zf1 : pneumatic_rig_clamp(zf1_euler, cse4, params->state_max)); /* zf1 at k+1 */
     const double u_last_next = cse3; /* u_last at k+1 */
     out->u = u_out;
     out->sigma = sigma_out;
