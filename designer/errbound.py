@@ -36,7 +36,7 @@ import math
 
 import sympy as sp
 
-from .symbolic import Clamp, Finite, Positive, Select, Sig
+from .symbolic import Cbrt, Clamp, Copysign, Finite, Positive, Select, Sig
 
 U = 2.0**-24
 TINY = 2.0**-149
@@ -82,6 +82,8 @@ class ErrorBound:
         syms = {s.name: s for s in kinds}
         for name, init, _ in self.ir.states:
             self.state[syms[name]] = self._ev(sp.sympify(init), pmap)
+        # derived values: computed once in float by init/retune, each with its own rounding
+        self.derived = {sym: self._ev(e, pmap) for _, sym, e in self.ir.derived}
 
     def set_state(self, values: dict):
         """Start the next step from these (double) state values, each rounded to float once."""
@@ -96,9 +98,16 @@ class ErrorBound:
             v = float(value)
             env[syms[name]] = (v, 0.0 if name == "ude_enable" else _round(abs(v)))
         env.update(self.state)
+        env.update(self.derived)
         for a in self.ir.body:
             env[a.symbol] = self._ev(a.expr, env)
         outs = {name: env[sym] for name, sym, _ in self.ir.outputs}
+        if self.ir.guard is not None:
+            fsym, hold = self.ir.guard
+            if env[fsym][0] != 0.0:  # a fault: held outputs, the state unchanged
+                for name, e in hold.items():
+                    outs[name] = self._ev(sp.sympify(e), env)
+                return outs
         for name, sym in self.ir.updates:
             self.state[syms[name]] = env[sym]
         return outs
@@ -158,6 +167,15 @@ class ErrorBound:
         if isinstance(e, (Finite, Positive)):
             flag, certain = self._decide(e, env)
             return float(flag), (0.0 if certain else 1.0)
+        if isinstance(e, Copysign):  # |m| with the sign of s: a flip of s costs 2|m|
+            (m, em), (sv, es) = self._ev(e.args[0], env), self._ev(e.args[1], env)
+            val = math.copysign(abs(m), sv)
+            flip = 0.0 if (abs(sv) > es or es == 0.0) else 2.0 * (abs(m) + em)
+            return val, em + flip
+        if isinstance(e, Cbrt):  # cbrtf in single precision
+            v, ev = self._ev(e.args[0], env)
+            fv, img = _image(math.cbrt, v, ev)
+            return fv, img + LIBM * abs(fv) + TINY
         if e.func in (sp.sin, sp.cos):
             v, ev = self._ev(e.args[0], env)
             f = math.sin if e.func is sp.sin else math.cos

@@ -93,6 +93,27 @@ class Positive(sp.Function):
         return None
 
 
+class Cbrt(sp.Function):
+    """The real cube root of a >= 0, as the lowering evaluates it: in double precision an
+    exponent-scaled bit-level first guess, two Halley steps and a Newton step (arithmetic only,
+    within 3 ulp of the correctly rounded root, 0 at 0, exact over the subnormals); cbrtf in
+    single precision.  Only the printed step uses it -- the model keeps its powers."""
+
+    nargs = 1
+
+    @classmethod
+    def eval(cls, a):
+        if a.is_Number and a >= 0:
+            return sp.Float(float(a) ** (1.0 / 3.0)) if a != 0 else sp.S.Zero
+        return None
+
+
+class Copysign(sp.Function):
+    """``Copysign(m, s)``: |m| with the sign of s (C99 copysign; -0 counts as negative)."""
+
+    nargs = 2
+
+
 def rpow(v, m: int, n: int):
     """Real value of ``v**(m/n)`` for odd n (the real root), as :class:`Sig` or ``Abs(v)**r``."""
     r = sp.Rational(m, n)

@@ -84,6 +84,8 @@ class VerifyReport:
     mismatched_nonfinite: list = field(default_factory=list)
     #: float32 only: output -> (max |C - Python|, largest bound, max |C - Python|/bound)
     float_bound: dict = field(default_factory=dict)
+    #: samples left out of the model comparison: a discontinuous decision within rounding
+    decision_samples: int = 0
 
     @property
     def max_bound_ratio(self):
@@ -134,6 +136,7 @@ class VerifyReport:
                 for r in self.rows
             },
             "nonfinite_on_edge_cases": self.nonfinite,
+            "model_samples_at_a_decision_boundary": self.decision_samples,
             "float32_bound": {o: {"max_abs_difference": d, "max_bound": b, "max_ratio": r}
                               for o, (d, b, r) in self.float_bound.items()},  # fmt: skip
             "ok": self.ok,
@@ -156,6 +159,9 @@ class VerifyReport:
             lines.append("  every output finite for e2 = 0, -0, +-1e-300, subnormal e2 and NaN/inf inputs")
         if self.mismatched_nonfinite:
             lines.append(f"  non-finite values differ between C and Python: {', '.join(self.mismatched_nonfinite)}")
+        if self.decision_samples:
+            lines.append(f"  {self.decision_samples} samples at a decision boundary within rounding (sign, saturation): "
+                         "left out of the model comparison")  # fmt: skip
         verdict = "PASS" if self.ok else "FAIL"
         if self.precision == "float32":
             lines.append("  float32, one step at a time from the reference's state: |C - Python| against the derived bound"
@@ -214,8 +220,12 @@ def struct_types(model):
     real = _ctype(model)
     ct = lambda kind: ctypes.c_int if kind == "int" else real  # noqa: E731
     mk = lambda n, fields: type(n, (ctypes.Structure,), {"_fields_": fields})  # noqa: E731
+    from .lower import lower
+
+    derived = [n for n, _, _ in lower(model).derived]
     params = mk("Params", [(p.name, real) for p in ds.params])
-    states = mk("State", [(st.name, real) for st in ds.states] or [("unused", ctypes.c_int)])
+    states = mk("State", [(st.name, real) for st in ds.states] + [(n, real) for n in derived]
+                or [("unused", ctypes.c_int)])  # fmt: skip
     ins = mk("In", [(i.name, ct(i.ctype)) for i in model.inputs])
     outs = mk("Out", [(o, ct(ds.output_types[o])) for o, _, _ in ds.outputs])
     return params, states, ins, outs
@@ -260,6 +270,7 @@ class CController:
     def __init__(self, lib_path, model):
         self.lib = ctypes.CDLL(str(lib_path))
         name = model.spec.name
+        self.name = name
         self.P, self.S, self.I, self.O = struct_types(model)
         self.params, self.state, self.inp, self.out = self.P(), self.S(), self.I(), self.O()
         self._default = getattr(self.lib, f"{name}_params_default")
@@ -274,6 +285,12 @@ class CController:
 
     def reset(self):
         self._init(ctypes.byref(self.state), ctypes.byref(self.params))
+
+    def retune(self):
+        """After changing self.params: the C's <name>_retune (the derived values)."""
+        fn = getattr(self.lib, f"{self.name}_retune")
+        fn.restype = None
+        fn(ctypes.byref(self.state), ctypes.byref(self.params))
 
     def step_row(self, row):
         for n, v in zip(self.input_names, row):
@@ -343,16 +360,39 @@ def model_function(model, magnitudes=False):
         env[sig.symbol] = to_casadi(sig.expr, env)
         if magnitudes:
             menv[sig.symbol] = to_casadi_magnitude(sig.expr, env, menv)
-    outs = [env[sym] for _, sym, _ in ds.outputs]
-    nxt = [to_casadi(st.next, env) for st in ds.states]
+    sel_outs, sel_next = ds.select_form()
+    outs = [to_casadi(e, env) for e in sel_outs]
+    nxt = [to_casadi(e, env) for e in sel_next]
     z0 = [float(sp.sympify(st.init).subs(model.param_values)) for st in ds.states]
     znext = ca.vertcat(*nxt) if nxt else zx
     res = [znext, ca.vertcat(*outs)]
     if magnitudes:
-        mn = [to_casadi_magnitude(st.next, env, menv) for st in ds.states]
-        res += [ca.vertcat(*mn) if mn else ca.DM.zeros(zx.shape[0]), ca.vertcat(*[menv[sym] for _, sym, _ in ds.outputs])]
+        mn = [to_casadi_magnitude(e, env, menv) for e in sel_next]
+        mo = [to_casadi_magnitude(e, env, menv) for e in sel_outs]
+        res += [ca.vertcat(*mn) if mn else ca.DM.zeros(zx.shape[0]), ca.vertcat(*mo)]
+        # the arguments of every discontinuous decision, with their magnitudes: where one is
+        # within rounding of its threshold, two correct evaluation orders may decide differently
+        margins = [(to_casadi(m, env), to_casadi_magnitude(m, env, menv)) for m in _decisions(ds)]
+        margins = margins or [(ca.DM(1.0), ca.DM(1.0))]
+        res += [ca.vertcat(*[a for a, _ in margins]), ca.vertcat(*[b for _, b in margins])]
     f = ca.Function("model_step", [zx, ux], res)
     return f, (np.array(z0) if z0 else np.zeros(1))
+
+
+def _decisions(ds):
+    """Arguments of the discontinuities in the step: sign(v), Positive(v), and v - lo, hi - v of
+    every Clamp (the fault test and the ude_enable flag are exact and not listed)."""
+    from .symbolic import Clamp, Positive
+
+    out = []
+    for sig in ds.signals:
+        for node in sig.expr.atoms(sp.sign, Positive, Clamp):
+            if isinstance(node, Clamp):
+                v, lo, hi = node.args
+                out += [v - lo, hi - v]
+            else:
+                out.append(node.args[0])
+    return list(dict.fromkeys(out))
 
 
 def run_model(fn, z0, inputs):
@@ -370,8 +410,11 @@ def model_per_step(fn, states, inputs):
     a wrong output or a wrong state update in the very step it happens."""
     n = inputs.shape[0]
     z = states[:n].T if states.shape[1] else np.zeros((1, n))
-    znext, outs, mnext, mouts = fn.map(n)(z, inputs.T)
-    return np.asarray(outs).T, np.asarray(znext).T, np.asarray(mouts).T, np.asarray(mnext).T
+    znext, outs, mnext, mouts, dec, mdec = fn.map(n)(z, inputs.T)
+    dec, mdec = np.asarray(dec).T, np.asarray(mdec).T
+    # a sample is at a decision boundary when a decision's argument is within 1e-12 of its terms
+    ambiguous = np.any(np.abs(dec) <= REL_BOUND * mdec, axis=1) & np.any(mdec > 0, axis=1)
+    return np.asarray(outs).T, np.asarray(znext).T, np.asarray(mouts).T, np.asarray(mnext).T, ambiguous
 
 
 # --------------------------------------------------------------------------- sequences
@@ -452,6 +495,21 @@ def _rel_elementwise(a, b):
     return float(diff.max(initial=0.0)), float(rel.max(initial=0.0)), bool(same_nonfinite)
 
 
+def _rel_magnitude(a, b, mag, skip=None):
+    """max_k |a_k - b_k| / M_k: each sample against the magnitude of its own terms (skipping the
+    samples in ``skip``: at a decision boundary within rounding)."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    if skip is not None:
+        ok &= ~skip
+    diff = np.abs(a - b)[ok]
+    scale = np.abs(mag[ok])
+    mx = float(diff.max(initial=0.0))
+    if mx == 0.0:
+        return 0.0, 0.0
+    rel = np.where(diff == 0, 0.0, diff / np.where(scale > 0, scale, 1e-300))
+    return mx, float(rel.max(initial=0.0))
+
+
 def _rel_normwise(a, b, mag=None):
     """max|a - b| over the sequence relative to the largest magnitude of the terms (or of b)."""
     both = np.isfinite(a) & np.isfinite(b)
@@ -523,21 +581,22 @@ def compare(model, ref, seqs, c_outs, target, compiler_desc, c_states=None, cctl
         rows[f"{st}'"] = Comparison(f"{st}'")
     for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
         py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
-        m_out, m_next, m_mag, m_next_mag = model_per_step(fn, py_states, seq.inputs)
+        m_out, m_next, m_mag, m_next_mag, ambiguous = model_per_step(fn, py_states, seq.inputs)
+        report.decision_samples += int(np.count_nonzero(ambiguous))
         if f32 and cctl is not None:
             _float_bound(report, model, ref, cctl, seq.inputs, names)
         for j, st in enumerate(snames):
             r = rows[f"{st}'"]
-            mab, mrel = _rel_normwise(py_states[1:, j], m_next[:, j], m_next_mag[:, j])
+            mab, mrel = _rel_magnitude(py_states[1:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
             r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
             if c_states is not None and not f32:
                 ab, rel, _ = _rel_elementwise(c_states[k][1:, j], py_states[1:, j])
                 r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
         for j, o in enumerate(names):
             ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
-            mab, mrel = _rel_normwise(py_out[:, j], m_out[:, j], m_mag[:, j])
+            mab, mrel = _rel_magnitude(py_out[:, j], m_out[:, j], m_mag[:, j], ambiguous)
             _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
-            _, mgrel = _rel_normwise(c_out[:, j], py_out[:, j], m_mag[:, j])
+            _, mgrel = _rel_magnitude(c_out[:, j], py_out[:, j], m_mag[:, j], ambiguous)
             r = rows[o]
             r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
             r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)

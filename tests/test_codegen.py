@@ -68,7 +68,7 @@ def test_no_globals_no_heap(generated, tmp_path):
     undefined = {f[1] for f in (ln.split() for ln in lines) if len(f) == 2 and f[0] == "U"}
     assert not [n for n, k in defined.items() if k in "BbDdCcGgSs"], defined  # no data: no state in globals
     assert not undefined & {"malloc", "calloc", "realloc", "free"}, undefined
-    api = {f"{spec.name}_{fn}" for fn in ("params_default", "init", "reset", "step")}
+    api = {f"{spec.name}_{fn}" for fn in ("params_default", "init", "reset", "retune", "step")}
     assert {n for n, k in defined.items() if k == "T"} == api  # helpers are static
 
 

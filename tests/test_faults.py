@@ -60,6 +60,7 @@ def test_numeric_fault_and_recovery(tmp_path):
     cctl = CController(compile_shared(out, spec.name, tmp_path), b.model)
     py = ref.Controller()
     py.params.T = 0.0  # 1/T^2 = inf: a non-finite intermediate
+    py.retune()  # a parameter changed at run time: the derived Ts/T^2 with it
     cctl.params.T = 0.0
     cctl.reset()
     o = py.step(0.2, 0.0, 0.0, 0.0, 0.0)
@@ -67,6 +68,7 @@ def test_numeric_fault_and_recovery(tmp_path):
     assert o.fault == c["fault"] == 2 and o.u == c["u"] == 0.0  # nothing valid yet: 0
     assert py.state.zf0 == py.state.zf1 == 0.0
     py.params.T = 0.01
+    py.retune()
     assert py.step(0.2, 0.0, 0.0, 0.0, 0.0).fault == 0
 
 

@@ -34,7 +34,9 @@ def test_float_code_is_float(f32_dir, example, tmp_path):
     need_tool("gcc")
     spec, out = f32_dir(example)
     src = (out / f"{spec.name}.c").read_text()
-    assert "powf(" in src and "pow(" not in src.replace("powf(", "")
+    assert "cbrtf(" in src  # p/q = 5/3: the one root of the step, the float libm function
+    for fn in ("pow(", "cbrt(", "sqrt(", "sin(", "fabs("):
+        assert f" {fn}" not in src and f"({fn}" not in src, fn  # no double function anywhere
     assert "double" not in src and "double" not in (out / f"{spec.name}.h").read_text()
     res = subprocess.run(["gcc", *FLAGS, "-c", str(out / f"{spec.name}.c"), "-o", str(tmp_path / "x.o")],
                          capture_output=True, text=True)  # fmt: skip

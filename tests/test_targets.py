@@ -135,8 +135,7 @@ def test_harness_protocol(corpus, tmp_path):
 def test_ppc_fused_multiply_add_is_caught(monkeypatch):
     """Why -ffp-contract=off: with contraction PowerPC gcc fuses a*b + c into fmadd (one
     rounding instead of two) and the C no longer performs the Python reference's operations:
-    elementwise it is off by far more than 1e-12 where an output crosses zero -- though still
-    within rounding of the terms' magnitude, the criterion used off the host."""
+    off by more than 1e-12 even of the terms' magnitude, the criterion used off the host."""
     _need("ppc")
     from conftest import ROOT
 
@@ -144,4 +143,4 @@ def test_ppc_fused_multiply_add_is_caught(monkeypatch):
     monkeypatch.setattr(targets, "HARNESS_CFLAGS", flags)
     rep = verify(ROOT / "generated" / "pneumatic_rig", target="ppc")
     assert rep.max_cpy_rel > REL_BOUND  # not bit-identical any more
-    assert rep.max_cpy_rel_mag <= REL_BOUND and rep.ok
+    assert rep.max_cpy_rel_mag > REL_BOUND and not rep.ok

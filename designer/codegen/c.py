@@ -35,6 +35,7 @@ def generate(ir, meta) -> dict[str, str]:
         name=ir.name,
         NAME=ir.name.upper(),
         real=real,
+        two_pow={k: repr(2.0**k) for k in (-1000, 999, -333, 1000, -999, 333)},  # exact in decimal too
         suffix="f" if real == "float" else "",
         constants=ir.constants,
         params=[(n, lit(v), d) for n, v, d in ir.params],

@@ -16,13 +16,13 @@ import sympy as sp
 from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..symbolic import Clamp, Finite, Positive, Select, Sig
+from ..symbolic import Cbrt, Clamp, Copysign, Finite, Positive, Select, Sig
 
 #: spec function name / sympy class name -> C name (double); float variants append 'f'
 C_FUNCS = {
     "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
     "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "exp": "exp", "log": "log",
-    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt",
+    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt", "copysign": "copysign",
 }  # fmt: skip
 
 
@@ -153,6 +153,15 @@ class _StepPrinter(CodePrinter):
     def _print_Sig(self, expr):
         return self._designer_sig(expr)
 
+    def _print_Copysign(self, expr):
+        return self.call("copysign", self._print(expr.args[0]), self._print(expr.args[1]))
+
+    def _print_Cbrt(self, expr):
+        return self.cube_root(self._print(expr.args[0]))
+
+    def cube_root(self, a):
+        return self.helper("cbrt", a)
+
     def _print_Clamp(self, expr):
         v, lo, hi = (self._print(a) for a in expr.args)
         return self.helper("clamp", v, lo, hi)
@@ -205,7 +214,12 @@ class CPrinter(_StepPrinter):
         return f"({c} != {'0' if c in self.int_names else self.literal(0.0)})"
 
     def all_finite(self, args):
-        return "(" + " && ".join(f"isfinite({a})" for a in args) + ")"
+        return _zero_sum(args, self.literal(0.0))
+
+    def cube_root(self, a):
+        if self.dtype == "float":
+            return f"cbrtf({a})"  # single precision: the float libm function
+        return self.helper("cbrt", a)
 
 
 class PyPrinter(_StepPrinter):
@@ -219,6 +233,8 @@ class PyPrinter(_StepPrinter):
     def call(self, fname, *args):
         if fname == "fabs":
             return f"abs({args[0]})"
+        if fname == "copysign":
+            return f"_m.copysign({', '.join(args)})"
         return f"_{fname}({', '.join(args)})"
 
     def cond(self, c, a, b):
@@ -228,7 +244,7 @@ class PyPrinter(_StepPrinter):
         return c
 
     def all_finite(self, args):
-        return "(" + " and ".join(f"_m.isfinite({a})" for a in args) + ")"
+        return _zero_sum(args, self.literal(0.0))
 
     def divide(self, num, den, den_expr):
         if den_expr.is_number and den_expr != 0:
@@ -238,3 +254,11 @@ class PyPrinter(_StepPrinter):
     def helper(self, name, *args):
         self.helpers_used.add(name)
         return f"_{name}({', '.join(args)})"
+
+
+def _zero_sum(args, zero):
+    """All finite: 0*v is +-0 for a finite v and NaN for +-inf or NaN, so the sum of the 0*v is
+    0 exactly when every v is finite -- a multiply and an add per value, one comparison, no
+    branch per value (and IEEE-exact, so C and Python decide alike)."""
+    terms = " + ".join(f"{zero}*{a}" for a in args)
+    return f"(({terms}) == {zero})"

@@ -14,6 +14,7 @@ class Line:
 
 
 def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, local_ref=lambda n: n):
+    derived_ref = state_ref  # derived values live beside the state, computed by init
     """Print the step body and the init expressions.
 
     ``printer_for(names)`` makes a printer for a symbol -> text map; ``input_ref``,
@@ -21,17 +22,26 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
     in place rather than copied into locals, so no local can shadow a library function
     (``gamma``, ``y0`` ... are GCC built-ins).
     """
-    ref = {"input": input_ref, "param": param_ref, "state": state_ref, "local": local_ref}
+    ref = {"input": input_ref, "param": param_ref, "state": state_ref, "local": local_ref, "derived": derived_ref}
     names = {sym: ref[kind](sym.name) for sym, kind in ir.kinds.items()}
     body_printer = printer_for(names)
     body = [Line(real_type, local_ref(a.name), body_printer.code(a.expr), a.doc) for a in ir.body]
     init_names = {sym: param_ref(sym.name) for sym, kind in ir.kinds.items() if kind == "param"}
     init_printer = printer_for(init_names)
     inits = [Line(real_type, n, init_printer.code(e), d) for n, e, d in ir.states]
+    derived = [Line(real_type, n, init_printer.code(e), f"= {e}, computed by init and retune")
+               for n, _, e in ir.derived]  # fmt: skip
+    guard = None
+    if ir.guard is not None:
+        fsym, hold = ir.guard
+        guard = {"fault": names[fsym], "zero": body_printer.literal(0.0),
+                 "hold": {o: body_printer.code(e) for o, e in hold.items()} | {"fault": names[fsym]}}  # fmt: skip
     return {
+        "guard": guard,
         "body": body,
         "inits": inits,
-        "init_uses_params": any(e.free_symbols for _, e, _ in ir.states),
+        "derived": derived,
+        "init_uses_params": any(e.free_symbols for _, e, _ in ir.states) or bool(derived),
         "uses_params": bool(ir.used("param")),
         "uses_state": bool(ir.used("state")) or bool(ir.updates),
         "outputs": [Line("int" if ir.output_types.get(n) == "int" else real_type, n, names[sym], d)

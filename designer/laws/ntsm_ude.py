@@ -109,7 +109,10 @@ class NtsmUde(Law):
                 # (11) with the u_n the plant actually received: tau_applied - u_eq.  Equal to u_n
                 # while u is not saturated; during saturation it gives the inner loop a restoring
                 # term instead of integrating sigma without bound (back-calculation anti-windup).
-                v = signal("v", rho * sigma.symbol - (ctx.tau_applied - u_eq.symbol),
+                # rho sigma - (tau_applied - u_eq) = (rho sigma + u_eq) - tau_applied, and by (8)
+                # rho sigma + u_eq = -(q/p) e2^(2-p/q): written so, the two large terms never
+                # cancel in floating point.
+                v = signal("v", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - ctx.tau_applied,
                            "estimator input rho*sigma - u_n(applied) of (11)")  # fmt: skip
             else:
                 v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")

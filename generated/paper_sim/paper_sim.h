@@ -17,7 +17,8 @@ extern "C" {
 #define PAPER_SIM_FAULT_INPUT 1   /* out->fault: a non-finite input */
 #define PAPER_SIM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
-/* Tunable at run time; paper_sim_params_default() fills in the spec's values. */
+/* Tunable at run time; paper_sim_params_default() fills in the spec's values.  After changing a
+ * field of a running controller call paper_sim_retune(). */
 typedef struct {
     double Ts; /* sample time Ts of the forward-Euler step, s */
     double rho; /* reaching gain rho of (8), 1/s */
@@ -33,6 +34,10 @@ typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
     double u_last; /* last valid u: the output held on a fault */
+    double pre0; /* derived from the params = -rho, computed by init and retune */
+    double pre1; /* derived from the params = Ts/T**2, computed by init and retune */
+    double pre2; /* derived from the params = -2*Ts*k/T, computed by init and retune */
+    double pre3; /* derived from the params = -state_max, computed by init and retune */
 } paper_sim_state_t;
 
 /* Inputs at sample k. */
@@ -67,6 +72,10 @@ void paper_sim_init(paper_sim_state_t *state, const paper_sim_params_t *params);
 
 /* Reset after a fault or a mode change: the same as paper_sim_init(). */
 void paper_sim_reset(paper_sim_state_t *state, const paper_sim_params_t *params);
+
+/* After changing *params at run time: recompute what the step derives from them once
+ * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
+void paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.

@@ -14,6 +14,7 @@ then the state advances by one forward-Euler step.  It is the oracle the C is te
 """
 
 import math as _m
+import struct as _struct
 from collections import namedtuple as _namedtuple
 
 P = 5
@@ -35,6 +36,7 @@ PARAMS_DEFAULT = {
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
 OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", "fault",)
 STATES = ("zf0", "zf1", "u_last",)
+DERIVED = ("pre0", "pre1", "pre2", "pre3",)
 
 Output = _namedtuple("Output", OUTPUTS)
 
@@ -67,7 +69,6 @@ _exp = _ieee(_m.exp, "exp")
 _log = _ieee(_m.log, "log")
 _sqrt = _ieee(_m.sqrt, "sqrt")
 _pow = _ieee(_m.pow, "power")
-_cbrt = _ieee(_m.cbrt, "cbrt")
 
 
 def _div(a, b):
@@ -93,6 +94,27 @@ def _clamp(v, lo, hi):
     """v limited to [lo, hi]; NaN propagates."""
     return hi if v > hi else (lo if v < lo else v)
 
+
+def _cbrt(a):
+    """The generated C's cube root, operation for operation (see <name>.c)."""
+    x, s, y = a, 1.0, a
+    if x > 0.0:
+        if x < 2.0**-1000:  # powers of two: exact, as the C's constants
+            x *= 2.0**999
+            s = 2.0**-333
+        elif x > 2.0**1000:
+            x *= 2.0**-999
+            s = 2.0**333
+        bits = _struct.unpack("<Q", _struct.pack("<d", x))[0] // 3 + 0x2A9F7893782DA1CE
+        y = _struct.unpack("<d", _struct.pack("<Q", bits))[0]
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        yy = y * y
+        y = (y - (((yy * y) - x) / (3.0 * yy))) * s
+    return y
+
 class Params:
     """Run-time parameters (the C ``paper_sim_params_t``)."""
 
@@ -106,7 +128,7 @@ class Params:
 class State:
     """Persistent state (the C ``paper_sim_state_t``)."""
 
-    __slots__ = STATES
+    __slots__ = STATES + DERIVED
 
 
 class Controller:
@@ -122,10 +144,21 @@ class Controller:
 
     def reset(self):
         """Back to the initial state (the C ``paper_sim_init``)."""
+        prm = self.params
         st = self.state
         st.zf0 = 0.0
         st.zf1 = 0.0
         st.u_last = 0.0
+        self.retune()
+
+    def retune(self):
+        """After changing ``self.params``: recompute what the step derives from them once."""
+        prm = self.params
+        st = self.state
+        st.pre0 = -prm.rho
+        st.pre1 = _div(prm.Ts, (prm.T*prm.T))
+        st.pre2 = -_div((2.0*prm.Ts*prm.k), prm.T)
+        st.pre3 = -prm.state_max
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
         """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, fault)."""
@@ -139,34 +172,27 @@ class Controller:
         st = self.state
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
-        sigma = e1 + _sig(e2, (5.0/3.0))  # sliding variable (5)
-        cse0 = sigma*prm.rho
-        u_eq = -cse0 - (3.0/5.0)*_sig(e2, (1.0/3.0))  # equivalent control (8)
+        abs_e2 = abs(e2)  # |e2|
+        cbrt_e2 = _cbrt(abs_e2)  # cube root of |e2|
+        pow_e2 = (cbrt_e2*cbrt_e2)  # |e2|^(2/3): one root for both powers
+        sigma = e1 + e2*pow_e2  # sliding variable (5)
+        cse0 = ((3.0/5.0))*(-cbrt_e2 if (-e2 > 0.0) else cbrt_e2)
+        u_eq = -cse0 + st.pre0*sigma  # equivalent control (8)
         w_hat = st.zf0  # disturbance estimate (11): output of G_f
         u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
         tau = u_eq + u_n  # virtual control (7)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = _clamp(u_raw, prm.u_min, prm.u_max)  # actuator command after saturation
-        v = cse0 + u_eq + xd_ddot - u  # estimator input rho*sigma - u_n(applied) of (11)
-        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the guard
-        cse1 = _div(1.0, (prm.T*prm.T))
-        zf1_euler = st.zf1 + prm.Ts*(cse1*v - cse1*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1 (forward Euler), before the guard
-        fault = ((0.0 if (_m.isfinite(u) and _m.isfinite(sigma) and _m.isfinite(w_hat) and _m.isfinite(e1) and _m.isfinite(e2) and _m.isfinite(u_raw) and _m.isfinite(u_eq) and _m.isfinite(u_n) and _m.isfinite(tau) and _m.isfinite(zf0_euler) and _m.isfinite(zf1_euler)) else 2.0) if (_m.isfinite(x) and _m.isfinite(y) and _m.isfinite(xd) and _m.isfinite(xd_dot) and _m.isfinite(xd_ddot)) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
-        cse2 = (st.u_last if fault else u)
-        u_out = cse2  # u after the fault guard
-        sigma_out = (0.0 if fault else sigma)  # sigma after the fault guard
-        w_hat_out = (0.0 if fault else w_hat)  # w_hat after the fault guard
-        e1_out = (0.0 if fault else e1)  # e1 after the fault guard
-        e2_out = (0.0 if fault else e2)  # e2 after the fault guard
-        u_raw_out = (0.0 if fault else u_raw)  # u_raw after the fault guard
-        u_eq_out = (0.0 if fault else u_eq)  # u_eq after the fault guard
-        u_n_out = (0.0 if fault else u_n)  # u_n after the fault guard
-        tau_out = (0.0 if fault else tau)  # tau after the fault guard
-        cse3 = -prm.state_max
-        zf0_next = (st.zf0 if fault else _clamp(zf0_euler, cse3, prm.state_max))  # zf0 at k+1
-        zf1_next = (st.zf1 if fault else _clamp(zf1_euler, cse3, prm.state_max))  # zf1 at k+1
-        u_last_next = cse2  # u_last at k+1
-        st.zf0 = zf0_next
-        st.zf1 = zf1_next
-        st.u_last = u_last_next
-        return Output(u_out, sigma_out, w_hat_out, e1_out, e2_out, u_raw_out, u_eq_out, u_n_out, tau_out, int(fault))
+        v = xd_ddot - cse0 - u  # estimator input rho*sigma - u_n(applied) of (11)
+        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the clamp
+        zf1_euler = st.zf1 + st.pre1*(v - st.zf0) + st.pre2*st.zf1  # zf1 at k+1 (forward Euler), before the clamp
+        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((0.0*x + 0.0*y + 0.0*xd + 0.0*xd_dot + 0.0*xd_ddot) == 0.0) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
+        zf0_next = _clamp(zf0_euler, st.pre3, prm.state_max)  # zf0 at k+1, within +-state_max
+        zf1_next = _clamp(zf1_euler, st.pre3, prm.state_max)  # zf1 at k+1, within +-state_max
+        if fault == 0.0:
+            st.zf0 = zf0_next
+            st.zf1 = zf1_next
+            st.u_last = u
+            return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, int(fault))
+        # a fault: hold u, report 0 in the other outputs, keep the state
+        return Output(st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, int(fault))

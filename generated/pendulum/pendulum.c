@@ -6,11 +6,46 @@
 #include "pendulum.h"
 
 #include <math.h>
+#include <string.h>
 
-/* sign(v)*|v|^a for a > 0: the real root v^(m/n) of odd m, n.  NaN propagates. */
-static double pendulum_sig(double v, double a)
+/* The real cube root of a >= 0 in arithmetic only: a first guess from the bit pattern (the
+ * exponent divided by 3), two Halley steps and a Newton step -- within 3 ulp of the correctly
+ * rounded root.  Inputs below 2^-1000 (subnormals included) and above 2^1000 are scaled by
+ * 2^(+-999) first, so the guess is valid and y^3 neither underflows nor overflows.  0 -> 0.
+ * The contract below is what a static analyser may assume instead of the bit-level body (it is
+ * established by the accuracy test of the root, tests/test_lowering.py). */
+/*@ requires 0.0 <= a;
+    assigns \result \from a;
+    ensures \is_finite(\result) && 0.0 <= \result <= 1.0 + a; */
+static double pendulum_cbrt(double a)
 {
-    return (v < 0.0) ? -pow(-v, a) : pow(v, a);
+    double y = a;
+    if (a > 0.0) { /* 0 (and -0) exactly, and a NaN, return a itself */
+        double x = a;
+        double s = 1.0;
+        double y3;
+        double yy;
+        unsigned long long bits;
+        if (x < 9.332636185032189e-302) { /* 2^-1000: the constants are exact powers of two */
+            x *= 5.357543035931337e+300;
+            s = 5.714936956411375e-101;
+        } else if (x > 1.0715086071862673e+301) {
+            x *= 1.8665272370064378e-301;
+            s = 1.7498005798264095e+100;
+        } else {
+            /* the guess below is valid as it is */
+        }
+        (void)memcpy(&bits, &x, sizeof bits);
+        bits = (bits / 3ULL) + 0x2A9F7893782DA1CEULL;
+        (void)memcpy(&y, &bits, sizeof y);
+        y3 = (y * y) * y;
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x));
+        y3 = (y * y) * y;
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x));
+        yy = y * y;
+        y = (y - (((yy * y) - x) / (3.0 * yy))) * s;
+    }
+    return y;
 }
 
 /* v limited to [lo, hi]; NaN propagates. */
@@ -34,12 +69,23 @@ void pendulum_params_default(pendulum_params_t *params)
     params->state_max = 1000000.0;
 }
 
+void pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params)
+{
+    state->pre0 = -params->rho;
+    state->pre1 = params->g0/params->l;
+    state->pre2 = params->m*(params->l*params->l);
+    state->pre3 = -1.0/((params->l*params->l)*params->m);
+    state->pre4 = params->Ts/(params->T*params->T);
+    state->pre5 = -(2.0*params->Ts*params->k)/params->T;
+    state->pre6 = -params->state_max;
+}
+
 void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params)
 {
-    (void)params;
     state->zf0 = 0.0;
     state->zf1 = 0.0;
     state->u_last = 0.0;
+    pendulum_retune(state, params);
 }
 
 void pendulum_reset(pendulum_state_t *state, const pendulum_params_t *params)
@@ -52,46 +98,49 @@ void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
 {
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
-    const double sigma = e1 + pendulum_sig(e2, (5.0/3.0)); /* sliding variable (5) */
-    const double cse0 = sigma*params->rho;
-    const double u_eq = -cse0 - (3.0/5.0)*pendulum_sig(e2, (1.0/3.0)); /* equivalent control (8) */
+    const double abs_e2 = fabs(e2); /* |e2| */
+    const double cbrt_e2 = pendulum_cbrt(abs_e2); /* cube root of |e2| */
+    const double pow_e2 = (cbrt_e2*cbrt_e2); /* |e2|^(2/3): one root for both powers */
+    const double sigma = e1 + e2*pow_e2; /* sliding variable (5) */
+    const double cse0 = -(3.0/5.0)*((-e2 > 0.0) ? -cbrt_e2 : cbrt_e2);
+    const double u_eq = cse0 + state->pre0*sigma; /* equivalent control (8) */
     const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
     const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     const double tau = u_eq + u_n; /* virtual control (7) */
-    const double cse1 = (params->l*params->l);
-    const double cse2 = in->xd_ddot + in->y*params->c + (params->g0*sin(in->x))/params->l;
-    const double u_raw = cse1*params->m*(cse2 + tau); /* nominal compensation (2) before saturation */
+    const double cse1 = in->xd_ddot + state->pre1*sin(in->x) + in->y*params->c;
+    const double u_raw = state->pre2*(cse1 + tau); /* nominal compensation (2) before saturation */
     const double u = pendulum_clamp(u_raw, params->u_min, params->u_max); /* actuator command after saturation */
-    const double v = cse0 + cse2 + u_eq - u/(cse1*params->m); /* estimator input rho*sigma - u_n(applied) of (11) */
-    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the guard */
-    const double cse3 = 1.0/(params->T*params->T);
-    const double zf1_euler = state->zf1 + params->Ts*(cse3*v - cse3*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
-    const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
-    const double cse4 = ((fault != 0.0) ? state->u_last : u);
-    const double u_out = cse4; /* u after the fault guard */
-    const double sigma_out = ((fault != 0.0) ? 0.0 : sigma); /* sigma after the fault guard */
-    const double w_hat_out = ((fault != 0.0) ? 0.0 : w_hat); /* w_hat after the fault guard */
-    const double e1_out = ((fault != 0.0) ? 0.0 : e1); /* e1 after the fault guard */
-    const double e2_out = ((fault != 0.0) ? 0.0 : e2); /* e2 after the fault guard */
-    const double u_raw_out = ((fault != 0.0) ? 0.0 : u_raw); /* u_raw after the fault guard */
-    const double u_eq_out = ((fault != 0.0) ? 0.0 : u_eq); /* u_eq after the fault guard */
-    const double u_n_out = ((fault != 0.0) ? 0.0 : u_n); /* u_n after the fault guard */
-    const double tau_out = ((fault != 0.0) ? 0.0 : tau); /* tau after the fault guard */
-    const double cse5 = -params->state_max;
-    const double zf0_next = ((fault != 0.0) ? state->zf0 : pendulum_clamp(zf0_euler, cse5, params->state_max)); /* zf0 at k+1 */
-    const double zf1_next = ((fault != 0.0) ? state->zf1 : pendulum_clamp(zf1_euler, cse5, params->state_max)); /* zf1 at k+1 */
-    const double u_last_next = cse4; /* u_last at k+1 */
-    out->u = u_out;
-    out->sigma = sigma_out;
-    out->w_hat = w_hat_out;
-    out->e1 = e1_out;
-    out->e2 = e2_out;
-    out->u_raw = u_raw_out;
-    out->u_eq = u_eq_out;
-    out->u_n = u_n_out;
-    out->tau = tau_out;
-    out->fault = (int)fault;
-    state->zf0 = zf0_next;
-    state->zf1 = zf1_next;
-    state->u_last = u_last_next;
+    const double v = cse0 + cse1 + state->pre3*u; /* estimator input rho*sigma - u_n(applied) of (11) */
+    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
+    const double zf1_euler = state->zf1 + state->pre4*(v - state->zf0) + state->pre5*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */
+    const double fault = (((0.0*in->x + 0.0*in->y + 0.0*in->xd + 0.0*in->xd_dot + 0.0*in->xd_ddot) == 0.0) ? (((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
+    const double zf0_next = pendulum_clamp(zf0_euler, state->pre6, params->state_max); /* zf0 at k+1, within +-state_max */
+    const double zf1_next = pendulum_clamp(zf1_euler, state->pre6, params->state_max); /* zf1 at k+1, within +-state_max */
+    if (fault == 0.0) {
+        out->u = u;
+        out->sigma = sigma;
+        out->w_hat = w_hat;
+        out->e1 = e1;
+        out->e2 = e2;
+        out->u_raw = u_raw;
+        out->u_eq = u_eq;
+        out->u_n = u_n;
+        out->tau = tau;
+        out->fault = 0;
+        state->zf0 = zf0_next;
+        state->zf1 = zf1_next;
+        state->u_last = u;
+    } else {
+        /* a fault: hold u, report 0 in the other outputs, keep the state */
+        out->u = state->u_last;
+        out->sigma = 0.0;
+        out->w_hat = 0.0;
+        out->e1 = 0.0;
+        out->e2 = 0.0;
+        out->u_raw = 0.0;
+        out->u_eq = 0.0;
+        out->u_n = 0.0;
+        out->tau = 0.0;
+        out->fault = (int)fault;
+    }
 }

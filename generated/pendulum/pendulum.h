@@ -17,7 +17,8 @@ extern "C" {
 #define PENDULUM_FAULT_INPUT 1   /* out->fault: a non-finite input */
 #define PENDULUM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
-/* Tunable at run time; pendulum_params_default() fills in the spec's values. */
+/* Tunable at run time; pendulum_params_default() fills in the spec's values.  After changing a
+ * field of a running controller call pendulum_retune(). */
 typedef struct {
     double Ts; /* sample time Ts of the forward-Euler step, s */
     double rho; /* reaching gain rho of (8), 1/s */
@@ -37,6 +38,13 @@ typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
     double u_last; /* last valid u: the output held on a fault */
+    double pre0; /* derived from the params = -rho, computed by init and retune */
+    double pre1; /* derived from the params = g0/l, computed by init and retune */
+    double pre2; /* derived from the params = l**2*m, computed by init and retune */
+    double pre3; /* derived from the params = -1/(l**2*m), computed by init and retune */
+    double pre4; /* derived from the params = Ts/T**2, computed by init and retune */
+    double pre5; /* derived from the params = -2*Ts*k/T, computed by init and retune */
+    double pre6; /* derived from the params = -state_max, computed by init and retune */
 } pendulum_state_t;
 
 /* Inputs at sample k. */
@@ -71,6 +79,10 @@ void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params);
 
 /* Reset after a fault or a mode change: the same as pendulum_init(). */
 void pendulum_reset(pendulum_state_t *state, const pendulum_params_t *params);
+
+/* After changing *params at run time: recompute what the step derives from them once
+ * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
+void pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.

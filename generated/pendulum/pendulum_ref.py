@@ -14,6 +14,7 @@ then the state advances by one forward-Euler step.  It is the oracle the C is te
 """
 
 import math as _m
+import struct as _struct
 from collections import namedtuple as _namedtuple
 
 P = 5
@@ -39,6 +40,7 @@ PARAMS_DEFAULT = {
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
 OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", "fault",)
 STATES = ("zf0", "zf1", "u_last",)
+DERIVED = ("pre0", "pre1", "pre2", "pre3", "pre4", "pre5", "pre6",)
 
 Output = _namedtuple("Output", OUTPUTS)
 
@@ -71,7 +73,6 @@ _exp = _ieee(_m.exp, "exp")
 _log = _ieee(_m.log, "log")
 _sqrt = _ieee(_m.sqrt, "sqrt")
 _pow = _ieee(_m.pow, "power")
-_cbrt = _ieee(_m.cbrt, "cbrt")
 
 
 def _div(a, b):
@@ -97,6 +98,27 @@ def _clamp(v, lo, hi):
     """v limited to [lo, hi]; NaN propagates."""
     return hi if v > hi else (lo if v < lo else v)
 
+
+def _cbrt(a):
+    """The generated C's cube root, operation for operation (see <name>.c)."""
+    x, s, y = a, 1.0, a
+    if x > 0.0:
+        if x < 2.0**-1000:  # powers of two: exact, as the C's constants
+            x *= 2.0**999
+            s = 2.0**-333
+        elif x > 2.0**1000:
+            x *= 2.0**-999
+            s = 2.0**333
+        bits = _struct.unpack("<Q", _struct.pack("<d", x))[0] // 3 + 0x2A9F7893782DA1CE
+        y = _struct.unpack("<d", _struct.pack("<Q", bits))[0]
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        yy = y * y
+        y = (y - (((yy * y) - x) / (3.0 * yy))) * s
+    return y
+
 class Params:
     """Run-time parameters (the C ``pendulum_params_t``)."""
 
@@ -110,7 +132,7 @@ class Params:
 class State:
     """Persistent state (the C ``pendulum_state_t``)."""
 
-    __slots__ = STATES
+    __slots__ = STATES + DERIVED
 
 
 class Controller:
@@ -126,10 +148,24 @@ class Controller:
 
     def reset(self):
         """Back to the initial state (the C ``pendulum_init``)."""
+        prm = self.params
         st = self.state
         st.zf0 = 0.0
         st.zf1 = 0.0
         st.u_last = 0.0
+        self.retune()
+
+    def retune(self):
+        """After changing ``self.params``: recompute what the step derives from them once."""
+        prm = self.params
+        st = self.state
+        st.pre0 = -prm.rho
+        st.pre1 = _div(prm.g0, prm.l)
+        st.pre2 = prm.m*(prm.l*prm.l)
+        st.pre3 = -_div(1.0, ((prm.l*prm.l)*prm.m))
+        st.pre4 = _div(prm.Ts, (prm.T*prm.T))
+        st.pre5 = -_div((2.0*prm.Ts*prm.k), prm.T)
+        st.pre6 = -prm.state_max
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
         """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, fault)."""
@@ -143,36 +179,28 @@ class Controller:
         st = self.state
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
-        sigma = e1 + _sig(e2, (5.0/3.0))  # sliding variable (5)
-        cse0 = sigma*prm.rho
-        u_eq = -cse0 - (3.0/5.0)*_sig(e2, (1.0/3.0))  # equivalent control (8)
+        abs_e2 = abs(e2)  # |e2|
+        cbrt_e2 = _cbrt(abs_e2)  # cube root of |e2|
+        pow_e2 = (cbrt_e2*cbrt_e2)  # |e2|^(2/3): one root for both powers
+        sigma = e1 + e2*pow_e2  # sliding variable (5)
+        cse0 = -(3.0/5.0)*(-cbrt_e2 if (-e2 > 0.0) else cbrt_e2)
+        u_eq = cse0 + st.pre0*sigma  # equivalent control (8)
         w_hat = st.zf0  # disturbance estimate (11): output of G_f
         u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
         tau = u_eq + u_n  # virtual control (7)
-        cse1 = (prm.l*prm.l)
-        cse2 = xd_ddot + y*prm.c + _div((prm.g0*_sin(x)), prm.l)
-        u_raw = cse1*prm.m*(cse2 + tau)  # nominal compensation (2) before saturation
+        cse1 = xd_ddot + st.pre1*_sin(x) + y*prm.c
+        u_raw = st.pre2*(cse1 + tau)  # nominal compensation (2) before saturation
         u = _clamp(u_raw, prm.u_min, prm.u_max)  # actuator command after saturation
-        v = cse0 + cse2 + u_eq - _div(u, (cse1*prm.m))  # estimator input rho*sigma - u_n(applied) of (11)
-        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the guard
-        cse3 = _div(1.0, (prm.T*prm.T))
-        zf1_euler = st.zf1 + prm.Ts*(cse3*v - cse3*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1 (forward Euler), before the guard
-        fault = ((0.0 if (_m.isfinite(u) and _m.isfinite(sigma) and _m.isfinite(w_hat) and _m.isfinite(e1) and _m.isfinite(e2) and _m.isfinite(u_raw) and _m.isfinite(u_eq) and _m.isfinite(u_n) and _m.isfinite(tau) and _m.isfinite(zf0_euler) and _m.isfinite(zf1_euler)) else 2.0) if (_m.isfinite(x) and _m.isfinite(y) and _m.isfinite(xd) and _m.isfinite(xd_dot) and _m.isfinite(xd_ddot)) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
-        cse4 = (st.u_last if fault else u)
-        u_out = cse4  # u after the fault guard
-        sigma_out = (0.0 if fault else sigma)  # sigma after the fault guard
-        w_hat_out = (0.0 if fault else w_hat)  # w_hat after the fault guard
-        e1_out = (0.0 if fault else e1)  # e1 after the fault guard
-        e2_out = (0.0 if fault else e2)  # e2 after the fault guard
-        u_raw_out = (0.0 if fault else u_raw)  # u_raw after the fault guard
-        u_eq_out = (0.0 if fault else u_eq)  # u_eq after the fault guard
-        u_n_out = (0.0 if fault else u_n)  # u_n after the fault guard
-        tau_out = (0.0 if fault else tau)  # tau after the fault guard
-        cse5 = -prm.state_max
-        zf0_next = (st.zf0 if fault else _clamp(zf0_euler, cse5, prm.state_max))  # zf0 at k+1
-        zf1_next = (st.zf1 if fault else _clamp(zf1_euler, cse5, prm.state_max))  # zf1 at k+1
-        u_last_next = cse4  # u_last at k+1
-        st.zf0 = zf0_next
-        st.zf1 = zf1_next
-        st.u_last = u_last_next
-        return Output(u_out, sigma_out, w_hat_out, e1_out, e2_out, u_raw_out, u_eq_out, u_n_out, tau_out, int(fault))
+        v = cse0 + cse1 + st.pre3*u  # estimator input rho*sigma - u_n(applied) of (11)
+        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the clamp
+        zf1_euler = st.zf1 + st.pre4*(v - st.zf0) + st.pre5*st.zf1  # zf1 at k+1 (forward Euler), before the clamp
+        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((0.0*x + 0.0*y + 0.0*xd + 0.0*xd_dot + 0.0*xd_ddot) == 0.0) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
+        zf0_next = _clamp(zf0_euler, st.pre6, prm.state_max)  # zf0 at k+1, within +-state_max
+        zf1_next = _clamp(zf1_euler, st.pre6, prm.state_max)  # zf1 at k+1, within +-state_max
+        if fault == 0.0:
+            st.zf0 = zf0_next
+            st.zf1 = zf1_next
+            st.u_last = u
+            return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, int(fault))
+        # a fault: hold u, report 0 in the other outputs, keep the state
+        return Output(st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, int(fault))

@@ -37,15 +37,25 @@ void pneumatic_rig_params_default(pneumatic_rig_params_t *params)
     params->state_max = 1000000.0;
 }
 
+void pneumatic_rig_retune(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params)
+{
+    state->pre0 = -params->rho;
+    state->pre1 = -params->dif_lambda1*sqrt(params->dif_L);
+    state->pre2 = -params->Ts*params->dif_L*params->dif_lambda0;
+    state->pre3 = params->Ts/(params->T*params->T);
+    state->pre4 = -(2.0*params->Ts*params->k)/params->T;
+    state->pre5 = -params->state_max;
+}
+
 void pneumatic_rig_init(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params)
 {
-    (void)params;
     state->zd0 = 0.0;
     state->zd1 = 0.0;
     state->zd_first = 1.0;
     state->zf0 = 0.0;
     state->zf1 = 0.0;
     state->u_last = 0.0;
+    pneumatic_rig_retune(state, params);
 }
 
 void pneumatic_rig_reset(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params)
@@ -60,56 +70,57 @@ void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params
     const double y_hat = ((state->zd_first != 0.0) ? 0.0 : state->zd1); /* velocity estimate of the differentiator */
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = y_hat - in->xd_dot; /* velocity error e2 = y_hat - dx_d/dt (differentiator) */
-    const double sigma = e1 + pneumatic_rig_sig(e2, (19.0/17.0)); /* sliding variable (5) */
-    const double cse0 = sigma*params->rho;
-    const double u_eq = -cse0 - (17.0/19.0)*pneumatic_rig_sig(e2, (15.0/17.0)); /* equivalent control (8) */
+    const double abs_e2 = fabs(e2); /* |e2| */
+    const double pow_e2 = pow(abs_e2, (2.0/17.0)); /* |e2|^(2/17): one root for both powers */
+    const double sigma = e1 + e2*pow_e2; /* sliding variable (5) */
+    const double u_eq = -(17.0/19.0)*((pow_e2 > 0.0) ? e2/pow_e2 : 0.0) + state->pre0*sigma; /* equivalent control (8) */
     const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
     const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     const double tau = u_eq + u_n; /* virtual control (7) */
-    const double v = cse0 - u_n; /* estimator input rho*sigma - u_n of (11) */
+    const double v = -u_n + sigma*params->rho; /* estimator input rho*sigma - u_n of (11) */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
     const double u = u_raw; /* actuator command (no [actuator] limits) */
-    const double cse1 = -state->zd1;
-    const double zd0_euler = ((state->zd_first != 0.0) ? in->x : state->zd0 + params->Ts*(-cse1 - params->dif_lambda1*sqrt(params->dif_L)*pneumatic_rig_sig(zd_err, (1.0/2.0)))); /* zd0 at k+1 (forward Euler), before the guard */
-    const double zd1_euler = ((state->zd_first != 0.0) ? 0.0 : -cse1 - params->Ts*params->dif_L*params->dif_lambda0*pneumatic_rig_sign(zd_err)); /* zd1 at k+1 (forward Euler), before the guard */
-    const double zd_first_euler = 0.0; /* zd_first at k+1 (forward Euler), before the guard */
-    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the guard */
-    const double cse2 = 1.0/(params->T*params->T);
-    const double zf1_euler = state->zf1 + params->Ts*(cse2*v - cse2*state->zf0 - (2.0*state->zf1*params->k)/params->T); /* zf1 at k+1 (forward Euler), before the guard */
-    const double fault = ((isfinite(in->x) && isfinite(in->y) && isfinite(in->xd) && isfinite(in->xd_dot) && isfinite(in->xd_ddot)) ? ((isfinite(u) && isfinite(sigma) && isfinite(w_hat) && isfinite(e1) && isfinite(e2) && isfinite(u_raw) && isfinite(u_eq) && isfinite(u_n) && isfinite(tau) && isfinite(y_hat) && isfinite(zd0_euler) && isfinite(zd1_euler) && isfinite(zd_first_euler) && isfinite(zf0_euler) && isfinite(zf1_euler)) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
-    const double cse3 = ((fault != 0.0) ? state->u_last : u);
-    const double u_out = cse3; /* u after the fault guard */
-    const double sigma_out = ((fault != 0.0) ? 0.0 : sigma); /* sigma after the fault guard */
-    const double w_hat_out = ((fault != 0.0) ? 0.0 : w_hat); /* w_hat after the fault guard */
-    const double e1_out = ((fault != 0.0) ? 0.0 : e1); /* e1 after the fault guard */
-    const double e2_out = ((fault != 0.0) ? 0.0 : e2); /* e2 after the fault guard */
-    const double u_raw_out = ((fault != 0.0) ? 0.0 : u_raw); /* u_raw after the fault guard */
-    const double u_eq_out = ((fault != 0.0) ? 0.0 : u_eq); /* u_eq after the fault guard */
-    const double u_n_out = ((fault != 0.0) ? 0.0 : u_n); /* u_n after the fault guard */
-    const double tau_out = ((fault != 0.0) ? 0.0 : tau); /* tau after the fault guard */
-    const double y_hat_out = ((fault != 0.0) ? 0.0 : y_hat); /* y_hat after the fault guard */
-    const double cse4 = -params->state_max;
-    const double zd0_next = ((fault != 0.0) ? state->zd0 : pneumatic_rig_clamp(zd0_euler, cse4, params->state_max)); /* zd0 at k+1 */
-    const double zd1_next = ((fault != 0.0) ? state->zd1 : pneumatic_rig_clamp(zd1_euler, cse4, params->state_max)); /* zd1 at k+1 */
-    const double zd_first_next = ((fault != 0.0) ? state->zd_first : pneumatic_rig_clamp(zd_first_euler, cse4, params->state_max)); /* zd_first at k+1 */
-    const double zf0_next = ((fault != 0.0) ? state->zf0 : pneumatic_rig_clamp(zf0_euler, cse4, params->state_max)); /* zf0 at k+1 */
-    const double zf1_next = ((fault != 0.0) ? state->zf1 : pneumatic_rig_clamp(zf1_euler, cse4, params->state_max)); /* zf1 at k+1 */
-    const double u_last_next = cse3; /* u_last at k+1 */
-    out->u = u_out;
-    out->sigma = sigma_out;
-    out->w_hat = w_hat_out;
-    out->e1 = e1_out;
-    out->e2 = e2_out;
-    out->u_raw = u_raw_out;
-    out->u_eq = u_eq_out;
-    out->u_n = u_n_out;
-    out->tau = tau_out;
-    out->y_hat = y_hat_out;
-    out->fault = (int)fault;
-    state->zd0 = zd0_next;
-    state->zd1 = zd1_next;
-    state->zd_first = zd_first_next;
-    state->zf0 = zf0_next;
-    state->zf1 = zf1_next;
-    state->u_last = u_last_next;
+    const double zd0_euler = ((state->zd_first != 0.0) ? in->x : state->zd0 + params->Ts*(state->zd1 + state->pre1*pneumatic_rig_sig(zd_err, (1.0/2.0)))); /* zd0 at k+1 (forward Euler), before the clamp */
+    const double zd1_euler = ((state->zd_first != 0.0) ? 0.0 : state->zd1 + state->pre2*pneumatic_rig_sign(zd_err)); /* zd1 at k+1 (forward Euler), before the clamp */
+    const double zd_first_euler = 0.0; /* zd_first at k+1 (forward Euler), before the clamp */
+    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
+    const double zf1_euler = state->zf1 + state->pre3*(v - state->zf0) + state->pre4*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */
+    const double fault = (((0.0*in->x + 0.0*in->y + 0.0*in->xd + 0.0*in->xd_dot + 0.0*in->xd_ddot) == 0.0) ? (((0.0*u + 0.0*zd0_euler + 0.0*zd1_euler + 0.0*zd_first_euler + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
+    const double zd0_next = pneumatic_rig_clamp(zd0_euler, state->pre5, params->state_max); /* zd0 at k+1, within +-state_max */
+    const double zd1_next = pneumatic_rig_clamp(zd1_euler, state->pre5, params->state_max); /* zd1 at k+1, within +-state_max */
+    const double zd_first_next = pneumatic_rig_clamp(zd_first_euler, state->pre5, params->state_max); /* zd_first at k+1, within +-state_max */
+    const double zf0_next = pneumatic_rig_clamp(zf0_euler, state->pre5, params->state_max); /* zf0 at k+1, within +-state_max */
+    const double zf1_next = pneumatic_rig_clamp(zf1_euler, state->pre5, params->state_max); /* zf1 at k+1, within +-state_max */
+    if (fault == 0.0) {
+        out->u = u;
+        out->sigma = sigma;
+        out->w_hat = w_hat;
+        out->e1 = e1;
+        out->e2 = e2;
+        out->u_raw = u_raw;
+        out->u_eq = u_eq;
+        out->u_n = u_n;
+        out->tau = tau;
+        out->y_hat = y_hat;
+        out->fault = 0;
+        state->zd0 = zd0_next;
+        state->zd1 = zd1_next;
+        state->zd_first = zd_first_next;
+        state->zf0 = zf0_next;
+        state->zf1 = zf1_next;
+        state->u_last = u;
+    } else {
+        /* a fault: hold u, report 0 in the other outputs, keep the state */
+        out->u = state->u_last;
+        out->sigma = 0.0;
+        out->w_hat = 0.0;
+        out->e1 = 0.0;
+        out->e2 = 0.0;
+        out->u_raw = 0.0;
+        out->u_eq = 0.0;
+        out->u_n = 0.0;
+        out->tau = 0.0;
+        out->y_hat = 0.0;
+        out->fault = (int)fault;
+    }
 }

@@ -17,7 +17,8 @@ extern "C" {
 #define PNEUMATIC_RIG_FAULT_INPUT 1   /* out->fault: a non-finite input */
 #define PNEUMATIC_RIG_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
 
-/* Tunable at run time; pneumatic_rig_params_default() fills in the spec's values. */
+/* Tunable at run time; pneumatic_rig_params_default() fills in the spec's values.  After changing a
+ * field of a running controller call pneumatic_rig_retune(). */
 typedef struct {
     double Ts; /* sample time Ts of the forward-Euler step, s */
     double rho; /* reaching gain rho of (8), 1/s */
@@ -37,6 +38,12 @@ typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
     double u_last; /* last valid u: the output held on a fault */
+    double pre0; /* derived from the params = -rho, computed by init and retune */
+    double pre1; /* derived from the params = -sqrt(dif_L)*dif_lambda1, computed by init and retune */
+    double pre2; /* derived from the params = -Ts*dif_L*dif_lambda0, computed by init and retune */
+    double pre3; /* derived from the params = Ts/T**2, computed by init and retune */
+    double pre4; /* derived from the params = -2*Ts*k/T, computed by init and retune */
+    double pre5; /* derived from the params = -state_max, computed by init and retune */
 } pneumatic_rig_state_t;
 
 /* Inputs at sample k. */
@@ -72,6 +79,10 @@ void pneumatic_rig_init(pneumatic_rig_state_t *state, const pneumatic_rig_params
 
 /* Reset after a fault or a mode change: the same as pneumatic_rig_init(). */
 void pneumatic_rig_reset(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params);
+
+/* After changing *params at run time: recompute what the step derives from them once
+ * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
+void pneumatic_rig_retune(pneumatic_rig_state_t *state, const pneumatic_rig_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.

@@ -14,6 +14,7 @@ then the state advances by one forward-Euler step.  It is the oracle the C is te
 """
 
 import math as _m
+import struct as _struct
 from collections import namedtuple as _namedtuple
 
 P = 19
@@ -36,6 +37,7 @@ PARAMS_DEFAULT = {
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
 OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", "y_hat", "fault",)
 STATES = ("zd0", "zd1", "zd_first", "zf0", "zf1", "u_last",)
+DERIVED = ("pre0", "pre1", "pre2", "pre3", "pre4", "pre5",)
 
 Output = _namedtuple("Output", OUTPUTS)
 
@@ -68,7 +70,6 @@ _exp = _ieee(_m.exp, "exp")
 _log = _ieee(_m.log, "log")
 _sqrt = _ieee(_m.sqrt, "sqrt")
 _pow = _ieee(_m.pow, "power")
-_cbrt = _ieee(_m.cbrt, "cbrt")
 
 
 def _div(a, b):
@@ -94,6 +95,27 @@ def _clamp(v, lo, hi):
     """v limited to [lo, hi]; NaN propagates."""
     return hi if v > hi else (lo if v < lo else v)
 
+
+def _cbrt(a):
+    """The generated C's cube root, operation for operation (see <name>.c)."""
+    x, s, y = a, 1.0, a
+    if x > 0.0:
+        if x < 2.0**-1000:  # powers of two: exact, as the C's constants
+            x *= 2.0**999
+            s = 2.0**-333
+        elif x > 2.0**1000:
+            x *= 2.0**-999
+            s = 2.0**333
+        bits = _struct.unpack("<Q", _struct.pack("<d", x))[0] // 3 + 0x2A9F7893782DA1CE
+        y = _struct.unpack("<d", _struct.pack("<Q", bits))[0]
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        y3 = (y * y) * y
+        y = y * ((y3 + (x + x)) / ((y3 + y3) + x))
+        yy = y * y
+        y = (y - (((yy * y) - x) / (3.0 * yy))) * s
+    return y
+
 class Params:
     """Run-time parameters (the C ``pneumatic_rig_params_t``)."""
 
@@ -107,7 +129,7 @@ class Params:
 class State:
     """Persistent state (the C ``pneumatic_rig_state_t``)."""
 
-    __slots__ = STATES
+    __slots__ = STATES + DERIVED
 
 
 class Controller:
@@ -123,6 +145,7 @@ class Controller:
 
     def reset(self):
         """Back to the initial state (the C ``pneumatic_rig_init``)."""
+        prm = self.params
         st = self.state
         st.zd0 = 0.0
         st.zd1 = 0.0
@@ -130,6 +153,18 @@ class Controller:
         st.zf0 = 0.0
         st.zf1 = 0.0
         st.u_last = 0.0
+        self.retune()
+
+    def retune(self):
+        """After changing ``self.params``: recompute what the step derives from them once."""
+        prm = self.params
+        st = self.state
+        st.pre0 = -prm.rho
+        st.pre1 = -prm.dif_lambda1*_sqrt(prm.dif_L)
+        st.pre2 = -prm.Ts*prm.dif_L*prm.dif_lambda0
+        st.pre3 = _div(prm.Ts, (prm.T*prm.T))
+        st.pre4 = -_div((2.0*prm.Ts*prm.k), prm.T)
+        st.pre5 = -prm.state_max
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
         """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, y_hat, fault)."""
@@ -145,45 +180,34 @@ class Controller:
         y_hat = (0.0 if st.zd_first else st.zd1)  # velocity estimate of the differentiator
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y_hat - xd_dot  # velocity error e2 = y_hat - dx_d/dt (differentiator)
-        sigma = e1 + _sig(e2, (19.0/17.0))  # sliding variable (5)
-        cse0 = sigma*prm.rho
-        u_eq = -cse0 - (17.0/19.0)*_sig(e2, (15.0/17.0))  # equivalent control (8)
+        abs_e2 = abs(e2)  # |e2|
+        pow_e2 = _pow(abs_e2, (2.0/17.0))  # |e2|^(2/17): one root for both powers
+        sigma = e1 + e2*pow_e2  # sliding variable (5)
+        u_eq = -(17.0/19.0)*(_div(e2, pow_e2) if (pow_e2 > 0.0) else 0.0) + st.pre0*sigma  # equivalent control (8)
         w_hat = st.zf0  # disturbance estimate (11): output of G_f
         u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
         tau = u_eq + u_n  # virtual control (7)
-        v = cse0 - u_n  # estimator input rho*sigma - u_n of (11)
+        v = -u_n + sigma*prm.rho  # estimator input rho*sigma - u_n of (11)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = u_raw  # actuator command (no [actuator] limits)
-        cse1 = -st.zd1
-        zd0_euler = (x if st.zd_first else st.zd0 + prm.Ts*(-cse1 - prm.dif_lambda1*_sqrt(prm.dif_L)*_sig(zd_err, (1.0/2.0))))  # zd0 at k+1 (forward Euler), before the guard
-        zd1_euler = (0.0 if st.zd_first else -cse1 - prm.Ts*prm.dif_L*prm.dif_lambda0*_sign(zd_err))  # zd1 at k+1 (forward Euler), before the guard
-        zd_first_euler = 0.0  # zd_first at k+1 (forward Euler), before the guard
-        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the guard
-        cse2 = _div(1.0, (prm.T*prm.T))
-        zf1_euler = st.zf1 + prm.Ts*(cse2*v - cse2*st.zf0 - _div((2.0*st.zf1*prm.k), prm.T))  # zf1 at k+1 (forward Euler), before the guard
-        fault = ((0.0 if (_m.isfinite(u) and _m.isfinite(sigma) and _m.isfinite(w_hat) and _m.isfinite(e1) and _m.isfinite(e2) and _m.isfinite(u_raw) and _m.isfinite(u_eq) and _m.isfinite(u_n) and _m.isfinite(tau) and _m.isfinite(y_hat) and _m.isfinite(zd0_euler) and _m.isfinite(zd1_euler) and _m.isfinite(zd_first_euler) and _m.isfinite(zf0_euler) and _m.isfinite(zf1_euler)) else 2.0) if (_m.isfinite(x) and _m.isfinite(y) and _m.isfinite(xd) and _m.isfinite(xd_dot) and _m.isfinite(xd_ddot)) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
-        cse3 = (st.u_last if fault else u)
-        u_out = cse3  # u after the fault guard
-        sigma_out = (0.0 if fault else sigma)  # sigma after the fault guard
-        w_hat_out = (0.0 if fault else w_hat)  # w_hat after the fault guard
-        e1_out = (0.0 if fault else e1)  # e1 after the fault guard
-        e2_out = (0.0 if fault else e2)  # e2 after the fault guard
-        u_raw_out = (0.0 if fault else u_raw)  # u_raw after the fault guard
-        u_eq_out = (0.0 if fault else u_eq)  # u_eq after the fault guard
-        u_n_out = (0.0 if fault else u_n)  # u_n after the fault guard
-        tau_out = (0.0 if fault else tau)  # tau after the fault guard
-        y_hat_out = (0.0 if fault else y_hat)  # y_hat after the fault guard
-        cse4 = -prm.state_max
-        zd0_next = (st.zd0 if fault else _clamp(zd0_euler, cse4, prm.state_max))  # zd0 at k+1
-        zd1_next = (st.zd1 if fault else _clamp(zd1_euler, cse4, prm.state_max))  # zd1 at k+1
-        zd_first_next = (st.zd_first if fault else _clamp(zd_first_euler, cse4, prm.state_max))  # zd_first at k+1
-        zf0_next = (st.zf0 if fault else _clamp(zf0_euler, cse4, prm.state_max))  # zf0 at k+1
-        zf1_next = (st.zf1 if fault else _clamp(zf1_euler, cse4, prm.state_max))  # zf1 at k+1
-        u_last_next = cse3  # u_last at k+1
-        st.zd0 = zd0_next
-        st.zd1 = zd1_next
-        st.zd_first = zd_first_next
-        st.zf0 = zf0_next
-        st.zf1 = zf1_next
-        st.u_last = u_last_next
-        return Output(u_out, sigma_out, w_hat_out, e1_out, e2_out, u_raw_out, u_eq_out, u_n_out, tau_out, y_hat_out, int(fault))
+        zd0_euler = (x if st.zd_first else st.zd0 + prm.Ts*(st.zd1 + st.pre1*_sig(zd_err, (1.0/2.0))))  # zd0 at k+1 (forward Euler), before the clamp
+        zd1_euler = (0.0 if st.zd_first else st.zd1 + st.pre2*_sign(zd_err))  # zd1 at k+1 (forward Euler), before the clamp
+        zd_first_euler = 0.0  # zd_first at k+1 (forward Euler), before the clamp
+        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the clamp
+        zf1_euler = st.zf1 + st.pre3*(v - st.zf0) + st.pre4*st.zf1  # zf1 at k+1 (forward Euler), before the clamp
+        fault = ((0.0 if ((0.0*u + 0.0*zd0_euler + 0.0*zd1_euler + 0.0*zd_first_euler + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((0.0*x + 0.0*y + 0.0*xd + 0.0*xd_dot + 0.0*xd_ddot) == 0.0) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
+        zd0_next = _clamp(zd0_euler, st.pre5, prm.state_max)  # zd0 at k+1, within +-state_max
+        zd1_next = _clamp(zd1_euler, st.pre5, prm.state_max)  # zd1 at k+1, within +-state_max
+        zd_first_next = _clamp(zd_first_euler, st.pre5, prm.state_max)  # zd_first at k+1, within +-state_max
+        zf0_next = _clamp(zf0_euler, st.pre5, prm.state_max)  # zf0 at k+1, within +-state_max
+        zf1_next = _clamp(zf1_euler, st.pre5, prm.state_max)  # zf1 at k+1, within +-state_max
+        if fault == 0.0:
+            st.zd0 = zd0_next
+            st.zd1 = zd1_next
+            st.zd_first = zd_first_next
+            st.zf0 = zf0_next
+            st.zf1 = zf1_next
+            st.u_last = u
+            return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, y_hat, int(fault))
+        # a fault: hold u, report 0 in the other outputs, keep the state
+        return Output(st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, int(fault))
