@@ -84,8 +84,11 @@ def check_margins(model, res) -> CheckResult:
 
     def one(key, label):
         x = m[key]
-        return (f"{label}: PM {_f(x['phase_margin_deg'])} deg at {_f(x['crossover_rad_s'])} rad/s, GM {_f(x['gain_margin'])} "
-                f"({_f(x['gain_margin_db'])} dB), delay margin {_f(x['delay_margin_s'])} s")  # fmt: skip
+        gm = x["gain_margin"]
+        # the nearest destabilising gain may lie below 1 (a conditionally stable loop): say which side
+        side = "a gain reduction" if gm is not None and math.isfinite(gm) and gm < 1 else "a gain increase"
+        return (f"{label}: PM {_f(x['phase_margin_deg'])} deg at {_f(x['crossover_rad_s'])} rad/s, GM {_f(gm)} "
+                f"({side}, {_f(x['gain_margin_db'])} dB away), delay margin {_f(x['delay_margin_s'])} s")  # fmt: skip
 
     rad = res["spectral_radius"]
     txt = "; ".join([one("continuous", "continuous"), one("sampled", "sampled at Ts"),

@@ -118,7 +118,7 @@ def differentiator_check(model) -> CheckResult:
     gains = ("lambda1 = 1.5, lambda0 = 1.1: Levant's standard pair, finite-time exact for |x''| <= L"
              if standard else f"lambda1 = {d.lambda1:g}, lambda0 = {d.lambda0:g} are not the standard pair (1.5, 1.1)")
     msg = (f"{gains}; measured at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
-           f"convergence, {meas / scale:.2g} x lambda0 L Ts = {scale:.3g}")  # fmt: skip
+           f"convergence = {meas / scale:.2g} lambda0 L Ts (lambda0 L Ts = {scale:.3g}; pass below 20)")  # fmt: skip
     ok = math.isfinite(meas) and meas < 20 * scale + 1e-3 * A * w
     sev = "pass" if ok and standard else ("warning" if ok else "error")
     return CheckResult("dif", "Levant differentiator", sev, msg, {"max_velocity_error": meas, "L_Ts": scale})
