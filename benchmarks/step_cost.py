@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import math
 import re
 import shutil
 import statistics
@@ -39,7 +38,6 @@ from sympy.printing.c import C99CodePrinter
 from designer.casadi_bridge import to_casadi
 from designer.generate import build, write_files
 from designer.spec import load_spec
-from designer.symbolic import Clamp, Select, Sig
 from designer.verify import closed_loop_inputs, edge_inputs, load_reference, random_inputs, run_python
 
 ROOT = Path(__file__).resolve().parent.parent

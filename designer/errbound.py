@@ -36,7 +36,7 @@ import math
 
 import sympy as sp
 
-from .symbolic import Cbrt, Clamp, Copysign, Finite, Positive, Select, Sig
+from .symbolic import Cbrt, Clamp, Finite, Positive, Select, Sig
 
 U = 2.0**-24
 TINY = 2.0**-149
@@ -167,11 +167,6 @@ class ErrorBound:
         if isinstance(e, (Finite, Positive)):
             flag, certain = self._decide(e, env)
             return float(flag), (0.0 if certain else 1.0)
-        if isinstance(e, Copysign):  # |m| with the sign of s: a flip of s costs 2|m|
-            (m, em), (sv, es) = self._ev(e.args[0], env), self._ev(e.args[1], env)
-            val = math.copysign(abs(m), sv)
-            flip = 0.0 if (abs(sv) > es or es == 0.0) else 2.0 * (abs(m) + em)
-            return val, em + flip
         if isinstance(e, Cbrt):  # cbrtf in single precision
             v, ev = self._ev(e.args[0], env)
             fv, img = _image(math.cbrt, v, ev)

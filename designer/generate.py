@@ -84,8 +84,9 @@ def manifest(spec, model, results, files) -> str:
     return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"
 
 
-def write_files(files: dict, out_dir) -> Path:
-    """Stage ``files`` and move them into ``out_dir`` (see the module docstring)."""
+def write_files(files: dict, out_dir, last="manifest.json") -> Path:
+    """Stage ``files`` (name -> text or bytes) and move them into ``out_dir``, ``last`` last
+    (see the module docstring)."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
@@ -96,13 +97,12 @@ def write_files(files: dict, out_dir) -> Path:
     except OSError as exc:
         raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
     try:
-        for name, text in files.items():
-            with open(stage / name, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
+        for name, data in files.items():
+            (stage / name).write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
         if not out.exists():
             os.rename(stage, out)
             return out
-        order = sorted(files, key=lambda n: n == "manifest.json")
+        order = sorted(files, key=lambda n: n == last)
         for name in order:
             os.replace(stage / name, out / name)
     except OSError as exc:

@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .symbolic import Cbrt, Copysign, Positive, Select, Sig
-
+from .symbolic import Cbrt, Positive, Select, Sig
 
 
 @dataclass(frozen=True)
@@ -213,8 +212,9 @@ def _power_families(body_exprs):
     replace, new = {}, {}
     for base, exps in sigs.items():
         for a in sorted(exps, key=sp.default_sort_key):
-            b = 2 - a
-            if a == 1 or not any(sp.simplify(x - b) == 0 for x in exps):
+            # the partner 2 - a as it is spelled in the expressions, so that xreplace finds it
+            b = next((x for x in exps if sp.simplify(x - (2 - a)) == 0), None)
+            if a == 1 or b is None:
                 continue
             d = sp.simplify(a - 1)
             if d.is_negative or (d.is_positive is None and d.could_extract_minus_sign()):
@@ -226,7 +226,7 @@ def _power_families(body_exprs):
             new[base] = [(abs_sym.name, abs_sym, sp.Abs(base), "signal", f"|{name}|"), *extra,
                          (r_sym.name, r_sym, r_expr, "signal", f"|{name}|^({d}): one root for both powers")]  # fmt: skip
             replace[Sig(base, 1 + d)] = base * r_sym
-            other = Sig(base, b if sp.simplify(b - (1 - d)) == 0 else 1 - d)
+            other = Sig(base, b)
             if low is not None:
                 # sign(v)|v|^(1-d), exactly 0 at v = 0; a select rather than copysign keeps the
                 # step within what static analysers' libc models know
@@ -235,7 +235,7 @@ def _power_families(body_exprs):
                 replace[other] = Select(Positive(r_sym), base / r_sym, 0)
     if not replace:
         return body_exprs
-    out, inserted = [], set()
+    out = []
     pending = dict(new)
     for base in list(pending):  # inputs and states: the roots go first
         if not any(sym == base for _, sym, _, _, _ in body_exprs):
@@ -245,7 +245,6 @@ def _power_families(body_exprs):
         out.append((aname, sym, e.xreplace(replace), kind, doc))
         if sym in pending:
             out += pending.pop(sym)
-            inserted.add(sym)
     return out
 
 

@@ -108,12 +108,6 @@ class Cbrt(sp.Function):
         return None
 
 
-class Copysign(sp.Function):
-    """``Copysign(m, s)``: |m| with the sign of s (C99 copysign; -0 counts as negative)."""
-
-    nargs = 2
-
-
 def rpow(v, m: int, n: int):
     """Real value of ``v**(m/n)`` for odd n (the real root), as :class:`Sig` or ``Abs(v)**r``."""
     r = sp.Rational(m, n)

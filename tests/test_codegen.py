@@ -1,6 +1,5 @@
 """Generated C and Python: strict compilation, layout rules, determinism, the timing contract."""
 
-import ctypes
 import math
 import subprocess
 

@@ -1,6 +1,5 @@
 """The lowering's cheap evaluations: one root per signed base, parameter-only values hoisted."""
 
-import ctypes
 import math
 import random
 import re
@@ -82,8 +81,9 @@ def test_parameter_only_values_are_hoisted_and_retuned(tmp_path):
         assert a.step(*row) == b.step(*row)
 
 
-def test_no_fast_math_needed(tmp_path):
-    """The step is exact without -ffast-math, and -ffast-math would break its fault test."""
+def test_cube_root_is_the_generated_helper_not_libm(tmp_path):
+    """libm's cbrt and pow differ between C libraries in the last bit; the cube root of the
+    step is the generated helper, so host and targets agree bit for bit."""
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec, run_check=False).files, tmp_path / "g")

@@ -26,10 +26,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import shutil
-import tempfile
-from pathlib import Path
 
 import matplotlib
 
@@ -356,32 +352,12 @@ def write_plots(result, out_dir, json_name="analysis.json") -> list:
     Files are staged in a temporary directory next to ``out_dir`` and moved into place, so a
     failure leaves nothing half-written; ``result["plots"]`` lists the figure names.
     """
+    from ..generate import write_files
     from .core import jsonable
 
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
     files = render(result)
     result["plots"] = sorted(files)
     if json_name:
         files[json_name] = (json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n").encode("utf-8")
-    parent = out.resolve().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    except OSError as exc:
-        raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
-    try:
-        for name, data in files.items():
-            (stage / name).write_bytes(data)
-        if not out.exists():
-            os.rename(stage, out)
-        else:
-            for name in sorted(files, key=lambda n: n == json_name):
-                os.replace(stage / name, out / name)
-    except OSError as exc:
-        raise DesignerError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
-    finally:
-        if stage.exists():
-            shutil.rmtree(stage, ignore_errors=True)
+    out = write_files(files, out_dir, last=json_name)
     return [out / name for name in sorted(files)]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .printer import CPrinter
 from .render import preamble_lines, render
-from .view import step_view
+from .view import parts_context, sim_parts, step_view, world_params
 
 HEADER_TEMPLATE = "c/header.h.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
@@ -49,14 +49,9 @@ def generate(ir, meta) -> dict[str, str]:
     return {f"{ir.name}.h": h, f"{ir.name}.c": c}
 
 
-def _views(ir_list, mk, param_ref, state_ref):
+def _sim_view(mk, param_ref, state_ref):
     # locals get a suffix: the functions' out-parameters carry the plain names (xd, w_ext, ...)
-    return [step_view(ir, mk, "double", lambda n: n, param_ref, state_ref, local_ref=lambda n: f"{n}_v")
-            for ir in ir_list]  # fmt: skip
-
-
-def _outs(view):
-    return {line.name: line.code for line in view["outputs"]}
+    return lambda ir: step_view(ir, mk, "double", lambda n: n, param_ref, state_ref, local_ref=lambda n: f"{n}_v")
 
 
 def _interface(ir):
@@ -93,65 +88,22 @@ def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
     name = ir.name
     lit = CPrinter({}, "", "double").literal
     mk = lambda names: CPrinter(names, f"{name}_sim_", "double")  # noqa: E731
-    pref, sref = (lambda n: f"pp->{n}"), (lambda n: f"ps->{n}")
-    ref, observe, plant, lumped = _views([scenario.reference_ir, scenario.observe_ir, scenario.plant_ir,
-                                          scenario.lumped_ir], mk, pref, sref)  # fmt: skip
-    views = [ref, observe, plant, lumped]
-    ctx = {}
-    io = scenario.io
-    if io is not None:
-        sensor, io_pos, io_valve = _views([scenario.sensor_ir, io.position_ir, io.valve_ir], mk, pref, sref)
-        views += [sensor, io_pos, io_valve]
-        ctx.update(sensor=sensor, sensor_out=_outs(sensor), io_pos=io_pos, io_pos_out=_outs(io_pos),
-                   io_valve=io_valve, io_valve_out=_outs(io_valve))  # fmt: skip
-    world = world_params(scenario)
+    ctx = parts_context(sim_parts(scenario), _sim_view(mk, lambda n: f"pp->{n}", lambda n: f"ps->{n}"))
     text = render(
         SIM_TEMPLATE,
         preamble=preamble_lines(SIM_TEMPLATE, meta),
         name=name,
         NAME=name.upper(),
-        io=io is not None,
+        io=scenario.io is not None,
         columns=columns,
-        world_params=[(n, lit(v), d) for n, v, d in world],
+        world_params=[(n, lit(v), d) for n, v, d in world_params(scenario)],
         plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
-        helpers=sorted(set().union(*[v["helpers"] for v in views])),
-        ref=ref,
-        ref_out=_outs(ref),
-        observe=observe,
-        observe_out=_outs(observe),
-        plant=plant,
-        plant_out=_outs(plant),
-        lumped=lumped,
-        lumped_out=_outs(lumped),
         lumped_used=set(scenario.lumped_ir.used("input")),
         plant_used=set(scenario.plant_ir.used("input")),
         out_names=[n for n, _, _ in ir.outputs],
         **ctx,
     )
     return {f"{name}_sim.c": text}
-
-
-def world_params(scenario):
-    """(name, value, doc) of the simulated world: plant, nominal model, [io], noise and ADC."""
-    seen, out = set(), []
-    irs = [scenario.plant_ir, scenario.lumped_ir] + ([scenario.sensor_ir] if scenario.sensor_ir else [])
-    for ir in irs:
-        for n, v, d in ir.params:
-            if n not in seen:
-                seen.add(n)
-                out.append((n, v, d))
-    if scenario.io is not None:
-        for p in scenario.io.params:
-            if p.name not in seen:
-                seen.add(p.name)
-                out.append((p.name, p.value, p.doc))
-    spec = scenario.spec
-    out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
-    if spec.io is not None:
-        out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
-                ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),
-                ("adc_volts_max", spec.io.adc_volts_max, "ADC range, V")]  # fmt: skip
-    return out
 
 
 ISR_H_TEMPLATE = "c/isr.h.jinja"
@@ -166,8 +118,7 @@ def generate_isr(spec, ir, meta) -> dict[str, str]:
     name = ir.name
     lit = CPrinter({}, "", "double").literal
     mk = lambda names: CPrinter(names, f"{name}_isr_", "double")  # noqa: E731
-    ref, io_pos, io_valve = _views([io.reference_ir, io.position_ir, io.valve_ir], mk, lambda n: f"pp->{n}",
-                                   lambda n: n)  # fmt: skip
+    parts = {"ref": io.reference_ir, "io_pos": io.position_ir, "io_valve": io.valve_ir}
     common = dict(
         name=name,
         NAME=name.upper(),
@@ -177,13 +128,7 @@ def generate_isr(spec, ir, meta) -> dict[str, str]:
         vmax=repr(spec.io.valve_volts_max),
         differentiator=spec.differentiator is not None,
         io_params=[(p.name, lit(p.value), p.doc) for p in io.params],
-        helpers=sorted(set(ref["helpers"]) | set(io_pos["helpers"]) | set(io_valve["helpers"])),
-        ref=ref,
-        ref_out=_outs(ref),
-        io_pos=io_pos,
-        io_pos_out=_outs(io_pos),
-        io_valve=io_valve,
-        io_valve_out=_outs(io_valve),
+        **parts_context(parts, _sim_view(mk, lambda n: f"pp->{n}", lambda n: n)),
     )
     h = render(ISR_H_TEMPLATE, preamble=preamble_lines(ISR_H_TEMPLATE, meta), **common)
     c = render(ISR_C_TEMPLATE, preamble=preamble_lines(ISR_C_TEMPLATE, meta), **common)

@@ -16,13 +16,13 @@ import sympy as sp
 from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..symbolic import Cbrt, Clamp, Copysign, Finite, Positive, Select, Sig
+from ..symbolic import Finite, Positive
 
 #: spec function name / sympy class name -> C name (double); float variants append 'f'
 C_FUNCS = {
     "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
     "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "exp": "exp", "log": "log",
-    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt", "copysign": "copysign",
+    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt",
 }  # fmt: skip
 
 
@@ -153,9 +153,6 @@ class _StepPrinter(CodePrinter):
     def _print_Sig(self, expr):
         return self._designer_sig(expr)
 
-    def _print_Copysign(self, expr):
-        return self.call("copysign", self._print(expr.args[0]), self._print(expr.args[1]))
-
     def _print_Cbrt(self, expr):
         return self.cube_root(self._print(expr.args[0]))
 
@@ -233,8 +230,6 @@ class PyPrinter(_StepPrinter):
     def call(self, fname, *args):
         if fname == "fabs":
             return f"abs({args[0]})"
-        if fname == "copysign":
-            return f"_m.copysign({', '.join(args)})"
         return f"_{fname}({', '.join(args)})"
 
     def cond(self, c, a, b):

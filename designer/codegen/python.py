@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .printer import PyPrinter
 from .render import preamble_lines, render
-from .view import step_view
+from .view import parts_context, sim_parts, step_view, world_params
 
 TEMPLATE = "python/ref.py.jinja"
 SIM_TEMPLATE = "python/sim.py.jinja"
@@ -42,20 +42,11 @@ def generate(ir, meta) -> dict[str, str]:
 
 def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
     """``<name>_sim.py``: the same closed loop as ``<name>_sim.c``, around the Python reference."""
-    from .c import world_params
-
     lit = PyPrinter({}, "_").literal
     mk = lambda names: PyPrinter(names, "_")  # noqa: E731
     pref, sref = (lambda n: f"pp.{n}"), (lambda n: f"ps.{n}")
-    view = lambda x: step_view(x, mk, "float", lambda n: n, pref, sref, local_ref=lambda n: f"{n}_v")  # noqa: E731
-    ref, observe, plant, lumped = (view(x) for x in (scenario.reference_ir, scenario.observe_ir, scenario.plant_ir,
-                                                     scenario.lumped_ir))  # fmt: skip
-    ctx = {}
-    if scenario.io is not None:
-        sensor, io_pos, io_valve = (view(x) for x in (scenario.sensor_ir, scenario.io.position_ir,
-                                                       scenario.io.valve_ir))  # fmt: skip
-        ctx.update(sensor=sensor, sensor_out=_outs(sensor), io_pos=io_pos, io_pos_out=_outs(io_pos),
-                   io_valve=io_valve, io_valve_out=_outs(io_valve))  # fmt: skip
+    ctx = parts_context(sim_parts(scenario),
+                        lambda x: step_view(x, mk, "float", lambda n: n, pref, sref, local_ref=lambda n: f"{n}_v"))
     text = render(
         SIM_TEMPLATE,
         preamble=preamble_lines(SIM_TEMPLATE, meta),
@@ -63,18 +54,6 @@ def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
         io=scenario.io is not None,
         columns=columns,
         world_params=[(n, lit(v), d) for n, v, d in world_params(scenario)],
-        ref=ref,
-        ref_out=_outs(ref),
-        observe=observe,
-        observe_out=_outs(observe),
-        plant=plant,
-        plant_out=_outs(plant),
-        lumped=lumped,
-        lumped_out=_outs(lumped),
         **ctx,
     )
     return {f"{ir.name}_sim.py": text}
-
-
-def _outs(view):
-    return {line.name: line.code for line in view["outputs"]}

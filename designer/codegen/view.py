@@ -14,7 +14,6 @@ class Line:
 
 
 def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, local_ref=lambda n: n):
-    derived_ref = state_ref  # derived values live beside the state, computed by init
     """Print the step body and the init expressions.
 
     ``printer_for(names)`` makes a printer for a symbol -> text map; ``input_ref``,
@@ -22,6 +21,7 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
     in place rather than copied into locals, so no local can shadow a library function
     (``gamma``, ``y0`` ... are GCC built-ins).
     """
+    derived_ref = state_ref  # derived values live beside the state, computed by init
     ref = {"input": input_ref, "param": param_ref, "state": state_ref, "local": local_ref, "derived": derived_ref}
     names = {sym: ref[kind](sym.name) for sym, kind in ir.kinds.items()}
     body_printer = printer_for(names)
@@ -49,3 +49,51 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
         "updates": [Line(real_type, n, names[sym]) for n, sym in ir.updates],
         "helpers": sorted(body_printer.helpers_used | init_printer.helpers_used),
     }
+
+
+def output_code(view) -> dict[str, str]:
+    """{output name: printed expression}: the templates inline a part's outputs where used."""
+    return {line.name: line.code for line in view["outputs"]}
+
+
+def parts_context(parts: dict, view_of) -> dict:
+    """Template context for several IRs printed alike: for each key its view and ``<key>_out``
+    (:func:`output_code`), and ``helpers``, the union of the math helpers they call."""
+    ctx = {}
+    for key, ir in parts.items():
+        ctx[key] = v = view_of(ir)
+        ctx[f"{key}_out"] = output_code(v)
+    ctx["helpers"] = sorted(set().union(*[ctx[k]["helpers"] for k in parts]))
+    return ctx
+
+
+def sim_parts(scenario) -> dict:
+    """The simulated world's IRs, keyed by their names in both sim templates."""
+    parts = {"ref": scenario.reference_ir, "observe": scenario.observe_ir, "plant": scenario.plant_ir,
+             "lumped": scenario.lumped_ir}  # fmt: skip
+    if scenario.io is not None:
+        parts |= {"sensor": scenario.sensor_ir, "io_pos": scenario.io.position_ir, "io_valve": scenario.io.valve_ir}
+    return parts
+
+
+def world_params(scenario):
+    """(name, value, doc) of the simulated world: plant, nominal model, [io], noise and ADC."""
+    seen, out = set(), []
+    irs = [scenario.plant_ir, scenario.lumped_ir] + ([scenario.sensor_ir] if scenario.sensor_ir else [])
+    for ir in irs:
+        for n, v, d in ir.params:
+            if n not in seen:
+                seen.add(n)
+                out.append((n, v, d))
+    if scenario.io is not None:
+        for p in scenario.io.params:
+            if p.name not in seen:
+                seen.add(p.name)
+                out.append((p.name, p.value, p.doc))
+    spec = scenario.spec
+    out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
+    if spec.io is not None:
+        out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
+                ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),
+                ("adc_volts_max", spec.io.adc_volts_max, "ADC range, V")]  # fmt: skip
+    return out

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import __version__
 from ..codegen import c as cgen
+from ..codegen.view import world_params
 from ..codegen import python as pygen
 from ..errors import DesignerError
 from ..generate import build
@@ -87,7 +88,7 @@ def _compile(lb: LawBuild) -> Path:
 
 
 def _world_struct(lb: LawBuild):
-    fields = [(n, ctypes.c_double) for n, _, _ in cgen.world_params(lb.scenario)]
+    fields = [(n, ctypes.c_double) for n, _, _ in world_params(lb.scenario)]
     return type("WorldParams", (ctypes.Structure,), {"_fields_": fields})
 
 

@@ -77,12 +77,11 @@ def build_scenario(spec) -> Scenario:
         states = [State("x", x, params[1].symbol, "position", rate=y),
                   State("y", y, params[2].symbol, "velocity", rate=a.symbol)]  # fmt: skip
         signals, position, velocity, acc, w_ext = [w, a], x, y, a.symbol, w.symbol
-    acc_sym = next(s.symbol for s in signals if s.name == "acc")
     plant_ir = lower_system(
         name=f"{spec.name}_plant", dtype="double",
         inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
         params=params, states=states, signals=signals,
-        outputs=[("w_ext", w_ext, "external disturbance"), ("acc", acc_sym, "acceleration")], constants=[], ts=ts,
+        outputs=[("w_ext", w_ext, "external disturbance"), ("acc", acc, "acceleration")], constants=[], ts=ts,
     )  # fmt: skip
     pos, vel = _sig("x_true", position, "position, controller frame"), _sig("y_true", velocity, "velocity")
     observe_ir = lower_system(
