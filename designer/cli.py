@@ -93,19 +93,31 @@ def cmd_simulate(args) -> int:
 def cmd_analyze(args) -> int:
     from .analysis import analyze, jsonable, write_plots
     from .analysis.summary import format_summary
-    from .model import law_model
+    from .model import build_model
     from .spec import load_spec
 
     spec = load_spec(args.spec)
     if spec.law != "ntsm_ude" or spec.gains.get("estimator") != "paper":
         raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
                             f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
-    result = analyze(law_model(spec))
+    result = analyze(build_model(spec))
     paths = write_plots(result, args.out)
     if args.json:
         print(json.dumps(jsonable(result), indent=2, allow_nan=False))
     else:
         print(format_summary(result, paths))
+    return 0
+
+
+def cmd_claims(args) -> int:
+    from .claims import claims, format_claims
+    from .spec import load_spec
+
+    doc = claims(load_spec(args.spec))
+    if args.json:
+        print(json.dumps(doc, indent=2, allow_nan=False))
+    else:
+        print(format_claims(doc))
     return 0
 
 
@@ -149,6 +161,11 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--out", required=True, metavar="DIR")
     a.add_argument("--json", action="store_true", help="the analysis as JSON on stdout")
     a.set_defaults(func=cmd_analyze)
+
+    cl = sub.add_parser("claims", help="the paper's claims judged on this design: verified, refuted, not checkable")
+    cl.add_argument("spec")
+    cl.add_argument("--json", action="store_true", help="the claims as JSON on stdout")
+    cl.set_defaults(func=cmd_claims)
 
     r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, analyze, report")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")

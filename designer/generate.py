@@ -39,10 +39,10 @@ class Build:
 
 def build(spec, run_check=True) -> Build:
     model = build_model(spec)
-    results = run_checks(model) if run_check else []
+    ir = lower(model)  # the measured checks run this very step: lowered once
+    results = run_checks(model, ir) if run_check else []
     if worst(results) == "error":
         return Build(spec, model, results, None, {})
-    ir = lower(model)
     meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
     files = {}
     for backend in BACKENDS.values():

@@ -12,7 +12,8 @@ from .verify import REL_BOUND
 TEMPLATE = "report/report.html.jinja"
 
 
-def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="simulation", extra_sections=()):
+def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="simulation", extra_sections=(),
+                 claims=None):
     out = Path(out_dir)
     band = None
     if sim:
@@ -32,6 +33,7 @@ def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="s
         definitions="; ".join(f"{k}: {v}" for k, v in (sim or {}).get("definitions", {}).items()),
         fig_dir=fig_dir,
         extra_sections=list(extra_sections),
+        claims=claims,
     )
     path = out / "report.html"
     path.write_text(text, encoding="utf-8")

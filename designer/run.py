@@ -63,10 +63,10 @@ def run(spec_path, out_root) -> int:
     extra = []
     if spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper":
         from .analysis import analyze, write_plots
-        from .model import law_model
+        from .model import build_model
 
         print("[+] analyze   frequency response, margins, (T, k) map, limit cycles")
-        result = analyze(law_model(spec))
+        result = analyze(build_model(spec))
         paths = write_plots(result, out / "analysis")
         extra.append({
             "title": "Frequency response, margins and the (T, k) trade-off (designer analyze)",
@@ -74,7 +74,12 @@ def run(spec_path, out_root) -> int:
             "dir": "analysis",
             "figures": [p.name for p in paths if str(p).endswith(".png")],
         })  # fmt: skip
-    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra)
+    from .claims import claims as judge
+
+    print("[+] claims    the paper's claims on this design")
+    six = sim is not None and len(sim["laws"]) >= 6
+    claims = judge(spec, checks=b.checks, sim=sim if six else None)
+    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
     n_warn = sum(r.severity == "warning" for r in b.checks)
     print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
           f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "

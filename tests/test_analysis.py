@@ -321,13 +321,14 @@ def test_pareto_front():
 
 def test_claim_T_fails_where_T_w_exceeds_one():
     """At w = 300 rad/s, T w = 3: |E| of (24) is past its peak, so a smaller T no longer shrinks
-    the error -- the paper's claim is local to T w << 1."""
+    the error -- the paper's claim is local to T w << 1 (analyze's linear claims)."""
     m = model_of(**{"analysis": {"disturbance_frequencies": [300.0]}})
-    r = {c.id: c for c in run_checks(m)}
-    assert r["tk.T"].severity == "warning" and "DOES NOT HOLD" in r["tk.T"].message
+    res = analyze(m, simulate=False, grid_points=3)
+    c = {x["id"]: x for x in res["claims"]}
+    assert c["T"]["holds_at_design"] is False and "DOES NOT HOLD" in c["T"]["message"]
     m = model_of(**{"analysis": {"disturbance_frequencies": [0.5]}})
-    r = {c.id: c for c in run_checks(m)}
-    assert r["tk.T"].severity == "pass" and r["tk.k"].severity == "pass"
+    c = {x["id"]: x for x in analyze(m, simulate=False, grid_points=3)["claims"]}
+    assert c["T"]["holds_at_design"] is True and c["k"]["holds_at_design"] is True
 
 
 def test_claim_k_cost_matches_the_bandwidth_closed_form():
@@ -354,8 +355,8 @@ def test_unstable_design_is_analysed_honestly():
     json.dumps(doc, allow_nan=False)
     assert all(c["holds_at_design"] is None for c in res["claims"])  # no transient to trade
     r = {c.id: c for c in run_checks(m)}
-    assert r["m"].severity == "error" and "UNSTABLE" in r["m"].message
-    assert r["tk.T"].severity == "pass" and "not applicable" in r["tk.T"].message
+    assert r["m"].severity == "error" and "UNSTABLE" in r["m"].message and r["m"].status == "violated"
+    assert r["l"].severity == "error" and r["l"].status == "violated"
 
 
 # --------------------------------------------------------------------------- spec tables
@@ -388,16 +389,29 @@ def test_bad_analysis_tables(changes, key, write_spec, capsys):
 
 
 def test_requirements_pass_and_fail(write_spec, capsys):
-    ok = make_spec(**{"requirements": {"max_estimation_error_ratio": 0.05, "max_un_peak": 20.0,
-                                       "min_phase_margin_deg": 30.0, "min_gain_margin_db": 6.0,
-                                       "min_delay_margin_s": 1e-3, "max_step_overshoot": 0.01}})  # fmt: skip
+    """Each requirement is judged on the worst of the linear and the measured figures."""
+    ok = make_spec(**{"requirements": {"max_estimation_error_ratio": 0.25, "max_un_peak": 25.0,
+                                       "min_gain_margin_db": 1.0, "min_delay_margin_s": 1e-3,
+                                       "max_step_overshoot": 1.0, "min_phase_margin_deg": 30.0}})  # fmt: skip
     r = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(ok).encode())))}
     reqs = {k: v for k, v in r.items() if k.startswith("req.")}
-    assert len(reqs) == 6 and all(v.severity == "pass" for v in reqs.values()), reqs
-    bad = make_spec(**{"requirements": {"max_un_peak": 5.0, "min_phase_margin_deg": 80.0}})
+    assert len(reqs) == 6
+    measured = {k: v for k, v in reqs.items() if k != "req.min_phase_margin_deg"}
+    assert all(v.severity == "pass" and v.status == "measured" for v in measured.values()), measured
+    # p != q: only the frozen linearisation speaks to the phase margin -- not a proof
+    assert reqs["req.min_phase_margin_deg"].severity == "warning" and reqs["req.min_phase_margin_deg"].status == "unproven"
+    lin = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(make_spec(**{
+        "controller.p": 3, "controller.q": 3, "requirements": {"min_phase_margin_deg": 30.0}})).encode())))}  # fmt: skip
+    assert lin["req.min_phase_margin_deg"].severity == "pass" and lin["req.min_phase_margin_deg"].status == "proven"
+    bad = make_spec(**{"requirements": {"max_un_peak": 5.0, "min_phase_margin_deg": 80.0, "max_step_overshoot": 0.01,
+                                        "min_gain_margin_db": 6.0}})  # fmt: skip
     r = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(bad).encode())))}
     assert r["req.max_un_peak"].severity == "error" and "VIOLATED" in r["req.max_un_peak"].message
     assert r["req.min_phase_margin_deg"].severity == "error"
+    # the linear Gf step has no overshoot for k = 2: only the measured loop violates it
+    step = r["req.max_step_overshoot"]
+    assert step.severity == "error" and step.data["basis"].startswith("linear Gf 0,")
+    assert r["req.min_gain_margin_db"].severity == "error" and "FAILS" in r["req.min_gain_margin_db"].message
     assert main(["check", str(write_spec(bad))]) == 1
 
 

@@ -15,13 +15,13 @@ from designer.lti import hurwitz_conditions
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 
-IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "l.sim"]
+IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "l.sim", "est"]
 #: the frequency-response checks appended after them (designer/analysis/checks.py)
-ANALYSIS_IDS = ["fr", "m", "tk.T", "tk.k", "tk.filter", "df"]
-#: measured, and the truth: the paper's claim that (24) beats (21) at equal estimation error does
-#: not hold for the paper example at its disturbance frequency (1 rad/s by default): (21) with
-#: T = 0.04 gives u_n peak 10.7 against 11.0 for (24) with k = 2
-EXPECTED_WARNINGS = {"paper_sim": {"tk.filter"}, "pendulum": {"tk.filter"}, "pneumatic_rig": set()}  # pendulum: paper gains
+ANALYSIS_IDS = ["fr", "m", "df"]
+#: the examples are tuned on the measured loop: no warning (the paper's claims are judged by
+#: designer claims, not here); the rig states its accepted cycle as a requirement
+EXPECTED_WARNINGS = {"paper_sim": set(), "pendulum": set(), "pneumatic_rig": set()}
+EXPECTED_REQUIREMENTS = {"pneumatic_rig": ["req.max_limit_cycle_amplitude"]}
 
 
 def results_for(doc):
@@ -33,7 +33,8 @@ def results_for(doc):
 def test_examples_pass_every_check(path):
     spec = load_spec(path)
     res = run_checks(build_model(spec))
-    assert [r.id for r in res] == IDS + ANALYSIS_IDS + (["dif"] if spec.differentiator else [])
+    assert [r.id for r in res] == IDS + ANALYSIS_IDS + EXPECTED_REQUIREMENTS.get(path.stem, []) + (
+        ["dif"] if spec.differentiator else [])
     assert all(r.severity == "pass" for r in res if r.id in IDS), [(r.id, r.message) for r in res if r.severity != "pass"]
     warned = {r.id for r in res if r.severity == "warning"}
     assert warned == EXPECTED_WARNINGS[path.stem], [(r.id, r.message) for r in res if r.severity != "pass"]
@@ -69,16 +70,18 @@ def test_linear_case_unstable_is_error(write_spec, tmp_path, capsys):
 
 
 def test_paper_text_gains_limit_cycle():
-    # the measurement: rho = 2, T = 0.01, k = 0.5, p/q = 5/3 does not converge
-    doc = make_spec(**{"controller.rho": 2.0, "controller.filter.k": 0.5, "check.duration": 30.0})
+    # the measurement: rho = 2, T = 0.01, k = 0.5, p/q = 5/3 does not converge: an error
+    doc = make_spec(**{"controller.rho": 2.0, "controller.filter.T": 0.01, "controller.filter.k": 0.5,
+                       "check.duration": 30.0})  # fmt: skip
     r = results_for(doc)["l.sim"]
-    assert r.severity in ("warning", "error")
+    assert r.severity == "error" and r.status == "violated"
     amps = [run["amplitude"] for run in r.data["runs"]]
     assert min(amps) > 0.05  # about 0.19 in e1
-    # rho = 50 settles to errors of order 1e-3 (a limit cycle, not convergence)
-    doc = make_spec(**{"controller.rho": 50.0, "controller.filter.k": 0.5, "check.duration": 30.0})
+    # rho = 50 settles into a limit cycle of order 5e-3, not convergence: an error too
+    doc = make_spec(**{"controller.rho": 50.0, "controller.filter.T": 0.01, "controller.filter.k": 0.5,
+                       "check.duration": 30.0})  # fmt: skip
     r = results_for(doc)["l.sim"]
-    assert r.severity == "warning"
+    assert r.severity == "error"
     amps = [run["amplitude"] for run in r.data["runs"] if run["kind"] == "limit cycle"]
     assert amps and all(1e-3 < a < 1e-2 for a in amps)
 
@@ -161,5 +164,5 @@ def test_realization_transfer(order):
 def test_severity_ordering():
     res = run_checks(build_model(load_spec(EXAMPLES / "pneumatic_rig.toml")))
     assert worst(res) == "pass"
-    res = run_checks(build_model(load_spec(EXAMPLES / "paper_sim.toml")))
-    assert worst(res) == "warning"  # tk.filter, see EXPECTED_WARNINGS
+    assert worst([r for r in res if r.id != "l.sim"] + [type(res[0])("x", "t", "warning", "m", status="measured")]) == "warning"
+    assert worst(res[:1] + [type(res[0])("x", "t", "error", "m", status="violated")]) == "error"

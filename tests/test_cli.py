@@ -32,8 +32,9 @@ def test_generate_then_verify(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "paper_sim.c", "paper_sim.h", "paper_sim_ref.py"]
     man = json.loads((out / "manifest.json").read_text())
     assert man["version"] and len(man["spec_sha256"]) == 64 and set(man["files"]) == {"paper_sim.c", "paper_sim.h", "paper_sim_ref.py"}
-    # every check passes but the paper's (24)-beats-(21) claim, which measurably does not hold here
-    assert {c["id"] for c in man["checks"] if c["severity"] != "pass"} == {"tk.filter"}
+    # every check passes, each with the status that earned it
+    assert {c["id"] for c in man["checks"] if c["severity"] != "pass"} == set()
+    assert {c["status"] for c in man["checks"]} <= {"proven", "measured"}
     # regenerating into the same directory keeps other files and rewrites ours identically
     (out / "user_main.c").write_text("/* mine */\n")
     before = {p.name: p.read_bytes() for p in out.iterdir()}

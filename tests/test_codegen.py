@@ -27,7 +27,7 @@ SPECS = {
 @pytest.fixture(params=sorted(SPECS))
 def generated(request, tmp_path):
     spec = SPECS[request.param]()
-    b = build(spec)
+    b = build(spec, run_check=False)  # the generated code is the subject here, not the design
     assert b.ok
     out = write_files(b.files, tmp_path / spec.name)
     return spec, out

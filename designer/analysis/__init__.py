@@ -39,10 +39,24 @@ def jsonable(result):
     return _jsonable(result)
 
 
-def analysis_checks(model, results=()):
-    """The frequency-response checks appended to ``designer check`` (see ``checks``)."""
+def applies_to(model) -> bool:
+    """The linear estimator analysis is defined for the paper's law with the paper's estimator
+    (its (T, k) trade-off is that of an integral action on sigma)."""
+    return model.spec.law == "ntsm_ude" and model.parts.info.get("estimator") == "paper"
+
+
+def linear_analysis(model):
+    """The linear figures ``designer check`` reports (:func:`designer.analysis.core.fast`), or
+    None where the analysis does not apply."""
+    if not applies_to(model):
+        return None
+    from .core import fast
+
+    return fast(model, full=False)
+
+
+def analysis_checks(model, results=(), linear=None, battery=None, measured=None):
+    """The frequency-response, margin and requirement checks appended to ``designer check``."""
     from .checks import analysis_checks as _checks
 
-    if model.spec.law != "ntsm_ude" or model.parts.info.get("estimator") != "paper":
-        return []  # the (T, k) trade-off is that of the paper's estimator, an integral of sigma
-    return _checks(model, results)
+    return _checks(model, results, linear, battery, measured)

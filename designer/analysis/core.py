@@ -91,11 +91,18 @@ def jsonable(x):
     return x
 
 
-def analysis_settings(model):
-    """``(frequencies, amplitudes, sigma0)`` of the spec, with the documented defaults."""
-    a = model.spec.analysis
+def analysis_settings_for(spec):
+    """``(frequencies, amplitudes)`` of the spec's [analysis], with the documented defaults."""
+    a = spec.analysis
     freqs = list(a.disturbance_frequencies)
     amps = list(a.disturbance_amplitudes) if a.disturbance_amplitudes else [1.0] * len(freqs)
+    return freqs, amps
+
+
+def analysis_settings(model):
+    """``(frequencies, amplitudes, sigma0)`` of the spec, with the documented defaults."""
+    freqs, amps = analysis_settings_for(model.spec)
+    a = model.spec.analysis
     sigma0 = a.sigma0 if a.sigma0 is not None else sigma0_default(model)
     return freqs, amps, sigma0
 
@@ -252,20 +259,28 @@ def frozen_sweep(sloop, e2p, n=9, with_margins=True) -> list:
 
 def analyze(model, *, simulate: bool = True, grid_points: int | None = None) -> AnalysisResult:
     """The whole analysis: :func:`fast` plus the (T, k) map, the claims, describing functions
-    (with their simulation when ``simulate``) and the requirements.
+    (with their simulation when ``simulate``), the measured layer and the requirements.
 
     Parameters
     ----------
     model : designer.model.Model
-        An ntsm_ude model (``build_model(spec)``).
+        An ntsm_ude model (``build_model(spec)``); with a ``[differentiator]`` the linear
+        analysis is of the law with an exact velocity, the measured layer of the generated step
+        with its differentiator and sensing path.
     simulate : bool
-        Simulate the nominal loop to compare with the describing-function prediction.
+        Measure: the describing-function comparison, the battery, the measured margins and the
+        measured (T, k) map.  Without, only the linear figures.
     grid_points : int, optional
         Points per axis of the (T, k) map; default ``[analysis] grid_points``.
     """
+    from ..model import law_model
+
+    full = model
+    if model.spec.differentiator is not None:
+        model = law_model(model.spec)
     res = fast(model)
     ctx = res.context
-    freqs, _, sigma0 = analysis_settings(model)
+    freqs, amps, sigma0 = analysis_settings(model)
     ev = tk_map.Evaluator(model, freqs, sigma0, loop=ctx["sloop"])
     Ts, ks = tk_map.default_grid(model, grid_points)
     grid = tk_map.sweep(ev, Ts, ks)
@@ -273,11 +288,68 @@ def analyze(model, *, simulate: bool = True, grid_points: int | None = None) -> 
     res["tk_map"] = grid
     res["claims"] = claims
     res["describing_function"] = describing_function(model, simulate=simulate)
+    measured = None
     if simulate:
-        res["un_transient_peak_nominal"] = nominal_un_peak(model, sigma0)
-    res["requirements"] = requirements(model, res)
+        measured = measured_layer(full, res, freqs, amps, sigma0)
+    res["requirements"] = requirements(full, res, measured)
     ctx["grid"] = grid
     return res
+
+
+def measured_layer(model, res, freqs, amps, sigma0):
+    """The measured figures beside the linear ones (keys added to ``res``); returns the
+    battery's runs.  Margins are measured on the nominal world, or on the spec's own plant model
+    when it has one (the rig)."""
+    from ..measured.battery import Battery
+    from ..measured.margins import nominal_margins, scenario_margins
+    from ..measured.tk import measure_map
+
+    spec = model.spec
+    battery = Battery(spec, model)
+    measured = battery.run(freqs, amps)
+    for e, sm in zip(res["estimation_error_gain"], measured["sinusoids"]):
+        e["linear_gain"] = e["gain"]
+        e["measured_gain"] = sm.get("measured_gain")
+        e["measured_e1_gain"] = sm.get("e1_gain")
+    sc = measured["scenario"]
+    res["estimation_error_scenario"] = sc.get("estimation_error_scenario") if sc else None
+    res["max_abs_e1_scenario"] = sc.get("max_abs_e1") if sc else None
+    res["step_overshoot_measured"] = measured["step"].get("w_hat_overshoot")
+    un = battery.un_peak(sigma0)
+    res["un_transient_peak_measured"] = un["peak"] if un else None
+    res["un_transient_peak_nominal"] = un  # the key of earlier versions: the same measurement
+    own_plant = spec.simulation is not None and spec.simulation.plant_model != "nominal"
+    search = scenario_margins(spec) if own_plant else nominal_margins(battery)
+    margins_m = search.all()
+    res.update({k: margins_m[k] for k in ("gain_margin_measured_lower", "gain_margin_measured_upper",
+                                          "delay_margin_measured_s")})  # fmt: skip
+    res["margins_measured"] = margins_m
+    measure_map(battery, res["tk_map"], freqs, amps, sigma0)
+    res["measured_basis"] = {
+        "battery": "the generated C step in closed loop with the nominal plant (forward Euler at Ts): "
+                   "see designer.measured.battery",
+        "margins": margins_m["basis"],
+    }
+    res["definitions"] = dict(res["definitions"], **MEASURED_DEFINITIONS)
+    return measured
+
+
+MEASURED_DEFINITIONS = {
+    "measured_gain": "estimation_error_gain[i].measured_gain: the fundamental at w_i of w - w_hat over 3 periods after "
+    "the transient, divided by A_i, in regulation at x_d = 0 from rest under w = A_i sin(w_i t) (the nonlinear "
+    "sampled loop, battery (b)); linear_gain = gain = |E(j w_i)|",
+    "estimation_error_scenario": "max |w - w_hat| / max |w| over the second half of the [simulation] scenario run on "
+    "the nominal plant (battery (d)); null without a scenario or with w = 0",
+    "gain_margin_measured": "gain_margin_measured_lower/_upper: the factors c < 1 and c > 1 on the plant's input gain "
+    "(y' = f + c g u + w) at which the measured loop stops holding, by search over [1e-2, 1e2] to 2 %; null: it holds "
+    "over the whole range on that side",
+    "delay_margin_measured_s": "the largest number of extra whole samples of delay on u at which the measured loop "
+    "still holds, times Ts",
+    "un_transient_peak_measured": "peak |u_n| of the measured loop from e(0) = (sigma0, 0), w = 0",
+    "step_overshoot_measured": "overshoot of w_hat for a step in w of height A_1, measured from rest",
+    "tk_map.points[].verdict": "the measured loop at that (T, k): converges, cycles or diverges (battery (a)); "
+    "error_measured / un_peak_measured as above; pareto_measured: the front of the converging points",
+}
 
 
 def describing_function(model, simulate=True, lsim_runs=None) -> dict:
@@ -290,52 +362,136 @@ def describing_function(model, simulate=True, lsim_runs=None) -> dict:
     return out
 
 
-def nominal_un_peak(model, sigma0) -> dict:
-    """Peak |u_n| of the real (nonlinear) nominal loop from e(0) = (sigma0, 0), Euler at Ts."""
-    import casadi as ca
-    import sympy as sp
-
-    from .. import nominal
-    from ..casadi_bridge import to_casadi
-
-    step, ts = nominal.euler_map(model)
-    duration = min(model.spec.check.duration, 10.0)
-    n = int(round(duration / ts))
-    x0 = np.zeros(step.size1_in(0))
-    x0[0] = sigma0
-    traj = np.asarray(step.mapaccum("sim", n)(x0)).reshape(len(x0), n)
-    X, _ = nominal.error_loop(model)
-    ude = model.sym("ude_enable")
-    un = model.expand(model.sym("u_n"), keep={model.e1, model.e2}).subs(ude, 1)
-    xs = ca.SX.sym("X", len(X))
-    env = {sym: xs[i] for i, sym in enumerate(X)}
-    env.update({sym: ca.DM(float(v)) for sym, v in model.param_values.items()})
-    f = ca.Function("un", [xs], [to_casadi(sp.sympify(un), env)])
-    u = np.asarray(f.map(n)(traj)).ravel()
-    i = int(np.argmax(np.abs(u)))
-    return {"peak": float(abs(u[i])), "time_s": float((i + 1) * ts), "duration_s": duration,
-            "definition": "peak |u_n| of the nonlinear nominal loop (Euler at Ts) from e(0) = (sigma0, 0)"}  # fmt: skip
-
-
-def requirement_values(res) -> dict:
-    """The value each requirement of ``[requirements]`` is judged on."""
-    worst_err = max(max(e["gain"], e["closed_loop_gain"]) for e in res["estimation_error_gain"])
-    return {
-        "max_estimation_error_ratio": worst_err,
-        "max_un_peak": res["un_transient_peak"],
-        "min_phase_margin_deg": res["phase_margin_deg"] if res["closed_loop_stable"] else -math.inf,
-        "min_gain_margin_db": res["gain_margin_db"] if res["closed_loop_stable"] else -math.inf,
-        "min_delay_margin_s": res["delay_margin_s"] if res["closed_loop_stable"] else -math.inf,
-        "max_step_overshoot": res["step_overshoot"],
-    }
-
-
-def requirements(model, res) -> list:
-    """``[{name, limit, value, ok}]`` for every stated requirement."""
-    vals = requirement_values(res)
+def requirements(model, res, measured=None) -> list:
+    """``[{name, limit, value, ok, basis, status}]`` for every stated requirement, on the worst of
+    the linear and the measured figures (the analysis' own measured margins and transient)."""
+    figs = requirement_figures(model, res, None, measured, ())
+    if res.get("un_transient_peak_measured") is not None:
+        lin = res["un_transient_peak"]
+        v = max(x for x in (lin, res["un_transient_peak_measured"]) if x is not None)
+        figs["max_un_peak"] = {"value": v, "status": "measured",
+                               "basis": f"linear {lin}, measured {res['un_transient_peak_measured']:.4g}"}  # fmt: skip
+    stable = res["closed_loop_stable"]
+    if "gain_margin_measured_lower" in res:
+        lo, up = res["gain_margin_measured_lower"], res["gain_margin_measured_upper"]
+        db = min(20 * math.log10(1 / lo) if lo else math.inf, 20 * math.log10(up) if up else math.inf)
+        lin = res["gain_margin_db"] if stable else -math.inf
+        figs["min_gain_margin_db"] = {"value": min(lin, db), "status": "measured",
+                                      "basis": f"linear {lin:.4g} dB, measured {db:.4g} dB"}  # fmt: skip
+    if "delay_margin_measured_s" in res:
+        dm = res["delay_margin_measured_s"]
+        dm = math.inf if dm is None else dm
+        lin = res["delay_margin_s"] if stable else -math.inf
+        figs["min_delay_margin_s"] = {"value": min(lin, dm), "status": "measured",
+                                      "basis": f"linear {lin:.4g} s, measured {dm:.4g} s"}  # fmt: skip
     out = []
     for name, limit in model.spec.requirements.stated().items():
-        v = vals[name]
+        f = figs.get(name)
+        if f is None:
+            out.append({"name": name, "limit": limit, "value": None, "ok": False, "status": "unproven",
+                        "basis": "neither measured nor proven by analyze"})  # fmt: skip
+            continue
+        v = f["value"]
         ok = v <= limit if name.startswith("max_") else v >= limit
-        out.append({"name": name, "limit": limit, "value": v, "ok": bool(ok)})
+        out.append({"name": name, "limit": limit, "value": v, "ok": bool(ok), "status": f["status"], "basis": f["basis"]})
+    return out
+
+
+def sigma0_for(spec, model=None) -> float:
+    """sigma(0) of the u_n transient: [analysis] sigma0, else the largest |sigma(e(0))| over
+    [check] initial_errors (the paper's surface), else the largest |e1(0)|."""
+    if spec.analysis.sigma0 is not None:
+        return spec.analysis.sigma0
+    if model is not None and "p" in model.parts.info:
+        return sigma0_default(model)
+    return max(abs(e1) for e1, _ in spec.check.initial_errors) or 1.0
+
+
+def requirement_figures(model, res=None, battery=None, measured=None, results=()) -> dict:
+    """``{requirement: {"value", "basis", "status"}}``: the figure each ``[requirements]``
+    threshold is judged on -- the worst of the linear (``res``, None where the analysis does not
+    apply) and the measured ones (``measured``: the battery's runs; ``results``: the checks run
+    before, whose (m) measured the margin points and (l.sim) the sustained amplitude)."""
+    exact = bool(res is not None and res["linearisation"]["exact"])
+    lin_status = "proven" if exact else "unproven"
+    by_id = {r.id: r for r in results}
+    out = {}
+
+    # estimation error
+    pairs, basis = [], []
+    if res is not None:
+        lin = max(max(e["gain"], e["closed_loop_gain"]) for e in res["estimation_error_gain"])
+        pairs.append((lin, "linear"))
+        basis.append(f"linear {lin:.4g}")
+    meas = False
+    if measured is not None:
+        g = [s["measured_gain"] for s in measured["sinusoids"] if "measured_gain" in s]
+        if g:
+            pairs.append((max(g), "sinusoids"))
+            basis.append(f"measured sinusoids {max(g):.4g}")
+            meas = True
+        sc = measured.get("scenario") or {}
+        if sc.get("estimation_error_scenario") is not None:
+            pairs.append((sc["estimation_error_scenario"], "scenario"))
+            basis.append(f"measured scenario {sc['estimation_error_scenario']:.4g}")
+            meas = True
+    if pairs:
+        out["max_estimation_error_ratio"] = {"value": max(v for v, _ in pairs), "basis": ", ".join(basis),
+                                             "status": "measured" if meas else lin_status}  # fmt: skip
+    # u_n transient
+    pairs, basis, meas = [], [], False
+    if res is not None and res["un_transient_peak"] is not None:
+        pairs.append(res["un_transient_peak"])
+        basis.append(f"linear {res['un_transient_peak']:.4g}")
+    if battery is not None and battery.has_un:
+        pk = battery.un_peak(sigma0_for(model.spec, model))
+        pairs.append(pk["peak"])
+        basis.append(f"measured {pk['peak']:.4g} from e(0) = ({pk['sigma0']:.4g}, 0)")
+        meas = True
+    if pairs:
+        out["max_un_peak"] = {"value": max(pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
+    # phase margin: linear only
+    if res is not None:
+        pm = res["phase_margin_deg"] if res["closed_loop_stable"] else -math.inf
+        out["min_phase_margin_deg"] = {"value": pm, "status": lin_status,
+                                       "basis": "linear, sampled with one-sample delay" + ("" if exact else
+                                                                                          ", frozen (p != q): not a proof")}  # fmt: skip
+    # gain and delay margins: linear, and the measured points of (m) at the required values
+    points = (by_id["m"].data.get("measured_points") if "m" in by_id else None) or {}
+    req = model.spec.requirements
+    for name, lin_key, prefix in (("min_gain_margin_db", "gain_margin_db", "gain x"),
+                                  ("min_delay_margin_s", "delay_margin_s", "+")):  # fmt: skip
+        limit = getattr(req, name)
+        lin = None
+        if res is not None:
+            lin = res[lin_key] if res["closed_loop_stable"] else -math.inf
+        held = [v for k, v in points.items() if k.startswith(prefix)]
+        if limit is None or (lin is None and not held):
+            continue
+        basis = [f"linear {lin:.4g}"] if lin is not None else []
+        if held:
+            basis.append(f"measured loop {'holds' if all(held) else 'FAILS'} at the required "
+                         f"{'gain factors' if prefix == 'gain x' else 'extra delay'}")  # fmt: skip
+        if held and not all(held):
+            value = -math.inf
+        elif lin is not None:
+            value = lin
+        else:
+            value = limit  # the measured loop holds at the limit: the margin is at least that
+        out[name] = {"value": value, "basis": ", ".join(basis), "status": "measured" if held else lin_status}
+    # step overshoot
+    pairs, basis, meas = [], [], False
+    if res is not None:
+        pairs += [res["step_overshoot"], res["step_overshoot_closed_loop"]]
+        basis.append(f"linear Gf {res['step_overshoot']:.4g}, linearised loop {res['step_overshoot_closed_loop']:.4g}")
+    if measured is not None and "w_hat_overshoot" in measured["step"]:
+        pairs.append(measured["step"]["w_hat_overshoot"])
+        basis.append(f"measured {measured['step']['w_hat_overshoot']:.4g}")
+        meas = True
+    if pairs:
+        out["max_step_overshoot"] = {"value": max(pairs), "basis": ", ".join(basis),
+                                     "status": "measured" if meas else lin_status}  # fmt: skip
+    if "l.sim" in by_id and "largest_sustained_amplitude" in by_id["l.sim"].data:
+        v = by_id["l.sim"].data["largest_sustained_amplitude"]
+        out["max_limit_cycle_amplitude"] = {"value": v, "basis": "measured, battery (a)", "status": "measured"}
     return out

@@ -94,44 +94,67 @@ def fig_bode_gf_e(res):
 
 
 def fig_tk_map(res):
+    """The (T, k) trade-off: linear (left: the paper's |E|) and measured (right: the nonlinear
+    loop), each point at its u_n transient; measured cycling and diverging points are marked."""
     grid = res.get("tk_map")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=False)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=False)
     if not grid:
         for ax in axes:
             ax.text(0.5, 0.5, "no (T, k) map in this result", ha="center", transform=ax.transAxes)
         return fig
-    pts = grid["_points"]
-    stable = [p for p in pts if p.stable]
-    finite_peaks = [p.un_peak for p in stable if math.isfinite(p.un_peak)]
-    edge = (max(finite_peaks) * 2.0) if finite_peaks else 1.0
-    ks = sorted({p.k for p in pts if p.k is not None})
+    pts = grid["points"]
+    measured = "verdict" in pts[0]
+    ks = sorted({p["k"] for p in pts if p["k"] is not None})
     cmap = plt.get_cmap("viridis")
-    for ax, key, title, front_key in ((axes[0], "error_paper", "paper's |E(jw_d)| (assumes (10))", "pareto_paper"),
-                                      (axes[1], "error_loop", "closed-loop |w~/w (jw_d)|", "pareto_loop")):  # fmt: skip
-        groups = {k: [p for p in stable if p.k == k] for k in (ks or [None])}
-        for i, (k, ps) in enumerate(groups.items()):
-            ps = sorted(ps, key=lambda p: p.T)
+    panels = [(axes[0], "error_paper", "un_peak", "linear: paper's |E(jw_d)| (assumes (10))", "pareto_paper",
+               lambda p: p["stable"])]  # fmt: skip
+    if measured:
+        panels.append((axes[1], "error_measured", "un_peak_measured",
+                       "measured: |w - w_hat|/A of the nonlinear sampled loop", "pareto_measured",
+                       lambda p: p["verdict"] == "converges"))  # fmt: skip
+    else:
+        panels.append((axes[1], "error_loop", "un_peak", "linearised closed loop |w~/w (jw_d)|", "pareto_loop",
+                       lambda p: p["stable"]))  # fmt: skip
+    for ax, key, peak_key, title, front_key, good in panels:
+        ok = [p for p in pts if good(p) and math.isfinite(p[peak_key]) and math.isfinite(p[key])]
+        peaks = [p[peak_key] for p in ok]
+        edge = (max(peaks) * 2.0) if peaks else 1.0
+        for i, k in enumerate(ks or [None]):
+            ps = sorted((p for p in ok if p["k"] == k), key=lambda p: p["T"])
             if not ps:
                 continue
-            color = cmap(i / max(len(groups) - 1, 1))
-            ax.plot([p.un_peak for p in ps], [getattr(p, key) for p in ps], "o-", ms=3, lw=0.8, color=color,
-                    label=f"k = {k:.3g}" if k is not None else "T sweep")  # fmt: skip
-        bad = [p for p in pts if not p.stable]
-        if bad:
-            ax.plot([edge] * len(bad), [max(getattr(p, "error_paper"), 1e-12) for p in bad], "x", color="0.5",
-                    label=f"unstable ({len(bad)}), drawn at the edge")  # fmt: skip
-        front = [pts[i] for i in grid[front_key]]
-        ax.plot([p.un_peak for p in front], [getattr(p, key) for p in front], "-", color="tab:red", lw=2, alpha=0.6,
-                label="Pareto front")  # fmt: skip
+            ax.plot([p[peak_key] for p in ps], [p[key] for p in ps], "o-", ms=3, lw=0.8,
+                    color=cmap(i / max(len(ks) - 1, 1)), label=f"k = {k:.3g}" if k is not None else "T sweep")  # fmt: skip
+        if measured and key == "error_measured":
+            for verdict, marker, color in (("cycles", "s", "tab:purple"), ("diverges", "x", "tab:red")):
+                bad = [p for p in pts if p["verdict"] == verdict]
+                if bad:
+                    ys = [p[key] if math.isfinite(p[key]) else max(p["error_paper"], 1e-12) for p in bad]
+                    xs = [p[peak_key] if math.isfinite(p[peak_key]) else edge for p in bad]
+                    ax.plot(xs, ys, marker, color=color, mfc="none", ms=7, label=f"{verdict} ({len(bad)})")
+        else:
+            bad = [p for p in pts if not p["stable"]]
+            if bad:
+                ax.plot([edge] * len(bad), [max(p["error_paper"], 1e-12) for p in bad], "x", color="0.5",
+                        label=f"linearised unstable ({len(bad)}), at the edge")  # fmt: skip
+        front = [pts[i] for i in grid.get(front_key, [])]
+        if front:
+            ax.plot([p[peak_key] for p in front], [p[key] for p in front], "-", color="tab:red", lw=2, alpha=0.6,
+                    label="Pareto front")  # fmt: skip
         d = grid["design"]
-        ax.plot([d["un_peak"]], [d[key]], "*", ms=16, color="tab:orange", mec="k", label="spec's design")
+        if math.isfinite(d.get(peak_key, math.inf)) and math.isfinite(d.get(key, math.inf)):
+            ax.plot([d[peak_key]], [d[key]], "*", ms=16, color="tab:orange", mec="k", label="spec's design")
+        rec = grid.get("recommended")
+        if rec and key == "error_measured":
+            ax.plot([rec["un_peak_measured"]], [rec["error_measured"]], "D", ms=9, color="tab:green", mec="k",
+                    label=f"recommended T = {rec['T']:.3g}" + (f", k = {rec['k']:.3g}" if rec["k"] else ""))  # fmt: skip
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(f"u_n transient peak from sigma(0) = {res['sigma0']:.3g}")
         ax.set_ylabel("estimation error ratio")
         ax.set_title(title, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="best", ncol=2)
+        ax.legend(fontsize=7, loc="best", ncol=2)
     fig.suptitle(f"{res['name']}: (T, k) trade-off, T in [{grid['T'][0]:.3g}, {grid['T'][-1]:.3g}] s "
                  "(along each line T grows up and to the left: larger error, smaller transient)", fontsize=10)  # fmt: skip
     return fig

@@ -16,12 +16,14 @@ without them keeps working and the analysis still runs.
 
 ``[requirements]`` (each optional; a stated one becomes a check that fails with an error)::
 
-    max_estimation_error_ratio = 0.05 # |w~/w| at every disturbance frequency
+    max_estimation_error_ratio = 0.05 # |w~/w| at every disturbance frequency and in the scenario
     max_un_peak = 500.0               # peak |u_n| of the transient from sigma(0) = sigma0
     min_phase_margin_deg = 30.0       # of the linearised loop, sampled, one-sample delay
     min_gain_margin_db = 6.0          # distance of the nearest gain that destabilises, dB
     min_delay_margin_s = 1e-3         # extra loop delay the linearised loop tolerates
-    max_step_overshoot = 0.2          # overshoot of w_hat for a step in w (Gf, eq. (10))
+    max_step_overshoot = 0.2          # overshoot of w_hat for a step in w (Gf and measured)
+    max_limit_cycle_amplitude = 1e-4  # a sustained |e1| the measured loop may keep (a limit cycle)
+    max_velocity_error_ratio = 0.2    # RMS(y_hat - y)/RMS(y) of the [differentiator], measured
 """
 
 from __future__ import annotations
@@ -60,6 +62,8 @@ class RequirementsSpec:
     min_gain_margin_db: float | None = None
     min_delay_margin_s: float | None = None
     max_step_overshoot: float | None = None
+    max_limit_cycle_amplitude: float | None = None
+    max_velocity_error_ratio: float | None = None
 
     def stated(self) -> dict:
         """``{name: limit}`` of the requirements the spec states, in declaration order."""

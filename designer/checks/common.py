@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import sympy as sp
 
-from .. import nominal
-from . import CheckResult
+from . import CheckResult, by_proof
 
 
 def common_checks(model):
@@ -29,66 +26,38 @@ def check_compensation(model) -> CheckResult:
     ydot_spec = f + g * u_spec + w
     ok_spec = sp.simplify(ydot_spec - (model.sym("tau") + xd_ddot + w)) == 0
     sat = " (while u is not saturated)" if model.spec.actuator is not None else ""
-    if ok3 and ok4 and ok_spec:
-        return CheckResult(
-            "a", "compensation (2) in (1)", "pass",
-            f"y' = tau + xd'' + w (3) and e1' = e2, e2' = tau + w (4) for general f, g and for the spec's "
-            f"f = {f}, g = {g}{sat}",
-        )  # fmt: skip
-    return CheckResult("a", "compensation (2) in (1)", "error", "the generated u_raw does not reduce (1) to (3)")
+    return by_proof(
+        "a", "compensation (2) in (1)", ok3 and ok4 and ok_spec,
+        f"y' = tau + xd'' + w (3) and e1' = e2, e2' = tau + w (4) for general f, g and for the spec's "
+        f"f = {f}, g = {g}{sat}", "the generated u_raw does not reduce (1) to (3)",
+    )  # fmt: skip
 
 
 def check_g_nonzero(model) -> CheckResult:
     """The compensation divides by g: prove g != 0 (params keep the sign of their spec values)."""
     g = model.spec.plant.g
     if g.is_zero is False or g.is_positive or g.is_negative:
-        return CheckResult(
-            "g0", "g does not vanish", "pass",
+        return by_proof(
+            "g0", "g does not vanish", True,
             f"g = {g} is {'positive' if g.is_positive else 'negative' if g.is_negative else 'non-zero'} "
             "for every x, y (plant parameters keeping the sign of their spec values)",
         )  # fmt: skip
     return CheckResult(
-        "g0", "g does not vanish", "warning",
-        f"cannot prove g = {g} != 0 for every x, y; u = (tau + xd'' - f)/g is undefined where g = 0",
+        "g0", "g does not vanish", "warning", status="unproven",
+        message=f"UNPROVEN: cannot prove g = {g} != 0 for every x, y; u = (tau + xd'' - f)/g is undefined where g = 0",
     )  # fmt: skip
 
 
-def nominal_loop_check(model) -> CheckResult:
-    """(l.sim): the nominal loop simulated from several initial errors (w = 0, Euler at Ts)."""
-    cs = model.spec.check
-    runs = nominal.simulate(model, cs.initial_errors, cs.duration, cs.tolerance)
-    kinds = [r.kind for r in runs]
-    parts = []
-    for r in runs:
-        e0 = f"e(0) = ({r.e0[0]:g}, {r.e0[1]:g})"
-        if r.kind == "converged":
-            parts.append(f"{e0}: converged, |e1| < {r.amplitude:.2g}")
-        elif r.kind == "decaying":
-            parts.append(f"{e0}: still decaying, |e1| {r.amplitude:.2g} (x{r.growth:.2g} over the last "
-                         f"{cs.duration / nominal.N_WINDOWS:g} s)")  # fmt: skip
-        elif r.kind == "diverges":
-            parts.append(f"{e0}: diverges")
-        elif r.kind == "stalled":
-            parts.append(f"{e0}: stalled, |e1| stays at {r.amplitude:.2g}")
-        else:
-            parts.append(f"{e0}: {r.kind}, amplitude {r.amplitude:.2g} at {r.frequency_hz:.2g} Hz")
-    if "diverges" in kinds or "growing" in kinds:
-        sev = "error"
-    elif "limit cycle" in kinds or "stalled" in kinds:
-        sev = "warning"
-    else:
-        sev = "pass"
-    msg = f"{cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + "; ".join(parts)
-    data = {"runs": [dataclasses.asdict(r) | {"e1": None} for r in runs]}
-    return CheckResult("l.sim", "nominal loop, simulated", sev, msg, data)
+def differentiator_check(model, battery=None) -> CheckResult:
+    """(dif): the Levant differentiator, measured alone and in the closed loop.
 
-
-def differentiator_check(model) -> CheckResult:
-    """(dif): the Levant differentiator's gains, and its accuracy measured at Ts.
-
-    The generated differentiator (its own states, from the model's discrete system through
+    Alone: the generated differentiator (its own states, from the model's discrete system through
     casadi) is driven by x(t) = A sin(w t) with |x''| = A w^2 = L/2, and its velocity error after
-    convergence is compared with Levant's asymptotic accuracy of order lambda0 L Ts.
+    convergence is compared with Levant's asymptotic accuracy of order lambda0 L Ts.  In the loop
+    (with a [simulation] scenario): the scenario on the nominal plant with the sensing path --
+    the spec's sensor noise and, with [io], the ADC -- and once without the noise; over the
+    second half RMS(y_hat - y)/RMS(y), the slope of y_hat on y, and TV(u) per second.  Graded
+    against ``[requirements] max_velocity_error_ratio`` when stated.
     """
     import math
 
@@ -117,8 +86,56 @@ def differentiator_check(model) -> CheckResult:
     standard = (d.lambda1, d.lambda0) == (1.5, 1.1)
     gains = ("lambda1 = 1.5, lambda0 = 1.1: Levant's standard pair, finite-time exact for |x''| <= L"
              if standard else f"lambda1 = {d.lambda1:g}, lambda0 = {d.lambda0:g} are not the standard pair (1.5, 1.1)")
-    msg = (f"{gains}; measured at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
+    msg = (f"{gains}; alone, at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
            f"convergence = {meas / scale:.2g} lambda0 L Ts (lambda0 L Ts = {scale:.3g}; pass below 20)")  # fmt: skip
     ok = math.isfinite(meas) and meas < 20 * scale + 1e-3 * A * w
-    sev = "pass" if ok and standard else ("warning" if ok else "error")
-    return CheckResult("dif", "Levant differentiator", sev, msg, {"max_velocity_error": meas, "L_Ts": scale})
+    data = {"max_velocity_error": meas, "L_Ts": scale}
+    loop = differentiator_in_loop(battery) if battery is not None else None
+    limit = model.spec.requirements.max_velocity_error_ratio
+    violated = False
+    if loop is not None:
+        data["closed_loop"] = loop
+        parts = []
+        for key, label in (("noise", "with the sensing path"), ("no_noise", "without the noise")):
+            r = loop.get(key)
+            if r is not None:
+                parts.append(f"{label}: RMS(y_hat - y)/RMS(y) = {r['velocity_error_ratio']:.3g}, y_hat ~ "
+                             f"{r['slope']:.3g} y, TV(u) {r['tv_u_per_s']:.3g}/s")  # fmt: skip
+        msg += "; in the loop (the [simulation] scenario on the nominal plant, second half) " + "; ".join(parts)
+        worst = max(r["velocity_error_ratio"] for r in (loop.get("noise"), loop.get("no_noise")) if r is not None)
+        if limit is not None:
+            violated = not worst <= limit
+            msg += f"; required max_velocity_error_ratio <= {limit:g}: {'VIOLATED' if violated else 'met'}"
+    elif limit is not None:
+        return CheckResult("dif", "Levant differentiator", "warning", status="unproven",
+                           message=f"UNPROVEN: max_velocity_error_ratio needs a [simulation] scenario to measure; {msg}",
+                           data=data)  # fmt: skip
+    if not ok or violated:
+        return CheckResult("dif", "Levant differentiator", "error", "VIOLATED: " + msg, data, status="violated")
+    if not standard:
+        return CheckResult("dif", "Levant differentiator", "warning", msg, data, status="unproven")
+    return CheckResult("dif", "Levant differentiator", "pass", msg, data, status="measured")
+
+
+def differentiator_in_loop(battery):
+    """The differentiator in the closed loop of the battery's scenario (None without one)."""
+    import numpy as np
+
+    sim = battery.spec.simulation
+    if sim is None:
+        return None
+    loop = battery.loop
+    n = loop.samples(sim.duration)
+    out = {}
+    cases = [("no_noise", {"noise": 0.0})] + ([("noise", {})] if battery.noise else [])
+    for key, world in cases:
+        log = loop.run(n, cols=("y", "y_hat", "u"), world={"x0": sim.x0, "y0": sim.y0, **world})
+        half = log[len(log) // 2 :]
+        y, yh, u = half[:, 0], half[:, 1], half[:, 2]
+        ry = float(np.sqrt(np.mean(y * y)))
+        out[key] = {
+            "velocity_error_ratio": float(np.sqrt(np.mean((yh - y) ** 2))) / ry if ry > 0 else float("inf"),
+            "slope": float(np.dot(yh, y) / np.dot(y, y)) if ry > 0 else float("nan"),
+            "tv_u_per_s": float(np.sum(np.abs(np.diff(log[:, 2])))) / (len(log) * battery.ts),
+        }
+    return out

@@ -19,8 +19,7 @@ from .. import nominal
 from ..filters import s, transfer
 from ..lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
 from ..symbolic import rpow
-from . import CheckResult
-from .common import nominal_loop_check
+from . import CheckResult, by_proof
 from .proof import along as _along, branches as _branches, same as _same
 
 
@@ -67,14 +66,12 @@ def _ctx(model):
     )
 
 
-def ntsm_ude_checks(model):
+def ntsm_ude_checks(model, verdict=None):
     c = _ctx(model)
-    out = [
+    return [
         check_b(c), check_c(c), check_d(c), check_e(c), check_f(c), check_g(c), check_h(c),
-        check_i(c), check_j(c), check_k(c),
+        check_i(c), check_j(c), check_k(c), check_l(c, verdict),
     ]  # fmt: skip
-    out += check_l(c)
-    return out
 
 
 # --------------------------------------------------------------------------- (b)-(f)
@@ -88,7 +85,7 @@ def check_b(c):
         f"d/dt (e1 + e2^({c.p}/{c.q})) = e2 + ({c.p}/{c.q}) e2^({c.p - c.q}/{c.q}) (tau + w) "
         "on e2 > 0, e2 < 0 and e2 = 0"
     )
-    return CheckResult("b", "sigma' of (5) is (6)", "pass" if ok else "error", msg if ok else "sigma' differs from (6)")
+    return by_proof("b", "sigma' of (5) is (6)", ok, msg, "sigma' differs from (6)")
 
 
 def check_c(c):
@@ -98,7 +95,7 @@ def check_c(c):
     paper9 = -c.a * rpow(c.e2, c.p - c.q, c.q) * (c.rho * c.sigma_e - u_n - w)
     ok = _same(got, _branches(paper9, c.e2, c.t))
     msg = "with tau = u_eq + u_n and the law's u_eq, sigma' = -(p/q) e2^(p/q-1) (rho sigma - u_n - w)"
-    return CheckResult("c", "sigma' with (7)-(8) is (9)", "pass" if ok else "error", msg if ok else "sigma' differs from (9)")
+    return by_proof("c", "sigma' with (7)-(8) is (9)", ok, msg, "sigma' differs from (9)")
 
 
 def check_d(c):
@@ -114,14 +111,14 @@ def check_d(c):
     nonneg = even and _same(_branches(root, c.e2, c.t), _branches(sp.Abs(c.e2) ** sp.Rational(c.p - c.q, c.q), c.e2, c.t))
     ok = ok17 and nonneg
     if not ok:
-        return CheckResult("d", "reaching condition (17)", "error", "sigma sigma' does not reduce to (17) with a non-negative factor")
+        return by_proof("d", "reaching condition (17)", False, "", "sigma sigma' does not reduce to (17) with a non-negative factor")
     zero = (
         "; on e2 = 0 it is 0 (p > q), so the reaching condition is not strict there -- see (e)"
         if c.p > c.q
         else "; strictly negative for sigma != 0 (p = q)"
     )
-    return CheckResult(
-        "d", "reaching condition (17)", "pass",
+    return by_proof(
+        "d", "reaching condition (17)", True,
         f"assuming w_hat = w (12): sigma sigma' = -({c.p} rho/{c.q}) |e2|^({c.p - c.q}/{c.q}) sigma^2 <= 0, "
         f"since p - q = {c.p - c.q} is even{zero}; (12) itself is not given by the estimator, see (h) and (l)",
     )  # fmt: skip
@@ -136,18 +133,18 @@ def check_e(c):
     ok19 = sp.simplify(at0 + c.rho * sig) == 0
     product_negative = sp.simplify(sig * at0 + c.rho * sig**2) == 0  # sigma*e2' = -rho sigma^2
     if not (ok18 and ok19 and product_negative):
-        return CheckResult("e", "e2 = 0 is not an attractor (18)-(19)", "error", "e2' with (7) does not give (18)/(19)")
+        return by_proof("e", "e2 = 0 is not an attractor (18)-(19)", False, "", "e2' with (7) does not give (18)/(19)")
     lim_p = sp.limit(c.u_eq_sigma.subs(c.e2, c.t), c.t, 0, "+")
     lim_m = sp.limit(c.u_eq_sigma.subs(c.e2, -c.t), c.t, 0, "+")
     if sp.simplify(lim_p - lim_m) == 0:
-        return CheckResult(
-            "e", "e2 = 0 is not an attractor (18)-(19)", "pass",
+        return by_proof(
+            "e", "e2 = 0 is not an attractor (18)-(19)", True,
             "assuming w_hat = w: e2' = -(q/p) e2^(2-p/q) - rho sigma (18) is continuous at e2 = 0 where it is "
             "-rho sigma (19), so sigma*e2' = -rho sigma^2 < 0 in a vicinity of e2 = 0: trajectories cross it",
         )  # fmt: skip
     band = sp.simplify(sp.Rational(c.q, c.p) / c.rho)
-    return CheckResult(
-        "e", "e2 = 0 is not an attractor (18)-(19)", "warning",
+    return by_proof(
+        "e", "e2 = 0 is not an attractor (18)-(19)", False, "", fails="warning", failure=
         f"p/q = 2: e2' jumps at e2 = 0 from {lim_m} to {lim_p}; for |sigma| < {band} = {_fmt(band.subs(c.values))} "
         "both sides point at e2 = 0, which then attracts and holds e1 away from 0 -- the vicinity argument fails",
     )  # fmt: skip
@@ -162,10 +159,11 @@ def check_f(c):
     E, x = sp.Symbol("E", positive=True), sp.Symbol("xi", positive=True)
     if c.p == c.q:
         ok = on_surface and odd
-        return CheckResult(
-            "f", "finite time on the surface (20)", "warning" if ok else "error",
+        # the claim (20) is refuted for p = q (a warning: the design is fine, the claim is not)
+        return by_proof(
+            "f", "finite time on the surface (20)", False, "", fails="warning" if ok else "error", failure=
             "p = q: on sigma = 0, e1' = -e1 decays exponentially; the origin is not reached in finite time and (20) "
-            "does not apply",
+            "does not apply" if ok else "the motion on sigma = 0 is not e1' = -e1",
         )  # fmt: skip
     # e1' = e2 = -e1^(q/p) < 0 for e1 = xi > 0: t_s = integral_0^E d xi / xi^(q/p)
     speed = -e2_on.subs(e1, x)
@@ -173,9 +171,9 @@ def check_f(c):
     paper20 = sp.Rational(c.p, c.p - c.q) * E ** (1 - sp.Rational(c.q, c.p))
     ok = on_surface and odd and sp.simplify(ts - paper20) == 0
     if not ok:
-        return CheckResult("f", "finite time on the surface (20)", "error", "the reaching time on sigma = 0 differs from (20)")
-    return CheckResult(
-        "f", "finite time on the surface (20)", "pass",
+        return by_proof("f", "finite time on the surface (20)", False, "", "the reaching time on sigma = 0 differs from (20)")
+    return by_proof(
+        "f", "finite time on the surface (20)", True,
         f"on sigma = 0, e1' = -e1^({c.q}/{c.p}); integrating gives t_s = {c.p}/{c.p - c.q} |e1(t_r)|^(1 - {c.q}/{c.p}) "
         f"(= {_fmt(sp.Rational(c.p, c.p - c.q))} s for |e1| = 1), odd in e1",
     )  # fmt: skip
@@ -226,11 +224,11 @@ def check_g_classical(c):
     # in the loop e2' = tau_a + w, i.e. e2 = (tau_a + W)/s in the Laplace domain
     w_hat = sp.simplify(t_e2 * (tau_a + W) / s + t_tau * tau_a)
     ok = ok and sp.simplify(w_hat - gf * W) == 0
-    return CheckResult(
-        "g", "classical UDE realises Gf(s)(e2' - tau)", "pass" if ok else "error",
+    return by_proof(
+        "g", "classical UDE realises Gf(s)(e2' - tau)", ok,
         "the generated estimator has e2 -> w_hat = s Gf and tau -> w_hat = -Gf, so with e2' = tau + w (4) it gives "
-        "w_hat = Gf w exactly -- no integral of sigma, unlike (14) of the paper's estimator" if ok
-        else "the generated classical estimator does not realise Gf(s)(e2' - tau)",
+        "w_hat = Gf w exactly -- no integral of sigma, unlike (14) of the paper's estimator",
+        "the generated classical estimator does not realise Gf(s)(e2' - tau)",
     )  # fmt: skip
 
 
@@ -248,9 +246,9 @@ def check_g(c):
     eq = "(23)" if c.filt.order == 1 else "(26)"
     if not (ok14 and ok_paper and ok_code):
         what = "(14)" if not ok14 else eq if not ok_paper else "the generated estimator"
-        return CheckResult("g", "estimator (13) -> (14)", "error", f"{what} does not follow")
-    return CheckResult(
-        "g", f"estimator (13) -> (14) -> {eq}", "pass",
+        return by_proof("g", "estimator (13) -> (14)", False, "", f"{what} does not follow")
+    return by_proof(
+        "g", f"estimator (13) -> (14) -> {eq}", True,
         f"u_n/sigma = -rho Gf/(1 - Gf) = {sp.factor(with_filter)} {eq}: a pole at s = 0, i.e. an integral action on "
         "sigma; the generated estimator states realise exactly this transfer",
     )  # fmt: skip
@@ -271,13 +269,13 @@ def check_h(c):
             "'T w~ Gf(s)', with w~ where w' (dw/dt) belongs -- read literally it would force w~ = 0"
         )
         ok = ok and literal_inconsistent
-        return CheckResult("h", "estimation error (22)", "pass" if ok else "error", msg if ok else "w~ differs from (22)")
+        return by_proof("h", "estimation error (22)", ok, msg, "w~ differs from (22)")
     k = c.filt.k
     target = gf * (T**2 * s**2 + 2 * T * k * s) * W  # Gf (T^2 w'' + 2 T k w')
     ok = sp.simplify(wt - target) == 0
-    return CheckResult(
-        "h", "estimation error (25)", "pass" if ok else "error",
-        "w~ = (1 - Gf) w = Gf(s) (T^2 w'' + 2 T k w') (25): small when T^2 w'' + 2Tk w' is small" if ok else "w~ differs from (25)",
+    return by_proof(
+        "h", "estimation error (25)", ok,
+        "w~ = (1 - Gf) w = Gf(s) (T^2 w'' + 2 T k w') (25): small when T^2 w'' + 2Tk w' is small", "w~ differs from (25)",
     )  # fmt: skip
 
 
@@ -295,26 +293,26 @@ def check_i(c):
         f"Gf = {c.filt.gf}: relative degree {sp.degree(den, s) - sp.degree(num, s)}, Gf(0) = {dc}; the Hurwitz "
         f"determinants of its denominator (coefficients {coeffs}) are positive for every T, k > 0"
     )
-    return CheckResult("i", "filter Gf", "pass" if ok else "error", msg if ok else f"Gf fails: {msg}")
+    return by_proof("i", "filter Gf", ok, msg, f"Gf fails: {msg}")
 
 
 def check_j(c):
     """(j): the boundaries p/q = 1 and p/q = 2."""
     if c.p == c.q:
         return CheckResult(
-            "j", "p/q boundaries", "warning",
+            "j", "p/q boundaries", "warning", status="proven", message=
             "p/q = 1: sigma = e1 + e2 is a linear surface, not terminal; convergence on it is exponential",
         )  # fmt: skip
     r = sp.Rational(2 * c.q - c.p, c.q)  # exponent of |e2| in u_eq
     half = 0.5 ** float(1 / r)  # |e2| at which |e2|^r is already 1/2
     if r <= sp.Rational(1, 5):
         return CheckResult(
-            "j", "p/q boundaries", "warning",
+            "j", "p/q boundaries", "warning", status="proven", message=
             f"p/q = {c.p}/{c.q} is near 2 (p/q = 2 itself is impossible: p = 2q would be even): |e2|^({r}) in u_eq "
             f"is half its e2 = 1 value already at |e2| = {half:.2g}, a near-jump at e2 = 0 -- chattering returns",
         )  # fmt: skip
-    return CheckResult(
-        "j", "p/q boundaries", "pass",
+    return by_proof(
+        "j", "p/q boundaries", True,
         f"1 < p/q = {c.p}/{c.q} < 2 (p/q = 2 is impossible with odd p, q): terminal surface, u_eq continuous "
         f"(|e2|^({r}) is not Lipschitz at e2 = 0, which the fixed-step Euler code tolerates)",
     )  # fmt: skip
@@ -370,8 +368,8 @@ def check_k(c):
     )
     if not agrees:
         msg = f"derived bound {derived} differs from the closed form {closed}"
-    return CheckResult("k", "forward Euler of the estimator at Ts", "pass" if ok else "error", msg,
-                       {"euler_max_Ts_filter": bound, "euler_max_Ts_estimator": est_bound})  # fmt: skip
+    return by_proof("k", "forward Euler of the estimator at Ts", ok, msg,
+                 data={"euler_max_Ts_filter": bound, "euler_max_Ts_estimator": est_bound})  # fmt: skip
 
 
 # --------------------------------------------------------------------------- (l)
@@ -391,7 +389,7 @@ def _pq_counterpart(model):
     return build_model(dataclasses.replace(spec, gains=gains))
 
 
-def check_l(c):
+def check_l(c, verdict=None):
     """(l): closed-loop stability with the estimator in the loop -- analytic for p = q, measured otherwise."""
     m = c.model
     lin_model = m if c.p == c.q else _pq_counterpart(m)
@@ -418,24 +416,27 @@ def check_l(c):
         "euler_spectral_radius": rad,
         "closed_loop_stable_linear": bool(stable_ct and stable_dt),
     }
-    results = []
     if c.p == c.q:
         ok = stable_ct and stable_dt
         msg = (
             f"p = q: the loop is linear, det(sI - A) = {char}; Routh-Hurwitz: {cond_txt}; "
             f"forward Euler at Ts: |eig| = {rad:.6f} (stable for Ts < {_fmt(ts_max)} s)"
         )
-        results.append(CheckResult("l", "closed loop with the estimator", "pass" if ok else "error",
-                                   msg if ok else "UNSTABLE: " + msg, data))  # fmt: skip
-    else:
-        ok = stable_ct and stable_dt
-        why = ("the paper's (17) assumes w_hat = w although (11) makes w_hat an integral of sigma (14)"
-               if m.parts.info["estimator"] == "paper" else "(17) assumes w_hat = w, true only up to (1 - Gf) w")
-        msg = (
-            f"NOT PROVEN for p != q: the loop is nonlinear and not differentiable at e2 = 0, and {why}. "
-            f"The p = q counterpart: "
-            f"{char}; {cond_txt}; {'stable' if ok else 'UNSTABLE'}. See (l.sim) for the measured loop"
-        )
-        results.append(CheckResult("l", "closed loop with the estimator", "pass" if ok else "warning", msg, data))
-    results.append(nominal_loop_check(m))
-    return results
+        return by_proof("l", "closed loop with the estimator", ok, msg, "UNSTABLE: " + msg, data)
+    why = ("the paper's (17) assumes w_hat = w although (11) makes w_hat an integral of sigma (14)"
+           if m.parts.info["estimator"] == "paper" else "(17) assumes w_hat = w, true only up to (1 - Gf) w")
+    counterpart = f"the p = q counterpart, {char}: {cond_txt}, {'stable' if stable_ct and stable_dt else 'UNSTABLE'}"
+    head = (f"p != q: no proof (the loop is nonlinear and not differentiable at e2 = 0, and {why}); "
+            f"for orientation, {counterpart}")  # fmt: skip
+    if verdict is None:
+        return CheckResult("l", "closed loop with the estimator", "error", f"UNPROVEN: {head}; the measured battery "
+                           "did not run, so closed-loop stability is neither proven nor measured", data,
+                           status="unproven")  # fmt: skip
+    data = dict(data, measured_holds=verdict.holds)
+    if verdict.holds:
+        return CheckResult("l", "closed loop with the estimator", "pass",
+                           f"MEASURED: {head}; the nonlinear sampled loop holds from every [check] initial error, "
+                           "see (l.sim)", data, status="measured")  # fmt: skip
+    return CheckResult("l", "closed loop with the estimator", "error",
+                       f"MEASURED UNSTABLE: {head}; the nonlinear sampled loop does not settle, see (l.sim)", data,
+                       status="violated")  # fmt: skip

@@ -14,9 +14,8 @@ import sympy as sp
 from ..lti import euler_step_bound_numeric, hurwitz_conditions
 from ..filters import s
 from ..symbolic import Sig
-from . import CheckResult
-from .common import nominal_loop_check
-from .proof import abs_bound, along, branches, same
+from . import CheckResult, by_proof
+from .proof import abs_bound, along, branches, quadrant_derivative, same
 
 
 def _fmt(x):
@@ -51,9 +50,7 @@ def _sigma_dot_check(model, cid, title, expected, exponents=()):
     tau = model.expand(model.sym("tau"), keep={e1, e2, sig}).subs(model.sym("ude_enable"), 1).subs(num)
     got = along(sigma_e, e1, e2, tau + w, t)
     want = branches(expected(sig, w).subs(num), e2, t)
-    ok = same(got, want)
-    return CheckResult(cid, title, "pass" if ok else "error",
-                       "proven on e2 > 0, e2 < 0 and e2 = 0" if ok else "sigma' differs from the law's theory")  # fmt: skip
+    return by_proof(cid, title, same(got, want), "proven on e2 > 0, e2 < 0 and e2 = 0", "sigma' differs from the law's theory")
 
 
 def _reach(model, cid, rho_name, factor_text):
@@ -61,17 +58,35 @@ def _reach(model, cid, rho_name, factor_text):
     D, why = disturbance_bound(model)
     title = f"reaching condition {rho_name} > D"
     if D is None:
-        return CheckResult(cid, title, "warning", f"cannot check {rho_name} > sup|w|: {why}")
-    if rho > D:
-        return CheckResult(cid, title, "pass",
-                           f"{rho_name} = {rho:g} > {why}: sigma sigma' <= -{factor_text}({rho_name} - D)|sigma| < 0")  # fmt: skip
-    return CheckResult(cid, title, "error",
-                       f"{rho_name} = {rho:g} <= D: {why}; the sliding condition {rho_name} > D is violated")  # fmt: skip
+        return CheckResult(cid, title, "warning", f"UNPROVEN: cannot check {rho_name} > sup|w|: {why}", status="unproven")
+    return by_proof(cid, title, rho > D,
+                 f"{rho_name} = {rho:g} > {why}: sigma sigma' <= -{factor_text}({rho_name} - D)|sigma| < 0",
+                 f"{rho_name} = {rho:g} <= D: {why}; the sliding condition {rho_name} > D is violated")  # fmt: skip
+
+
+def surface_motion(model, cid, e2_on, describe):
+    """The motion on sigma = 0: ``e2_on(e1)`` is verified to solve sigma(e1, e2) = 0 on the sign
+    branches of e1, and ``describe(e1' = e2_on)`` words what follows from it."""
+    e1, e2 = model.e1, model.e2
+    t = sp.Symbol("t", positive=True)
+    sigma_e = model.expand(model.sym("sigma"), keep={e1, e2})
+    num = _numeric(model, [p.name for p in model.params])
+    on = branches(sigma_e.subs(e2, e2_on).subs(num), e1, t)
+    ok = all(sp.simplify(v) == 0 for v in on.values())
+    return by_proof(cid, "motion on the surface", ok, describe(), "the stated motion does not solve sigma = 0")
+
+
+def _finite_time(r):
+    """t_s of e1' = -sig(e1)^r from |e1| = 1, integrated: 1/(1 - r) for r < 1 (None: not finite)."""
+    xi, E = sp.Symbol("xi", positive=True), sp.Symbol("E", positive=True)
+    if r >= 1:
+        return None
+    return sp.simplify(sp.integrate(xi ** (-r), (xi, 0, E)).subs(E, 1))
 
 
 # --------------------------------------------------------------------------- FOSM
-def fosm_checks(model):
-    e2 = model.e2
+def fosm_checks(model, verdict=None):
+    e1, e2 = model.e1, model.e2
     rho, beta = model.sym("rho"), model.sym("beta")
     out = [
         _sigma_dot_check(model, "sm.a", "sigma' = (1 - beta) e2 - rho sign(sigma) + w",
@@ -81,18 +96,18 @@ def fosm_checks(model):
     if b == 1.0:
         out.append(_reach(model, "sm.b", "rho", ""))
     else:
-        out.append(CheckResult("sm.b", "reaching condition rho > D", "warning",
-                               f"beta = {b:g} != 1 leaves (1 - beta) e2 in sigma': reaching needs "
+        out.append(CheckResult("sm.b", "reaching condition rho > D", "warning", status="unproven",
+                               message=f"UNPROVEN: beta = {b:g} != 1 leaves (1 - beta) e2 in sigma': reaching needs "
                                "rho > |(1 - beta) e2 + w|, which depends on the state"))  # fmt: skip
-    out.append(CheckResult("sm.c", "motion on the surface", "pass",
-                           "on sigma = e1 + e2 = 0: e1' = -e1, exponential (not finite-time) convergence"))  # fmt: skip
-    out.append(nominal_loop_check(model))
+    out.append(surface_motion(model, "sm.c", -e1,
+                              lambda: "on sigma = e1 + e2 = 0: e2 = -e1, so e1' = -e1: exponential, not finite-time "
+                              "convergence (proven on e1 > 0, e1 < 0, e1 = 0)"))  # fmt: skip
     return out
 
 
 # --------------------------------------------------------------------------- NTSMC
-def ntsmc_checks(model):
-    e2 = model.e2
+def ntsmc_checks(model, verdict=None):
+    e1, e2 = model.e1, model.e2
     rho, beta = model.sym("rho"), model.sym("beta")
     out = [
         _sigma_dot_check(model, "sm.a", "sigma' = beta |e2|^(beta-1) (-rho sign(sigma) + w)",
@@ -100,11 +115,13 @@ def ntsmc_checks(model):
                          exponents=("beta",)),  # fmt: skip
         _reach(model, "sm.b", "rho", "beta |e2|^(beta-1) "),
     ]
-    b = dict((p.name, p.value) for p in model.params)["beta"]
-    out.append(CheckResult("sm.c", "motion on the surface", "pass",
-                           f"on sigma = 0: e1' = -sig(e1)^(1/beta), finite time |e1|^(1-1/beta)/(1-1/beta) "
-                           f"= {1 / (1 - 1 / b):.4g} s for |e1| = 1; on e2 = 0, e2' = -rho sign(sigma): not an attractor"))  # fmt: skip
-    out.append(nominal_loop_check(model))
+    b = sp.Rational(repr(dict((p.name, p.value) for p in model.params)["beta"]))
+    ts = _finite_time(1 / b)
+    out.append(surface_motion(
+        model, "sm.c", -Sig(e1, 1 / b),
+        lambda: f"on sigma = 0: e2 = -sig(e1)^(1/beta), e1' = -sig(e1)^(1/beta) = -sig(e1)^({1 / b}): finite time, "
+                f"t_s = |e1|^(1-1/beta)/(1-1/beta) = {float(ts):.4g} s for |e1| = 1; on e2 = 0, e2' = -rho sign(sigma): "
+                "not an attractor"))  # fmt: skip
     return out
 
 
@@ -130,11 +147,11 @@ def linear_loop_check(model):
            f"(stable for Ts < {_fmt(ts_max)} s)")  # fmt: skip
     data = {"characteristic_polynomial": str(char), "hurwitz_conditions": [str(c) for c, _ in evaluated],
             "euler_max_Ts_loop": ts_max}  # fmt: skip
-    return CheckResult("l", "closed loop (linear)", "pass" if ok else "error", msg if ok else "UNSTABLE: " + msg, data)
+    return by_proof("l", "closed loop (linear)", ok, msg, "UNSTABLE: " + msg, data)
 
 
 # --------------------------------------------------------------------------- FTSMC
-def ftsmc_checks(model):
+def ftsmc_checks(model, verdict=None):
     h = model.sym("h")
     zi, zd = model.sym("zi"), model.sym("zd")
     f, g = model.plant_fg()
@@ -151,20 +168,38 @@ def ftsmc_checks(model):
     hv = dict((p.name, p.value) for p in model.params)["h"]
     ts = model.spec.sample_time
     ok = ok_int and ok_tf and ts < 2 * hv
-    out = [
-        CheckResult("sm.a", "disturbance compensator", "pass" if ok else "error",
-                    f"z = y - integral(f + g u) integrates w, and s/(hs+1) z = w_hat = w/(h s + 1) (from the generated "
-                    f"states); forward Euler needs Ts < 2h = {_fmt(2 * hv)} s, Ts = {ts:g} s"),  # fmt: skip
-        CheckResult("sm.b", "finite-time stability [44]", "pass",
-                    "0 < alpha < 1 and mu, lam > 0: the Bhat-Bernstein homogeneous law of [44] -- finite-time stable "
-                    "for w_hat = w by [44]'s theorem (cited, not re-proven here)"),  # fmt: skip
-        nominal_loop_check(model),
+    return [
+        by_proof("sm.a", "disturbance compensator", ok,
+              f"z = y - integral(f + g u) integrates w, and s/(hs+1) z = w_hat = w/(h s + 1) (from the generated "
+              f"states); forward Euler needs Ts < 2h = {_fmt(2 * hv)} s, Ts = {ts:g} s"),  # fmt: skip
+        ftsmc_lyapunov(model),
     ]
-    return out
+
+
+def ftsmc_lyapunov(model):
+    """(sm.b): with w_hat = w, V = lam |e1|^(1+a)/(1+a) + e2^2/2, a = alpha/(2 - alpha), has
+    V' = -mu |e2|^(1+alpha) <= 0 -- proven on the quadrants; LaSalle then gives asymptotic
+    stability (V' = 0 forces e2 = 0, and e2' = 0 there forces e1 = 0).  Finite time follows from
+    the law's homogeneity of negative degree ([44]'s theorem, cited, not re-proven)."""
+    e1, e2 = model.e1, model.e2
+    num = _numeric(model, ("alpha",))
+    mu, lam, alpha = model.sym("mu"), model.sym("lam"), num[model.sym("alpha")]
+    a = alpha / (2 - alpha)
+    # e2' = tau + w with u_n = -w_hat = -w: the law's tau without its compensation
+    tau = model.expand(model.sym("tau"), keep={e1, e2, model.sym("u_n")}).subs(model.sym("u_n"), 0).subs(num)
+    V = lam * sp.Abs(e1) ** (1 + a) / (1 + a) + e2**2 / 2
+    dV, (_, b) = quadrant_derivative(V, e1, e2, tau)
+    want = -mu * b ** (1 + alpha)
+    ok = all(sp.simplify(v - want) == 0 for v in dV.values())
+    return by_proof("sm.b", "Lyapunov function, w_hat = w [44]", ok,
+                 f"V = lam |e1|^({1 + a})/({1 + a}) + e2^2/2 has V' = -mu |e2|^({1 + alpha}) <= 0 on every quadrant (the "
+                 "axes by continuity); V' = 0 forces e2 = 0 and there e2' = -lam sig(e1)^a = 0 forces e1 = 0, so by "
+                 "LaSalle the origin is asymptotically stable; finite time by [44]'s homogeneity theorem (cited)",
+                 "V' of the law's Lyapunov function is not -mu |e2|^(1+alpha)")  # fmt: skip
 
 
 # --------------------------------------------------------------------------- CFTC
-def cftc_checks(model):
+def cftc_checks(model, verdict=None):
     e2 = model.e2
     beta, gamma, k1, k2, power = (model.sym(n) for n in ("beta", "gamma", "k1", "k2", "power"))
     out = [
@@ -177,17 +212,15 @@ def cftc_checks(model):
     D, why = disturbance_bound(model)
     v = dict((p.name, p.value) for p in model.params)
     if D is None:
-        out.append(CheckResult("sm.b", "practical sliding band", "warning", f"cannot bound sigma: {why}"))
+        out.append(CheckResult("sm.b", "practical sliding band", "warning", f"UNPROVEN: cannot bound sigma: {why}",
+                               status="unproven"))  # fmt: skip
     else:
         # k1 s + k2 s^p = D has one positive root: the band the reaching law cannot enter below
         lo, hi = 0.0, max(D / v["k1"], (D / v["k2"]) ** (1 / v["power"]))
         for _ in range(200):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if v["k1"] * mid + v["k2"] * mid ** v["power"] < D else (lo, mid)
-        out.append(CheckResult("sm.b", "practical sliding band", "pass",
-                               f"{why}: sigma enters |sigma| <= {hi:.3g} (root of k1 s + k2 s^p = D) in finite time; "
-                               "a continuous law reaches a band, not sigma = 0, under a persistent w"))  # fmt: skip
-    out.append(nominal_loop_check(model))
+        out.append(by_proof("sm.b", "practical sliding band", True,
+                         f"{why}: sigma enters |sigma| <= {hi:.3g} (root of k1 s + k2 s^p = D) in finite time; "
+                         "a continuous law reaches a band, not sigma = 0, under a persistent w"))  # fmt: skip
     return out
-
-

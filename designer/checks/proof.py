@@ -62,3 +62,22 @@ def abs_bound(expr, t):
             return None
         total += bound
     return sp.nsimplify(total) if total.is_Rational else total
+
+
+def quadrant_derivative(V, e1, e2, e2dot):
+    """V' along e1' = e2, e2' = e2dot on the four open quadrants of (e1, e2).
+
+    Each quadrant substitutes e1 = +-a, e2 = +-b with positive symbols a, b, which resolves every
+    Abs, sign and signed power; the derivatives are taken there, never through a rule of the
+    code's own signed power.  Returns ``({"++": V', "+-": ..., ...}, (a, b))``.
+    """
+    a, b = sp.Symbol("e1_pos", positive=True), sp.Symbol("e2_pos", positive=True)
+    out = {}
+    for s1, v1 in (("+", a), ("-", -a)):
+        for s2, v2 in (("+", b), ("-", -b)):
+            q = {e1: v1, e2: v2}
+            Vq = V.subs(q)
+            d1 = sp.diff(Vq, a) * (1 if s1 == "+" else -1)
+            d2 = sp.diff(Vq, b) * (1 if s2 == "+" else -1)
+            out[s1 + s2] = sp.simplify(d1 * v2 + d2 * e2dot.subs(q))
+    return out, (a, b)

@@ -95,6 +95,8 @@ def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
         name=name,
         NAME=name.upper(),
         io=scenario.io is not None,
+        valve=scenario.valve,
+        max_delay=scenario.max_delay,
         columns=columns,
         world_params=[(n, lit(v), d) for n, v, d in world_params(scenario)],
         plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],

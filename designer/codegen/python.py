@@ -52,6 +52,8 @@ def generate_sim(scenario, ir, columns, meta) -> dict[str, str]:
         preamble=preamble_lines(SIM_TEMPLATE, meta),
         name=ir.name,
         io=scenario.io is not None,
+        valve=scenario.valve,
+        max_delay=scenario.max_delay,
         columns=columns,
         world_params=[(n, lit(v), d) for n, v, d in world_params(scenario)],
         **ctx,

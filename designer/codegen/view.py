@@ -43,6 +43,7 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
         "derived": derived,
         "init_uses_params": any(e.free_symbols for _, e, _ in ir.states) or bool(derived),
         "uses_params": bool(ir.used("param")),
+        "inputs_used": set(ir.used("input")),
         "uses_state": bool(ir.used("state")) or bool(ir.updates),
         "outputs": [Line("int" if ir.output_types.get(n) == "int" else real_type, n, names[sym], d)
                     for n, sym, d in ir.outputs],  # fmt: skip
@@ -72,7 +73,9 @@ def sim_parts(scenario) -> dict:
     parts = {"ref": scenario.reference_ir, "observe": scenario.observe_ir, "plant": scenario.plant_ir,
              "lumped": scenario.lumped_ir}  # fmt: skip
     if scenario.io is not None:
-        parts |= {"sensor": scenario.sensor_ir, "io_pos": scenario.io.position_ir, "io_valve": scenario.io.valve_ir}
+        parts |= {"sensor": scenario.sensor_ir, "io_pos": scenario.io.position_ir}
+    if scenario.valve:
+        parts["io_valve"] = scenario.io.valve_ir
     return parts
 
 
@@ -90,8 +93,11 @@ def world_params(scenario):
             if p.name not in seen:
                 seen.add(p.name)
                 out.append((p.name, p.value, p.doc))
+    from ..sim.scenario import LOOP_KNOBS
+
     spec = scenario.spec
     out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
+    out += list(LOOP_KNOBS)
     if spec.io is not None:
         out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
                 ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),

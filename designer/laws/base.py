@@ -128,7 +128,8 @@ class Law:
     def build(self, ctx: LawContext) -> LawParts:  # pragma: no cover
         raise NotImplementedError
 
-    def checks(self, model) -> list:
+    def checks(self, model, verdict=None) -> list:
+        """The law's own checks; ``verdict`` is the measured battery's (a), or None."""
         return []
 
     def describe(self, spec) -> str:

@@ -58,10 +58,10 @@ class Cftc(Law):
             info={},
         )
 
-    def checks(self, model):
+    def checks(self, model, verdict=None):
         from ..checks.others import cftc_checks
 
-        return cftc_checks(model)
+        return cftc_checks(model, verdict)
 
 
 LAW = Cftc()

@@ -40,10 +40,10 @@ class Fosm(Law):
             info={"rho": rho, "beta": beta},
         )
 
-    def checks(self, model):
+    def checks(self, model, verdict=None):
         from ..checks.others import fosm_checks
 
-        return fosm_checks(model)
+        return fosm_checks(model, verdict)
 
 
 LAW = Fosm()

@@ -66,10 +66,10 @@ class Ftsmc(Law):
             info={"h": h},
         )
 
-    def checks(self, model):
+    def checks(self, model, verdict=None):
         from ..checks.others import ftsmc_checks
 
-        return ftsmc_checks(model)
+        return ftsmc_checks(model, verdict)
 
 
 LAW = Ftsmc()

@@ -147,10 +147,10 @@ class NtsmUde(Law):
                   "estimator": g["estimator"]},  # fmt: skip
         )
 
-    def checks(self, model):
+    def checks(self, model, verdict=None):
         from ..checks.ntsm_ude import ntsm_ude_checks
 
-        return ntsm_ude_checks(model)
+        return ntsm_ude_checks(model, verdict)
 
 
 LAW = NtsmUde()

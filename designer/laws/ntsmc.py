@@ -47,10 +47,10 @@ class Ntsmc(Law):
             info={"rho": rho, "beta": beta},
         )
 
-    def checks(self, model):
+    def checks(self, model, verdict=None):
         from ..checks.others import ntsmc_checks
 
-        return ntsmc_checks(model)
+        return ntsmc_checks(model, verdict)
 
 
 LAW = Ntsmc()

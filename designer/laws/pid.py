@@ -48,11 +48,10 @@ class Pid(Law):
             info={},
         )
 
-    def checks(self, model):
-        from ..checks.common import nominal_loop_check
+    def checks(self, model, verdict=None):
         from ..checks.others import linear_loop_check
 
-        return [linear_loop_check(model), nominal_loop_check(model)]
+        return [linear_loop_check(model)]
 
 
 LAW = Pid()

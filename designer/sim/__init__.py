@@ -57,7 +57,8 @@ def variants(spec, compare_all: bool):
     return out
 
 
-def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True):
+def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
+             figures_on=True, checks=True):
     if spec.simulation is None:
         raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
     out = Path(out_dir)
@@ -71,7 +72,7 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
 
     builds = []
     for key, sp_ in todo:
-        builds.append(engine.prepare(key, sp_, out / "code"))
+        builds.append(engine.prepare(key, sp_, out / "code", checks=checks))
         tick(f"generated {key}")
     loops = [engine.CLoop(b, n, off) for b in builds]
     wall0 = time.perf_counter()
@@ -123,11 +124,11 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
             "python_steps_per_s": m / py_seconds,
         }
         tick("Python loop cross-check")
-    files = figures.write_figures(runs, out)
+    files = figures.write_figures(runs, out) if figures_on else []
     experiment = None
     if spec.simulation.estimator_off_at is not None:
         experiment = switch_off_metrics(spec, builds[0].columns, results[0][0])
-    if spec.io is not None:
+    if spec.io is not None and figures_on:
         files += figures.write_rig_figures(runs[0], out, spec)
     tick("figures")
     doc = {

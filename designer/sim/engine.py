@@ -78,7 +78,7 @@ def prepare(key, spec, work_dir: Path, checks=True) -> LawBuild:
 def _compile(lb: LawBuild) -> Path:
     name = lb.spec.name
     lib = lb.dir / f"lib{name}_sim.so"
-    sources = [f"{name}.c", f"{name}_sim.c"] + ([f"{name}_isr.c"] if lb.spec.io is not None else [])
+    sources = [f"{name}.c", f"{name}_sim.c"] + ([f"{name}_isr.c"] if lb.scenario.valve else [])
     cmd = [compiler(), *SIM_CFLAGS, "-o", str(lib), *[str(lb.dir / f) for f in sources], "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:

@@ -69,7 +69,7 @@ def reference_run(lb, n, ude_off_at=np.inf):
     inp = ca.vertcat(x_meas, y_true, *[ca.substitute(e, tsym, X[ns]) for e in xd], ude)
     z_next, outs = ctrl(X[ns + 1 :], inp)
     u_k = outs[0]
-    if sc.io is not None:
+    if sc.valve:
         u_plant = to_casadi(sc.io.valve_expr, {**world, sp.Symbol("u", real=True): u_k})
     else:
         u_plant = u_k
@@ -79,7 +79,7 @@ def reference_run(lb, n, ude_off_at=np.inf):
     t = np.arange(n) * ts
     udes = (t < ude_off_at).astype(float)
     rng = _load(lb.dir / f"{spec.name}_sim.py", f"_dsim_rng_{lb.key}_{id(lb)}")._Rng(int(spec.simulation.seed))
-    noises = np.array([rng.gauss() for _ in range(n)])
+    noises = np.array([rng.gauss() for _ in range(n)]) if spec.simulation.sensor_noise != 0.0 else np.zeros(n)
     init = {p.symbol: float(p.value) for p in sc.params}
     x0 = [float(sp.sympify(st.init).subs(init)) for st in sc.states] + [0.0]
     x0 = np.concatenate([x0, z0[:nz]])

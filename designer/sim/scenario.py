@@ -7,7 +7,10 @@ Each piece is lowered through the same IR and printers as the controller:
 * ``plant``: the true plant advanced by forward Euler at Ts -- the rig's solver -- either the
   nominal form x' = y, y' = f(x, y) + g(x, y) u + w with the *true* f, g and parameters
   ([simulation.plant], which may differ from the nominal ones the controller compensates), or
-  the pneumatic rig of :mod:`designer.sim.pneumatic` driven by the valve volts;
+  the pneumatic rig of :mod:`designer.sim.pneumatic` driven by the valve volts.  Its external
+  disturbance is ``dist_scale * w(t, x, y) + test_amp * sin(test_omega * t) + test_step *
+  [t > test_step_time]``: the spec's w and the measured battery's test signals
+  (:data:`TEST_SIGNALS`), all run-time parameters of one compiled loop;
 * ``lumped``: the disturbance w as the design model (1) sees it, acc - f_nom - g_nom u, which
   is what w_hat estimates (it includes every model error, not only the external w);
 * with [io], ``sensor``: the position sensor's volts (noise and ADC quantisation are added by
@@ -42,10 +45,45 @@ class Scenario:
     velocity: sp.Expr
     xd: tuple  # (x_d, x_d', x_d'') as expressions of t
     params: list  # Param records of the true plant
+    valve: bool = False  # the plant's input is the valve volts of [io] (the pneumatic rig)
+    max_delay: int = 8192  # the longest extra delay on u the loop's buffer holds, samples
 
 
 def _sig(name, expr, doc):
     return Signal(name, sp.Symbol(name, real=True), expr, doc)
+
+
+#: run-time knobs of the disturbance, (name, default, doc): the spec's w scaled, plus the test
+#: signals the measured battery injects (a sinusoid and a step)
+TEST_SIGNALS = (
+    ("dist_scale", 1.0, "scale of the spec's disturbance w(t, x, y)"),
+    ("test_amp", 0.0, "amplitude of the test sinusoid added to w"),
+    ("test_omega", 1.0, "frequency of the test sinusoid, rad/s"),
+    ("test_step", 0.0, "height of the test step added to w"),
+    ("test_step_time", 0.0, "time of the test step, s (w jumps for t > test_step_time)"),
+)
+
+
+#: run-time knobs of the loop itself, (name, default, doc); the C and the Python loop read them
+LOOP_KNOBS = (
+    ("input_gain", 1.0, "factor c on the controller's u before the plant (before the valve map on the rig)"),
+    ("delay_samples", 0.0, "extra whole samples of delay on u, 0 to MAX_DELAY"),
+    ("ref_scale", 1.0, "scale of x_d(t) and its derivatives (0: regulation at x_d = 0)"),
+    ("sensing", 1.0, "with [io]: 1 the sensor, noise and ADC chain; 0 the exact position plus noise"),
+    ("abort_e1", 1e300, "the run stops at the first sample with |e1| above this or not finite"),
+)
+#: the longest extra delay the loop's buffer holds, samples (Scenario.max_delay)
+MAX_DELAY = Scenario.max_delay
+
+
+def disturbance_with_tests(w, t):
+    """``(expr, params)``: the spec's w with the run-time test signals of :data:`TEST_SIGNALS`."""
+    from ..symbolic import Positive
+
+    P = {n: sp.Symbol(n, real=True) for n, _, _ in TEST_SIGNALS}
+    expr = (P["dist_scale"] * w + P["test_amp"] * sp.sin(P["test_omega"] * t)
+            + P["test_step"] * Positive(t - P["test_step_time"]))  # fmt: skip
+    return expr, [Param(n, P[n], v, d) for n, v, d in TEST_SIGNALS]
 
 
 def build_scenario(spec) -> Scenario:
@@ -62,17 +100,19 @@ def build_scenario(spec) -> Scenario:
               Param("x0", sp.Symbol("x0", real=True), sim.x0, "initial position (controller frame)"),
               Param("y0", sp.Symbol("y0", real=True), sim.y0, "initial velocity")]  # fmt: skip
     io = build_io(spec) if spec.io is not None else None
+    w_expr, test_params = disturbance_with_tests(sim.disturbance, t)
+    params += test_params
     if sim.plant_model == "pneumatic":
         from .pneumatic import build_pneumatic
 
         volts = sp.Symbol("u", real=True)  # the rig's input is the valve command
         states, signals, rig_params, position, velocity, acc = build_pneumatic(
-            sim.pneumatic, volts, t, sim.disturbance, sp.Float(spec.io.position_offset))
+            sim.pneumatic, volts, t, w_expr, sp.Float(spec.io.position_offset))
         params += rig_params
         w_ext = next(s.symbol for s in signals if s.name == "w_ext")
     else:
         params += [Param(n, sim.plant.symbols[n], v, "true plant parameter") for n, v in sim.plant.params.items()]
-        w = _sig("w_ext", sim.disturbance, "external disturbance w(t, x, y)")
+        w = _sig("w_ext", w_expr, "external disturbance w(t, x, y) and the test signals")
         a = _sig("acc", sim.plant.f + sim.plant.g * u + w.symbol, "acceleration of the true plant")
         states = [State("x", x, params[1].symbol, "position", rate=y),
                   State("y", y, params[2].symbol, "velocity", rate=a.symbol)]  # fmt: skip
@@ -115,4 +155,4 @@ def build_scenario(spec) -> Scenario:
     xd = (sim.reference, sp.diff(sim.reference, t), sp.diff(sim.reference, t, 2))
     return Scenario(spec, reference_ir(spec.name, sim.reference, t), observe_ir, plant_ir, lumped_ir, sensor_ir,
                     volts.expr if volts is not None else None, io, t,
-                    u, states, signals, position, velocity, xd, params)  # fmt: skip
+                    u, states, signals, position, velocity, xd, params, valve=sim.plant_model == "pneumatic")  # fmt: skip

@@ -1,0 +1,256 @@
+"""The measured battery: the generated controller in closed loop with its nominal plant.
+
+Every claim about the design that no exact argument covers is measured here, on the nonlinear
+sampled loop -- the generated C step (the very code ``designer generate`` writes, faults, clamps
+and saturation included) around the nominal plant of :func:`designer.measured.world.nominal_world`,
+forward Euler at Ts -- on a stated set of runs:
+
+(a) ``initial_errors``: regulation at x_d = 0 from each ``[check] initial_errors`` pair, w = 0,
+    for ``[check] duration``; with ``[actuator]`` once without and once with the limits.  With a
+    ``[differentiator]`` these runs measure the ADC (``[io]``) but no noise: stability is a
+    deterministic property; the same runs with the spec's noise give the noise floor.
+(b) ``sinusoids``: regulation from e(0) = 0 under w = A_i sin(w_i t) for each ``[analysis]``
+    frequency; after the transient (5 filter time constants and 3 periods, whichever is
+    longer) the fundamental at w_i of w - w_hat and of e1 over 3 periods, each divided by A_i.
+(c) ``step``: a step of height A_1 in w from rest: the overshoot of w_hat and the peak |u_n|.
+(d) ``scenario``: with ``[simulation]``, its reference and disturbance on the nominal plant:
+    over the second half of the run max|w - w_hat| / max|w| and max|e1|.
+
+A run's verdict is :func:`designer.measured.classify.classify`'s.  What "measured" promises:
+these runs, on this world, at these numbers -- nothing about initial conditions, disturbances
+or plants that were not run.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .classify import CHATTER, FAILED, SETTLED, Run, classify
+from .loop import Loop
+from .world import nominal_world
+
+__all__ = ["Battery", "fundamental", "UNLIMITED"]
+
+UNLIMITED = 1e300  # an actuator limit that never acts
+#: a run that ends above tolerance is re-run this many times as long before it is judged
+CONFIRM_FACTOR = 3
+#: ... and grows only if its error at the end of the longer run is this many times larger (an
+#: unstable loop grows without bound; a quantised or chaotic cycle wanders by a few levels)
+GROWTH_FACTOR = 5.0
+
+
+def fundamental(t, v, omega) -> float:
+    """Amplitude of the component of ``v`` at ``omega`` (least squares on sin, cos and a bias)."""
+    A = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
+    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
+    return float(math.hypot(coef[0], coef[1]))
+
+
+def _pool():
+    return ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
+
+
+def filter_time_constant(model) -> float:
+    """The slowest time constant of the law's estimator filter (0 for a law without one)."""
+    info = model.parts.info
+    if "filter" in info:
+        g = model.spec.gains
+        T, k = g["T"], g.get("k")
+        if g["order"] == 1:
+            return T
+        return T / (k - math.sqrt(k * k - 1.0)) if k >= 1.0 else T / k
+    if "h" in info:
+        return float(model.spec.gains["h"])
+    return 0.0
+
+
+@dataclass
+class Battery:
+    """The battery of one design (module docstring); build once, run as often as needed."""
+
+    spec: object
+    model: object = None
+    ir: object = None
+    loop: Loop = field(init=False)
+
+    def __post_init__(self):
+        self.loop = Loop(nominal_world(self.spec), self.model, self.ir)
+        self.model = self.loop.model
+        self.ts = self.spec.sample_time
+        names = set(self.loop.columns)
+        self.has_estimate = "w_hat" in {s.name for s in self.model.parts.signals}
+        self.has_un = "u_n" in names
+        self.noise = self.loop.world_defaults.get("noise", 0.0)
+        self.tau_f = filter_time_constant(self.model)
+        req = self.spec.requirements
+        self.cycle_accept = getattr(req, "max_limit_cycle_amplitude", None)
+
+    # ------------------------------------------------------------------ (a)
+    def initial_error_jobs(self, params=None, world=None, limits=True, noise=False, duration=None):
+        """One job (a callable returning a :class:`Run`) per ``[check]`` initial error
+        (regulation, w = 0)."""
+        cs = self.spec.check
+        duration = duration or cs.duration
+        n = self.loop.samples(duration)
+        params = dict(params or {})
+        if not limits and self.spec.actuator is not None:
+            params.update(u_min=-UNLIMITED, u_max=UNLIMITED)
+
+        def job(e0):
+            e0n = max(abs(e0[0]), abs(e0[1]))
+            w = {"x0": e0[0], "y0": e0[1], "ref_scale": 0.0, "dist_scale": 0.0, "abort_e1": 1.01e6 * e0n,
+                 **({} if noise else {"noise": 0.0}), **(world or {})}  # fmt: skip
+            return lambda: self._classified(n, params, w, e0n, cs.tolerance * e0n, f"e(0) = ({e0[0]:g}, {e0[1]:g})")
+
+        return [job(e0) for e0 in cs.initial_errors]
+
+    def initial_error_runs(self, **kw):
+        """:meth:`initial_error_jobs`, run (in parallel)."""
+        with _pool() as pool:
+            return [f.result() for f in [pool.submit(j) for j in self.initial_error_jobs(**kw)]]
+
+    def _classified(self, n, params, world, e0n, tol, label) -> Run:
+        """The verdict on one run; a run that ends above tolerance without diverging is run again
+        :data:`CONFIRM_FACTOR` times as long, and its verdict is the longer run's: it decays if
+        its error at the end halves, or shrinks while the longer run still decays window by
+        window; it grows only if it grows by :data:`GROWTH_FACTOR`; otherwise the error is
+        sustained (a cycle, chattering, a stall)."""
+        log = self.loop.run(n, cols=("e1",), params=params, world=world)
+        run = classify(log[:, 0], self.ts, e0n, tol, n * self.ts, label)
+        if run.kind in ("converged", "diverges"):
+            return run
+        m = n * CONFIRM_FACTOR
+        log = self.loop.run(m, cols=("e1",), params=params, world=world)
+        longer = classify(log[:, 0], self.ts, e0n, tol, m * self.ts, label)
+        if longer.kind in ("converged", "diverges"):
+            longer.rerun_ratio = longer.amplitude / run.amplitude if run.amplitude > 0 else None
+            return longer
+        if longer.amplitude <= 0.5 * run.amplitude or (longer.kind == "decaying" and longer.amplitude < run.amplitude):
+            kind = "decaying"
+        elif longer.amplitude >= GROWTH_FACTOR * run.amplitude and longer.kind == "growing":
+            kind = "growing"
+        elif longer.kind in ("limit cycle", "chattering", "stalled"):
+            kind = longer.kind
+        else:  # still "decaying" or "growing" by a little: sustained at this amplitude
+            kind = "limit cycle" if longer.frequency_hz > 0 else "stalled"
+        ratio = longer.amplitude / run.amplitude if run.amplitude > 0 else float("inf")
+        return Run(kind, longer.amplitude, longer.growth, longer.frequency_hz if kind in ("limit cycle", "chattering")
+                   else 0.0, tol, m * self.ts, label, rerun_ratio=ratio)
+
+    def holds(self, runs) -> bool:
+        """No run fails: each settles, chatters (bounded), or sustains an error no larger than the
+        accepted cycle amplitude."""
+        return all(self.verdict(r) != "fails" for r in runs)
+
+    def verdict(self, run: Run) -> str:
+        """``holds``, ``chatters`` (the sampled switching of a discontinuous law, bounded) or
+        ``fails``; a cycle within ``[requirements] max_limit_cycle_amplitude`` holds."""
+        if run.kind in SETTLED:
+            return "holds"
+        if run.kind in FAILED:
+            return "fails"
+        if self.cycle_accept is not None and run.amplitude <= self.cycle_accept:
+            return "holds"
+        if run.kind in CHATTER:
+            return "chatters"
+        return "fails"
+
+    # ------------------------------------------------------------------ (b)
+    def sinusoid_durations(self, omega):
+        period = 2 * math.pi / omega
+        transient = max(5.0 * self.tau_f, 3.0 * period)
+        return transient, 3.0 * period
+
+    def sinusoid(self, omega, amp, params=None):
+        """Measured gains at ``omega``: |w - w_hat|_1 / A (laws with an estimate) and |e1|_1 / A."""
+        transient, window = self.sinusoid_durations(omega)
+        n = self.loop.samples(transient + window)
+        world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_amp": amp, "test_omega": omega,
+                 "noise": 0.0}  # fmt: skip
+        cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
+        log = self.loop.run(n, cols=cols, params=params, world=world)
+        out = {"omega": omega, "amplitude": amp, "transient_s": transient, "window_s": window}
+        if len(log) < n or not np.all(np.isfinite(log)):
+            return out | {"finite": False, "measured_gain": math.inf, "e1_gain": math.inf}
+        m = self.loop.samples(window)
+        t, e1, w = log[-m:, 0], log[-m:, 1], log[-m:, 2]
+        out |= {"finite": True, "e1_gain": fundamental(t, e1, omega) / amp}
+        if self.has_estimate:
+            out["measured_gain"] = fundamental(t, w - log[-m:, 3], omega) / amp
+        return out
+
+    # ------------------------------------------------------------------ (c)
+    def step(self, amp, params=None, duration=None):
+        """A step of ``amp`` in w from rest: the overshoot of w_hat and the peak |u_n|."""
+        duration = duration or max(10.0 * self.tau_f, 2.0)
+        n = self.loop.samples(duration)
+        world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_step": amp, "test_step_time": 0.0,
+                 "noise": 0.0}  # fmt: skip
+        cols = ("t", "e1") + (("w_hat",) if self.has_estimate else ()) + (("u_n",) if self.has_un else ())
+        log = self.loop.run(n, cols=cols, params=params, world=world)
+        out = {"amplitude": amp, "duration_s": duration, "max_abs_e1": float(np.max(np.abs(log[:, 1])))}
+        j = 2
+        if self.has_estimate:
+            out["w_hat_overshoot"] = max(0.0, float(np.max(np.sign(amp) * log[:, j])) / abs(amp) - 1.0)
+            j += 1
+        if self.has_un:
+            out["un_peak"] = float(np.max(np.abs(log[:, j])))
+        return out
+
+    def un_peak(self, sigma0, params=None, duration=None):
+        """Peak |u_n| from e(0) = (sigma0, 0), w = 0 (the u_n transient of Section IV.A)."""
+        if not self.has_un:
+            return None
+        duration = duration or min(self.spec.check.duration, 10.0)
+        n = self.loop.samples(duration)
+        world = {"x0": sigma0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "noise": 0.0}
+        log = self.loop.run(n, cols=("u_n",), params=params, world=world)
+        i = int(np.argmax(np.abs(log[:, 0])))
+        return {"peak": float(abs(log[i, 0])), "time_s": float(i * self.ts), "sigma0": sigma0, "duration_s": duration}
+
+    # ------------------------------------------------------------------ (d)
+    def scenario(self, params=None):
+        """The [simulation] scenario on the nominal plant (None without one)."""
+        sim = self.spec.simulation
+        if sim is None:
+            return None
+        n = self.loop.samples(sim.duration)
+        cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
+        log = self.loop.run(n, cols=cols, params=params, world={"x0": sim.x0, "y0": sim.y0, "noise": 0.0})
+        half = log[len(log) // 2 :]
+        out = {"duration_s": sim.duration, "finite": bool(len(log) == n and np.all(np.isfinite(log))),
+               "max_abs_e1": float(np.max(np.abs(half[:, 1]))) if len(half) else math.inf}  # fmt: skip
+        if self.has_estimate:
+            wmax = float(np.max(np.abs(half[:, 2]))) if len(half) else 0.0
+            err = float(np.max(np.abs(half[:, 2] - half[:, 3]))) if len(half) else math.inf
+            out["max_abs_w_error"] = err
+            out["max_abs_w"] = wmax
+            out["estimation_error_scenario"] = err / wmax if wmax > 0 else None
+        return out
+
+    # ------------------------------------------------------------------ the whole battery
+    def run(self, freqs, amps):
+        """(a)-(d) at the spec's numbers; a dict of JSON-ready values and :class:`Run` lists."""
+        with _pool() as pool:
+            def submit(jobs):
+                return [pool.submit(j) for j in jobs]
+
+            fa = submit(self.initial_error_jobs(limits=False))
+            fl = submit(self.initial_error_jobs(limits=True)) if self.spec.actuator is not None else None
+            fn = submit(self.initial_error_jobs(noise=True)) if self.noise else None
+            fs = [pool.submit(self.sinusoid, w, a) for w, a in zip(freqs, amps)]
+            fstep = pool.submit(self.step, amps[0] if amps else 1.0)
+            fscn = pool.submit(self.scenario)
+            return {
+                "initial_errors": [f.result() for f in fa],
+                "initial_errors_limited": [f.result() for f in fl] if fl else None,
+                "initial_errors_noise": [f.result() for f in fn] if fn else None,
+                "sinusoids": [f.result() for f in fs],
+                "step": fstep.result(),
+                "scenario": fscn.result(),
+            }

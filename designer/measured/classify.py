@@ -1,0 +1,116 @@
+"""What a measured run of e1 did: converged, decayed, cycled, stalled, grew or diverged.
+
+The run is cut into :data:`N_WINDOWS` equal windows.  The amplitude is the envelope (max |e1|)
+of the last window; growth is judged on the windows' RMS, which a bounded irregular oscillation
+(quantisation, a chaotic cycle) moves far less than its envelope:
+
+``converged``
+    the last window's envelope is at most ``tolerance``;
+``diverges``
+    a value is not finite, or |e1| exceeds 1e6 times the initial error;
+``growing``
+    above tolerance and the RMS grew by more than 10 % in the last window and by more than 20 %
+    over the last two (the battery re-runs such a run three times as long before it believes
+    it, :func:`designer.measured.battery.sustained`);
+``limit cycle``
+    an oscillation (e1 crosses its straight-line trend at least four times in the last three
+    windows) whose RMS changed by less than 10 % down in the last window: sustained, with
+    amplitude and frequency;
+``chattering``
+    a limit cycle at a quarter of the sample rate or faster: the switching of a discontinuous
+    law at fixed Ts (its real sliding band), not an oscillation of the loop's dynamics;
+``stalled``
+    no oscillation, and the RMS shrank by less than 3 % in the last window and by less than 5 %
+    over the last three: e1 stays away from zero;
+``decaying``
+    otherwise: above tolerance but shrinking (a terminal surface converges sub-exponentially
+    near e2 = 0, so a slow creep is no failure).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = ["Run", "classify", "N_WINDOWS", "SETTLED", "FAILED", "CHATTER"]
+
+N_WINDOWS = 10
+#: kinds of a run that holds (no sustained error above tolerance) / that fails outright
+SETTLED = ("converged", "decaying")
+#: bounded, but above tolerance: the sampled switching of a discontinuous law
+CHATTER = ("chattering",)
+FAILED = ("diverges", "growing")
+
+
+@dataclass
+class Run:
+    """One measured run: its verdict and the numbers behind it."""
+
+    kind: str
+    amplitude: float  # envelope of |e1| over the last window
+    growth: float  # RMS(last window) / RMS(window before)
+    frequency_hz: float  # of e1 over the last three windows (0 when not oscillating)
+    tolerance: float
+    duration_s: float
+    label: str = ""
+    #: amplitude at the end of the longer re-run / at the end of the first run (None: no re-run)
+    rerun_ratio: float | None = None
+
+    def as_dict(self):
+        return asdict(self)
+
+    def describe(self) -> str:
+        if self.kind == "converged":
+            return f"converged, |e1| < {self.amplitude:.2g}"
+        if self.kind == "decaying":
+            if self.rerun_ratio is not None:
+                return (f"still decaying, |e1| {self.amplitude:.2g} after {self.duration_s:g} s (x{self.rerun_ratio:.2g} "
+                        "over the longer re-run)")  # fmt: skip
+            return f"still decaying, |e1| {self.amplitude:.2g} (RMS x{self.growth:.2g} over the last window)"
+        if self.kind == "diverges":
+            return "diverges"
+        if self.kind == "growing":
+            return f"growing, |e1| {self.amplitude:.2g} (RMS x{self.growth:.2g} per window)"
+        if self.kind == "stalled":
+            return f"stalled, |e1| stays at {self.amplitude:.2g}"
+        if self.kind == "chattering":
+            return f"chattering, amplitude {self.amplitude:.2g} at {self.frequency_hz:.2g} Hz (switching at the sample rate)"
+        return f"limit cycle, amplitude {self.amplitude:.2g} at {self.frequency_hz:.2g} Hz"
+
+
+def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | None = None, label="") -> Run:
+    """The verdict on one run of e1 (module docstring); ``tolerance`` is absolute."""
+    e1 = np.asarray(e1, dtype=float)
+    duration = duration if duration is not None else len(e1) * ts
+    if len(e1) < N_WINDOWS * 4 or not np.all(np.isfinite(e1)) or np.max(np.abs(e1)) > 1e6 * max(e0norm, tolerance):
+        return Run("diverges", float("inf"), float("inf"), 0.0, tolerance, duration, label)
+    m = len(e1) - len(e1) % N_WINDOWS
+    win = e1[len(e1) - m :].reshape(N_WINDOWS, -1)
+    env = np.max(np.abs(win), axis=1)
+    rms = np.sqrt(np.mean(win * win, axis=1))
+
+    def ratio(a, b):
+        return float(a / b) if b > 0 else (float("inf") if a > 0 else 1.0)
+
+    last = float(env[-1])
+    growth = ratio(rms[-1], rms[-2])
+    trend = ratio(rms[-1], rms[-3])
+    # oscillation: crossings of the tail about its straight-line trend (a creep is no oscillation)
+    tail = win[-3:].ravel()
+    k = np.arange(len(tail), dtype=float)
+    tail = tail - np.polyval(np.polyfit(k, tail, 1), k)
+    crossings = int(np.count_nonzero(np.signbit(tail[1:]) != np.signbit(tail[:-1])))
+    freq = crossings / (2.0 * len(tail) * ts)
+    if last <= tolerance:
+        kind = "converged"
+    elif growth > 1.1 and trend > 1.2:
+        kind = "growing"
+    elif crossings >= 4 and growth >= 0.9:
+        kind = "chattering" if freq >= 0.25 / ts else "limit cycle"
+    elif growth >= 0.97 and ratio(rms[-1], rms[-4]) >= 0.95:
+        kind = "stalled"
+    else:
+        kind = "decaying"
+    return Run(kind, last, growth, float(freq) if kind in ("limit cycle", "chattering", "growing") else 0.0, tolerance,
+               duration, label)
