@@ -34,11 +34,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from designer import __version__  # noqa: E402
+from designer._version import __version__  # noqa: E402
 from designer.codegen import c as cgen  # noqa: E402
-from designer.generate import build  # noqa: E402
-from designer.sim.engine import BASE_COLUMNS  # noqa: E402
-from designer.sim.scenario import build_scenario  # noqa: E402
+from designer.build import build  # noqa: E402
+from designer.engine import BASE_COLUMNS  # noqa: E402
+from designer.ir import build_scenario  # noqa: E402
 from designer.spec import load_spec, parse_spec  # noqa: E402
 from designer.verify import compiler, output_names  # noqa: E402
 

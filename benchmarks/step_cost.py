@@ -35,8 +35,9 @@ import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from designer.casadi_bridge import to_casadi
-from designer.generate import build, write_files
+from designer.numeric import to_casadi
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec
 from designer.verify import closed_loop_inputs, edge_inputs, load_reference, random_inputs, run_python
 
@@ -267,7 +268,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         gen = write_files(b.files, work / "gen")
-        ref = load_reference(gen, spec.name)
+        ref = load_reference(gen)
         (work / "driver.c").write_text(DRIVER)
         (work / "empty.c").write_text(EMPTY)
         (work / "ours.c").write_text(ours_wrapper(spec.name, model))

@@ -1,3 +1,5 @@
 """designer: from a symbolic NTSM+UDE design spec to checked, generated and verified C and Python."""
 
-__version__ = "0.1.0"
+from ._version import __version__
+
+__all__ = ["__version__"]

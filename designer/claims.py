@@ -30,6 +30,20 @@ import dataclasses
 import math
 import tempfile
 
+import control as ct
+import numpy as np
+
+from .analysis.core import analysis_settings_for, applies_to
+from .analysis.margins import freqresp
+from .analysis.requirements import sigma0_for
+from .analysis.transfer import error_tf
+from .checks import run_checks
+from .engine import Loop
+from .measured import Battery
+from .model import build_model, law_model
+from .sim import simulate
+from .spec import Spec
+
 __all__ = ["claims", "format_claims", "CLAIM_IDS", "EQ22_TOLERANCE"]
 
 CLAIM_IDS = ("reaching", "stability", "eq22", "l2_best", "low_amplitude_u", "smooth_u", "T_tradeoff", "k_tradeoff",
@@ -68,17 +82,13 @@ def _f(x):
     return f"{x:.4g}"
 
 
-def _is_paper_law(spec):
-    return spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper"
+def _is_paper_law(spec: Spec) -> bool:
+    return applies_to(spec)
 
 
-def claims(spec, checks=None, sim=None, battery=None) -> dict:
+def claims(spec: Spec, checks=None, sim=None, battery=None) -> dict:
     """Every claim of :data:`CLAIM_IDS` on ``spec``; the check results, the
     ``simulate --compare all`` document and the battery are computed when not given."""
-    from .checks import run_checks
-    from .measured.battery import Battery
-    from .model import build_model
-
     model = build_model(spec)
     if checks is None:
         checks = run_checks(model)
@@ -102,8 +112,6 @@ def claims(spec, checks=None, sim=None, battery=None) -> dict:
 
 def comparison(spec):
     """``designer simulate --compare all``'s metrics for ``spec`` (no figures, no files kept)."""
-    from .sim import simulate
-
     with tempfile.TemporaryDirectory(prefix="designer-claims-") as work:
         return simulate(spec, compare_all=True, out_dir=work, python_check=False, reference=False, progress=False,
                         figures_on=False, checks=False)  # fmt: skip
@@ -138,13 +146,6 @@ def stability(spec, by_id):
 def eq22(spec, battery):
     if not _is_paper_law(spec) and not (spec.law == "ntsm_ude"):
         return _claim("eq22", "not_checkable", f"(22)/(25) are the proposed law's; this spec's law is {spec.law}")
-    from .analysis.core import analysis_settings_for
-    from .analysis.transfer import error_tf
-    from .analysis.margins import freqresp
-    import control as ct
-
-    from .model import law_model
-
     m = law_model(spec)
     freqs, amps = analysis_settings_for(spec)
     E = abs(freqresp(ct.ss(error_tf(m)), freqs))
@@ -185,8 +186,6 @@ def comparison_claims(spec, sim):
 
 
 def _trade(battery, params_list, sigma0):
-    from .analysis.core import analysis_settings_for
-
     freqs, amps = analysis_settings_for(battery.spec)
     rows = []
     for params in params_list:
@@ -199,9 +198,6 @@ def _trade(battery, params_list, sigma0):
 
 
 def _sigma0(spec):
-    from .analysis.core import sigma0_for
-    from .model import law_model
-
     return sigma0_for(spec, law_model(spec))
 
 
@@ -237,9 +233,6 @@ def filter24_vs_21(spec, battery):
     """(24) at the spec's design against (21) with T retuned to the same measured error."""
     if not _is_paper_law(spec):
         return _claim("filter24_vs_21", "not_checkable", "the claim is about the proposed law's filters")
-    from .analysis.core import analysis_settings_for
-    from .measured.battery import Battery
-
     freqs, amps = analysis_settings_for(spec)
     sigma0 = _sigma0(spec)
     g = spec.gains
@@ -290,11 +283,6 @@ def estimator_off_error(spec, battery):
     with the estimator switched off at ``estimator_off_at`` (default: half way); e1 over the
     settled part of each phase.  Without a scenario: the nominal world under a constant
     disturbance of height A_1."""
-    import numpy as np
-
-    from .analysis.core import analysis_settings_for
-    from .measured.loop import Loop
-
     if not (spec.law == "ntsm_ude" or spec.law == "ftsmc"):
         return _claim("estimator_off_error", "not_checkable", f"the law {spec.law} has no estimator to switch off")
     sim = spec.simulation

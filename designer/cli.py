@@ -13,8 +13,19 @@ import os
 import sys
 from pathlib import Path
 
-from . import __version__
+from ._version import __version__
+from .analysis import analyze, applies_to, jsonable, write_plots
+from .analysis.summary import format_summary
+from .app import run, summary_table
+from .build import build
+from .checks import format_results, run_checks, worst
+from .claims import claims, format_claims
 from .errors import DesignerError, SpecError
+from .model import build_model
+from .sim import simulate
+from .spec import load_spec
+from .util.files import write_files
+from .verify import verify
 
 
 def _paths():
@@ -30,10 +41,6 @@ def default_spec() -> Path:
 
 
 def cmd_check(args) -> int:
-    from .checks import format_results, run_checks, worst
-    from .model import build_model
-    from .spec import load_spec
-
     spec = load_spec(args.spec)
     model = build_model(spec)
     results = run_checks(model)
@@ -45,18 +52,13 @@ def cmd_check(args) -> int:
 
 
 def cmd_generate(args) -> int:
-    from .checks import format_results
-    from .generate import build, write_files
-    from .spec import load_spec
-
     spec = load_spec(args.spec)
     b = build(spec)
     if not b.ok:
         print(format_results(b.model, b.checks), file=sys.stderr)
         print(f"designer: a check found an error; nothing written to {args.out}", file=sys.stderr)
         return 1
-    warnings = [r for r in b.checks if r.severity == "warning"]
-    for r in warnings:
+    for r in (r for r in b.checks if r.severity == "warning"):
         print(f"warning ({r.id}) {r.title}: {r.message}", file=sys.stderr)
     out = write_files(b.files, args.out)
     print(f"wrote {', '.join(sorted(b.files))} to {out}")
@@ -64,8 +66,6 @@ def cmd_generate(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from .verify import verify
-
     report = verify(args.dir, target=args.target)
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
@@ -75,29 +75,19 @@ def cmd_verify(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .sim import simulate
-    from .spec import load_spec
-
     spec = load_spec(args.spec)
     doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json)
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
-        from .run import summary_table
-
         print(summary_table(doc))
         print(f"figures and metrics.json in {args.out}")
     return 0
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import analyze, jsonable, write_plots
-    from .analysis.summary import format_summary
-    from .model import build_model
-    from .spec import load_spec
-
     spec = load_spec(args.spec)
-    if spec.law != "ntsm_ude" or spec.gains.get("estimator") != "paper":
+    if not applies_to(spec):
         raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
                             f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
     result = analyze(build_model(spec))
@@ -110,9 +100,6 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_claims(args) -> int:
-    from .claims import claims, format_claims
-    from .spec import load_spec
-
     doc = claims(load_spec(args.spec))
     if args.json:
         print(json.dumps(doc, indent=2, allow_nan=False))
@@ -122,8 +109,6 @@ def cmd_claims(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .run import run
-
     return run(args.spec or default_spec(), args.out)
 
 

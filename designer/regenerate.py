@@ -12,8 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .generate import build, write_files
+from .build import build
 from .spec import load_spec
+from .util.files import write_files
 
 
 def expected(root: Path) -> dict[Path, str]:

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from conftest import ROOT, make_spec, to_toml
-from designer import __version__
+from designer._version import __version__
 from designer.codegen import c as cgen
-from designer.generate import build
+from designer.build import build
 from designer.laws import LAWS
 from designer.spec import load_spec, parse_spec
 
@@ -74,11 +74,10 @@ def materialise(key: str, root: Path) -> Entry:
     meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
     extra = {**cgen.generate_harness(b.ir, meta), **cgen.generate_eva_driver(b.ir, meta)}
     if spec.simulation is not None:
-        from designer.sim.engine import BASE_COLUMNS
-        from designer.sim.scenario import build_scenario
-        from designer.verify import output_names
+        from designer.engine import BASE_COLUMNS
+        from designer.ir import build_scenario
 
-        columns = BASE_COLUMNS + tuple(output_names(b.model))
+        columns = BASE_COLUMNS + tuple(n for n, _, _ in b.ir.outputs)
         extra.update(cgen.generate_sim(build_scenario(spec), b.ir, columns, meta))
     for fname, text in extra.items():
         (d / fname).write_text(text, encoding="utf-8")

@@ -190,7 +190,7 @@ def test_euler_bounds_closed_forms(k):
     """Gf (24): Ts < 2kT (k <= 1), 2T/(k + sqrt(k^2 - 1)) (k > 1); with u_n = -w_hat fed back the
     poles are 0 and -2k/T: Ts < T/k.  euler_max_Ts_estimator is the smaller."""
     T = 0.01
-    res = core.fast(model_of(**{"controller.filter.k": k}), full=False)
+    res = core.linear_figures(model_of(**{"controller.filter.k": k}), full=False)
     filt = 2 * k * T if k <= 1 else 2 * T / (k + math.sqrt(k * k - 1))
     assert res["euler_max_Ts_filter"] == pytest.approx(filt, rel=1e-12)
     assert res["euler_max_Ts_estimator_loop"] == pytest.approx(T / k, rel=1e-12)
@@ -199,7 +199,7 @@ def test_euler_bounds_closed_forms(k):
 
 def test_euler_bound_21_and_loop_bound_matches_check_l():
     m = linear(**FIRST)
-    res = core.fast(m, full=False)
+    res = core.linear_figures(m, full=False)
     assert res["euler_max_Ts_filter"] == pytest.approx(0.02, rel=1e-12)  # Ts < 2T
     assert res["euler_max_Ts_estimator_loop"] == math.inf  # u_n = -rho sigma/(T s): a pure integrator
     checks = {r.id: r for r in run_checks(m)}

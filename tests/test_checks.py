@@ -10,8 +10,8 @@ from conftest import EXAMPLES, make_spec, to_toml
 from designer.checks import run_checks, worst
 from designer.checks.ntsm_ude import euler_bound_gf
 from designer.cli import main
-from designer.filters import lowpass, realize, s, transfer
-from designer.lti import hurwitz_conditions
+from designer.symbolic.filters import lowpass, realize, s, transfer
+from designer.symbolic.lti import hurwitz_conditions
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 

@@ -6,9 +6,10 @@ import subprocess
 import pytest
 
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
-from designer.verify import CController, compile_shared, load_reference
+from designer.verify import CController, load_reference, open_controller
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-Wconversion", "-Wdouble-promotion",
           "-Wstrict-prototypes", "-Wmissing-prototypes", "-ffp-contract=off"]  # fmt: skip
@@ -91,10 +92,9 @@ def test_two_instances_independent(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
-    model = build(spec, run_check=False).model
-    lib = compile_shared(out, spec.name, tmp_path)
-    ref = load_reference(out, spec.name)
-    c1, c2 = CController(lib, model), CController(lib, model)
+    ref = load_reference(out)
+    c1 = open_controller(out)
+    c2 = CController(c1.lib_path, c1.ir)  # a second instance in the same library
     c2.params.rho = 10.0
     c2.reset()
     p1, p2 = ref.Controller(), ref.Controller(rho=10.0)
@@ -109,7 +109,7 @@ def test_timing_contract(tmp_path):
     """Outputs at k use the state at k; the state then advances by one forward-Euler step."""
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
+    ref = load_reference(out)
     ctl = ref.Controller()
     P = ref.PARAMS_DEFAULT
     e1, e2 = 0.2, -0.3
@@ -133,7 +133,7 @@ def test_timing_contract(tmp_path):
 def test_estimator_switch(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
+    ref = load_reference(out)
     ctl = ref.Controller()
     for _ in range(100):
         on = ctl.step(0.1, 0.0, 0.0, 0.0, 0.0, ude_enable=True)
@@ -145,7 +145,7 @@ def test_estimator_switch(tmp_path):
 def test_python_reference_api(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
+    ref = load_reference(out)
     assert ref.Controller(rho=3.0).params.rho == 3.0
     with pytest.raises(TypeError):
         ref.Controller(nonsense=1.0)
@@ -156,6 +156,6 @@ def test_python_reference_api(tmp_path):
 def test_saturation(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
+    ref = load_reference(out)
     o = ref.Controller().step(100.0, 0.0, 0.0, 0.0, 0.0)
     assert o.u == -100.0 and o.u_raw < -100.0

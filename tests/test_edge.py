@@ -6,9 +6,10 @@ import mpmath
 import pytest
 
 from conftest import EXAMPLES, need_tool
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec
-from designer.verify import CController, compile_shared, load_reference
+from designer.verify import load_reference, open_controller
 
 E2 = [0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, 2.2250738585072014e-308, -1e-310, -0.7, 3.5, -1e3]
 E1 = [0.0, 1e-300, -0.25]
@@ -32,7 +33,7 @@ def controllers(tmp_path_factory):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     b = build(spec)
     out = write_files(b.files, tmp / spec.name)
-    return spec, load_reference(out, spec.name), CController(compile_shared(out, spec.name, tmp), b.model)
+    return spec, load_reference(out), open_controller(out)
 
 
 @pytest.mark.parametrize("e1", E1)

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 from designer.errors import SpecError
-from designer.expr import MAX_CHARS, parse_expression
+from designer.spec.expressions import MAX_CHARS, parse_expression
 
 x, y, m = sp.symbols("x y m", real=True)
 NAMES = {"x": x, "y": y, "m": m}

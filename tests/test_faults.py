@@ -5,10 +5,11 @@ import math
 import pytest
 
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.spec import load_spec, parse_spec
-from designer.verify import CController, compile_shared, load_reference
+from designer.verify import load_reference, open_controller
 
 NAN, INF = float("nan"), float("inf")
 
@@ -20,7 +21,7 @@ def both(tmp_path_factory):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     b = build(spec)
     out = write_files(b.files, tmp / spec.name)
-    return load_reference(out, spec.name), CController(compile_shared(out, spec.name, tmp), b.model)
+    return load_reference(out), open_controller(out)
 
 
 def _state(ctl):
@@ -56,8 +57,8 @@ def test_numeric_fault_and_recovery(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     b = build(spec)
     out = write_files(b.files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
-    cctl = CController(compile_shared(out, spec.name, tmp_path), b.model)
+    ref = load_reference(out)
+    cctl = open_controller(out)
     py = ref.Controller()
     py.params.T = 0.0  # 1/T^2 = inf: a non-finite intermediate
     py.retune()  # a parameter changed at run time: the derived Ts/T^2 with it
@@ -74,7 +75,7 @@ def test_numeric_fault_and_recovery(tmp_path):
 
 def test_state_bound(tmp_path):
     spec = parse_spec(to_toml(make_spec(**{"name": "sb", "limits": {"state_max": 0.5}})).encode())
-    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"), spec.name)
+    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"))
     ctl = ref.Controller()
     peak = 0.0
     for _ in range(20000):  # a sigma held at 1 drives the estimator's integral without end
@@ -88,7 +89,7 @@ def _overshoot(law, gains, aw, tmp_path, ude=True, umax=0.5, seconds=15.0):
     doc = make_spec(**{"name": "aw", "controller": {"law": law, **gains},
                        "actuator": {"u_min": -umax, "u_max": umax, "anti_windup": aw}})  # fmt: skip
     spec = parse_spec(to_toml(doc).encode())
-    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / f"{law}{aw}{ude}"), spec.name)
+    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / f"{law}{aw}{ude}"))
     ctl = ref.Controller()
     x = y = 0.0
     ts, peak, saturated = 1e-4, -math.inf, 0

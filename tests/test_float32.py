@@ -5,8 +5,9 @@ import subprocess
 import pytest
 
 from conftest import EXAMPLES, need_tool
-from designer.codegen import printer
-from designer.generate import build, write_files
+from designer.codegen.c import CPrinter
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import parse_spec
 from designer.verify import verify
 
@@ -56,8 +57,8 @@ def test_float32_within_derived_bound(f32_dir, example):
 
 def test_float32_wrong_constant_is_caught(f32_dir, monkeypatch):
     need_tool("gcc")
-    orig = printer.CPrinter.literal
-    monkeypatch.setattr(printer.CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-5) if v == 3.0 else v))
+    orig = CPrinter.literal
+    monkeypatch.setattr(CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-5) if v == 3.0 else v))
     _, out = f32_dir()
     rep = verify(out)
     assert not rep.ok and rep.max_bound_ratio > 1.0

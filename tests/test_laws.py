@@ -7,7 +7,8 @@ import sympy as sp
 
 from conftest import make_spec, need_tool, to_toml
 from designer.checks import run_checks
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.model import build_model
 from designer.spec import parse_spec
@@ -57,7 +58,7 @@ def test_pid_routh_condition():
 
 
 def _ref(spec, tmp_path):
-    return load_reference(write_files(build(spec, run_check=False).files, tmp_path / spec.name), spec.name)
+    return load_reference(write_files(build(spec, run_check=False).files, tmp_path / spec.name))
 
 
 def test_sign_of_zero_is_zero(tmp_path):

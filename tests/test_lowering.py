@@ -8,9 +8,10 @@ import subprocess
 import pytest
 
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
-from designer.verify import CController, compile_shared, load_reference
+from designer.verify import load_reference, open_controller
 
 
 def _ulps(got, want):
@@ -19,7 +20,7 @@ def _ulps(got, want):
 
 def test_python_cube_root_within_3_ulp(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
-    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"), spec.name)
+    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"))
     rng = random.Random(7)
     xs = [10 ** rng.uniform(-320, 308) for _ in range(20000)]
     xs += [5e-324, 1e-310, 2.2250738585072014e-308, 1.7976931348623157e308, 1.0, 0.125, 8.0, 27.0, 1e-300]
@@ -34,8 +35,8 @@ def test_c_cube_root_is_the_python_one(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     b = build(spec)
     out = write_files(b.files, tmp_path / "g")
-    ref = load_reference(out, spec.name)
-    c = CController(compile_shared(out, spec.name, tmp_path), b.model)
+    ref = load_reference(out)
+    c = open_controller(out)
     rng = random.Random(3)
     for _ in range(3000):
         e2 = rng.choice([-1, 1]) * 10 ** rng.uniform(-310, 3)
@@ -71,7 +72,7 @@ def test_parameter_only_values_are_hoisted_and_retuned(tmp_path):
     src = (out / "paper_sim.c").read_text()
     step = src[src.index("void paper_sim_step("):]
     assert "params->T;" not in step and "params->T)" not in step and "params->T*" not in step  # Ts/T^2 ...
-    ref = load_reference(out, spec.name)
+    ref = load_reference(out)
     a = ref.Controller()
     a.params.T = 0.02
     a.retune()

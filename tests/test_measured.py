@@ -14,7 +14,7 @@ import pytest
 from conftest import EXAMPLES, make_spec, to_toml
 from designer.checks import EARNED, CheckResult, run_checks
 from designer.cli import main
-from designer.measured.battery import Battery, fundamental
+from designer.measured.battery import fundamental
 from designer.measured.classify import classify
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
@@ -237,7 +237,7 @@ def test_examples_still_generate(tmp_path):
 def test_rig_gain_margin_brackets_the_boundary():
     """gain_margin_measured_upper on the rig model: at 0.9x the loop tracks within the settling
     band at the end of the run, at 1.1x it does not -- judged here from the raw logs."""
-    from designer.measured.loop import Loop
+    from designer.engine import Loop
     from designer.measured.margins import scenario_margins
 
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
@@ -289,21 +289,16 @@ def test_claim_stability_refuted_on_a_cycling_design():
 # --------------------------------------------------------------------------- the loop's knobs
 def test_loop_knobs_against_the_python_twin(tmp_path):
     """Input gain, extra delay and the test signals act alike in the C loop and its Python twin."""
-    from designer.sim import engine
+    from designer.engine import Loop
 
     spec = load_spec(EXAMPLES / "paper_sim.toml")
-    lb = engine.prepare("k", spec, tmp_path, checks=False)
+    loop = Loop(spec)
     world = {"input_gain": 0.7, "delay_samples": 3.0, "test_amp": 0.4, "test_omega": 3.0, "test_step": 0.2,
              "test_step_time": 0.05, "ref_scale": 0.5, "dist_scale": 0.5}  # fmt: skip
-    loop = engine.CLoop(lb, 3000)
-    for k_, v in world.items():
-        setattr(loop.pp, k_, v)
-    c_log, _ = loop.run()
-    ref = engine._load(lb.dir / "paper_sim_ref.py", "_knob_ref")
-    sim = engine._load(lb.dir / "paper_sim_sim.py", "_knob_sim")
-    py = np.array(sim.run(ref.Controller(), 3000, seed=1, **world))
+    c_log = loop.run(3000, cols=None, world=world)
+    py = loop.run_python(3000, world=world)
     assert np.max(np.abs(py - c_log)) == 0.0
-    col = {c: i for i, c in enumerate(lb.columns)}
+    col = loop.col
     # the applied u is c times the u computed 3 samples earlier
     assert np.allclose(c_log[3:, col["u_plant"]], 0.7 * c_log[:-3, col["u"]], rtol=0, atol=0)
     t = c_log[:, 0]
@@ -315,7 +310,7 @@ def test_loop_knobs_against_the_python_twin(tmp_path):
 def test_battery_runs_every_law():
     for law in ("fosm", "ntsmc", "pid", "ftsmc", "cftc"):
         from designer.laws import LAWS
-        from designer.tables import Table
+        from designer.util.tables import Table
 
         gains = LAWS[law].parse_compare(Table({}, "x"))
         ctl = {"law": law, **{k: v for k, v in gains.items()}}

@@ -24,10 +24,11 @@ from hypothesis import strategies as st
 
 from conftest import make_spec, need_tool, to_toml
 from designer.errors import SpecError
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.spec import parse_spec
-from designer.verify import REL_BOUND, CController, compile_shared, load_reference, verify
+from designer.verify import REL_BOUND, load_reference, open_controller, verify
 
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", print_blob=True)
@@ -185,12 +186,8 @@ ROW = st.tuples(REAL, REAL, REAL, REAL, REAL, st.integers(-(2**31), 2**31 - 1))
 @pytest.fixture(scope="module", params=["paper_sim", "law_ntsm_ude_classical", "law_ftsmc", "law_cftc", "law_pid"])
 def compiled(request, corpus, tmp_path_factory):
     need_tool("gcc")
-    from designer.verify import load_generated
-
     e = corpus(request.param)
-    _, spec, model = load_generated(e.dir)
-    lib = compile_shared(e.dir, spec.name, tmp_path_factory.mktemp("lib"))
-    return CController(lib, model), load_reference(e.dir, spec.name)
+    return open_controller(e.dir), load_reference(e.dir)
 
 
 def _same(a, b):

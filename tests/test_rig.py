@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, need_tool
-from designer.generate import build, write_files
-from designer.sim import engine, simulate
-from designer.sim.pneumatic import PARAMETERS
+from designer.build import build
+from designer.util.files import write_files
+from designer.engine import Loop
+from designer.sim import simulate
+from designer.plants.pneumatic import PARAMETERS
 from designer.spec import load_spec, parse_spec
 from designer.verify import load_reference, verify
 
@@ -32,7 +34,7 @@ def test_choked_flow_closed_form():
     """The orifice model at the critical ratio: C_d A p_u Psi_cr / sqrt(R T), Psi_cr for k = 1.4."""
     import sympy as sp
 
-    from designer.sim.pneumatic import _flow
+    from designer.plants.pneumatic import _flow
 
     k = 1.4
     S = {n: sp.Symbol(n, positive=True) for n in PARAMETERS}
@@ -106,10 +108,10 @@ def test_sil_matches_simulation(tmp_path):
     """The ISR run against the simulated rig (hooks) and the engine's loop give the same run."""
     need_tool("gcc")
     spec = rig_spec(duration=2.0, off=1.0)
-    b = engine.prepare("ntsm_ude", spec, tmp_path, checks=False)
-    n = engine.samples(spec)
-    sim, _ = engine.run_c(b, n, 1.0)
-    sil, _ = engine.run_sil(b, n, 1.0)
+    b = Loop(spec)
+    n = int(round(spec.simulation.duration / spec.sample_time))
+    sim, _ = b.run(n, cols=None, ude_off_at=1.0, timed=True)
+    sil, _ = (b.run_sil(n, 1.0), 0.0)
     assert sim.shape == sil.shape == (n, len(b.columns))
     assert np.array_equal(sim, sil)
     col = {c: i for i, c in enumerate(b.columns)}
@@ -120,10 +122,10 @@ def test_sil_matches_simulation(tmp_path):
 def test_python_loop_matches_c_loop_with_noise_and_adc(tmp_path):
     need_tool("gcc")
     spec = rig_spec(duration=0.5, off=0.25)
-    b = engine.prepare("ntsm_ude", spec, tmp_path, checks=False)
-    n = engine.samples(spec)
-    c_log, _ = engine.run_c(b, n, 0.25)
-    py_log = engine.run_python(b, n, 0.25)
+    b = Loop(spec)
+    n = int(round(spec.simulation.duration / spec.sample_time))
+    c_log, _ = b.run(n, cols=None, ude_off_at=0.25, timed=True)
+    py_log = b.run_python(n, 0.25)
     col = {c: i for i, c in enumerate(b.columns)}
     q = 20.0 / 2**16 * 0.5 / 10.0  # one ADC step in metres
     dx = np.diff(np.unique(np.round(c_log[:, col["x_meas"]] / q, 6)))
@@ -151,7 +153,7 @@ def test_verify_covers_the_differentiator(tmp_path):
 
 def test_differentiator_ignores_measured_velocity(tmp_path):
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
-    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"), spec.name)
+    ref = load_reference(write_files(build(spec, run_check=False).files, tmp_path / "g"))
     a, b = ref.Controller(), ref.Controller()
     for k in range(200):
         x = 0.01 * math.sin(k * 1e-3)

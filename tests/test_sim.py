@@ -8,7 +8,8 @@ import pytest
 
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
 from designer.cli import main
-from designer.sim import engine, metrics, simulate, variants
+from designer.engine import BASE_COLUMNS, Loop
+from designer.sim import metrics, simulate, variants
 from designer.sim.reference import reference_run
 from designer.spec import load_spec, parse_spec
 
@@ -23,31 +24,30 @@ def short_spec(**changes):
 
 
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory):
+def builds():
     need_tool("gcc")
-    work = tmp_path_factory.mktemp("sim")
-    return [engine.prepare(k, s, work, checks=False) for k, s in variants(short_spec(), True)]
+    return [(k, Loop(s)) for k, s in variants(short_spec(), True)]
 
 
 def test_seven_variants(builds):
-    assert [b.key for b in builds] == ["ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc"]
+    assert [k for k, _ in builds] == ["ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc"]
 
 
 def test_c_loop_matches_python_loop(builds):
     """The loop in C and the same loop around the Python reference give the same trajectories."""
-    for b in builds:
-        n = engine.samples(b.spec)
-        c_log, _ = engine.run_c(b, n)
-        py_log = engine.run_python(b, n)
+    for key, b in builds:
+        n = b.samples(b.spec.simulation.duration)
+        c_log, _ = b.run(n, cols=None, timed=True)
+        py_log = b.run_python(n)
         assert c_log.shape == py_log.shape == (n, len(b.columns))
-        assert np.max(np.abs(c_log - py_log)) <= 1e-12 * max(1.0, np.max(np.abs(py_log))), b.key
+        assert np.max(np.abs(c_log - py_log)) <= 1e-12 * max(1.0, np.max(np.abs(py_log))), key
 
 
 def test_estimator_switch_off(tmp_path):
     need_tool("gcc")
     spec = short_spec(estimator_off_at=0.5)
-    b = engine.prepare("ntsm_ude", spec, tmp_path, checks=False)
-    log, _ = engine.run_c(b, engine.samples(spec), 0.5)
+    b = Loop(spec)
+    log = b.run(b.samples(spec.simulation.duration), cols=None, ude_off_at=0.5)
     col = {c: i for i, c in enumerate(b.columns)}
     t = log[:, col["t"]]
     assert np.all(log[t < 0.5, col["ude_enable"]] == 1) and np.all(log[t >= 0.5, col["ude_enable"]] == 0)
@@ -62,8 +62,8 @@ def test_discretisation_error_is_first_order(tmp_path):
         doc = make_spec(**{"name": "d", "sample_time": ts, "simulation": dict(SHORT),
                            "controller.filter.T": 0.05})  # fmt: skip
         spec = parse_spec(to_toml(doc).encode())
-        b = engine.prepare("ntsm_ude", spec, tmp_path / str(ts), checks=False)
-        log, _ = engine.run_c(b, engine.samples(spec))
+        b = Loop(spec)
+        log = b.run(b.samples(spec.simulation.duration), cols=None)
         _, xr, _, _ = reference_run(b, len(log))
         errs.append(np.max(np.abs(log[:, 1] - xr)))
     assert 1.6 < errs[0] / errs[1] < 2.5, errs
@@ -77,7 +77,7 @@ def _log(columns, **cols):
     return out
 
 
-COLS = list(engine.BASE_COLUMNS) + ["u", "sigma", "w_hat", "e1", "e2"]
+COLS = list(BASE_COLUMNS) + ["u", "sigma", "w_hat", "e1", "e2"]
 
 
 def test_metrics_closed_forms():
@@ -169,7 +169,7 @@ def test_examples_have_scenarios():
         assert spec.simulation is not None
     pend = load_spec(EXAMPLES / "pendulum.toml")
     assert pend.simulation.plant.params != pend.plant.params  # the deliberate mismatch
-    from designer.checks.proof import abs_bound
+    from designer.symbolic.proof import abs_bound
 
     paper = load_spec(EXAMPLES / "paper_sim.toml")
     assert float(abs_bound(paper.simulation.disturbance, paper.simulation.t)) < 2.0  # |w| < 2 = rho of FOSM, NTSMC

@@ -123,9 +123,9 @@ def test_frama_c_eva_alarms(corpus, key):
 def test_frama_c_eva_can_fail(tmp_path):
     """|inputs| <= 1e300 lets e1 = x - xd overflow: EVA must say so."""
     from corpus import Entry
-    from designer import __version__
+    from designer._version import __version__
     from designer.codegen import c as cgen
-    from designer.generate import build
+    from designer.build import build
     from designer.spec import parse_spec
 
     spec = parse_spec(to_toml(make_spec(**{"name": "wide", "limits": {"input_max": 1e300}})).encode())

@@ -11,11 +11,12 @@ import pytest
 
 from conftest import EXAMPLES, need_tool
 from corpus import EXAMPLE_NAMES, KEYS
-from designer import targets
+from designer.verify import targets
 from designer.cli import main
-from designer.codegen import printer
+from designer.codegen.c import CPrinter
 from designer.errors import DesignerError
-from designer.generate import build, write_files
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec
 from designer.verify import REL_BOUND, verify
 
@@ -75,9 +76,9 @@ def test_sanitizer_finding_fails(corpus, monkeypatch):
     e = corpus(EXAMPLE_NAMES[0])
     orig = targets.harness_source
 
-    def oob(model, spec):
-        files = orig(model, spec)
-        call = f"{spec.name}_step(&state, &params, &in, &out);"
+    def oob(ir, meta):
+        files = orig(ir, meta)
+        call = f"{ir.name}_step(&state, &params, &in, &out);"
         bad = "{ int probe[2] = {0, 0}; volatile int k = 2; in.ude_enable = probe[k]; } " + call
         return {n: t.replace(call, bad) for n, t in files.items()}
 
@@ -89,8 +90,8 @@ def test_sanitizer_finding_fails(corpus, monkeypatch):
 def test_pil_catches_a_c_printer_bug(tmp_path, monkeypatch):
     """A wrong constant in the C only: the emulated target disagrees with the Python reference."""
     _need("ppc")
-    orig = printer.CPrinter.literal
-    monkeypatch.setattr(printer.CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-10) if v == 3.0 else v))
+    orig = CPrinter.literal
+    monkeypatch.setattr(CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-10) if v == 3.0 else v))
     out = write_files(build(load_spec(EXAMPLES / "paper_sim.toml")).files, tmp_path / "g")
     rep = verify(out, target="ppc")
     assert rep.max_cpy_rel > REL_BOUND and not rep.ok
@@ -122,8 +123,7 @@ def test_harness_protocol(corpus, tmp_path):
 
     need_tool("gcc")
     e = corpus("paper_sim")
-    _, spec, model = load_generated(e.dir)
-    run, _ = targets.build_harness(e.dir, model, targets.Target("host", "host", None, None, None), tmp_path)
+    run, _ = targets.build_harness(load_generated(e.dir), targets.Target("host", "host", None, None, None), tmp_path)
     text = "S 0x1p-1 -0x0p+0 0 0 0 1\nS 0.5 0 0 0 0 1\nR\nS 0x1p-1 -0x0p+0 0 0 0 1\nS inf 0 0 0 0 1\nS 1 2\n"
     res = subprocess.run(run, input=text, capture_output=True, text=True)
     lines = res.stdout.splitlines()

@@ -7,7 +7,9 @@ import pytest
 from conftest import EXAMPLES, need_tool
 from designer.cli import main
 from designer.codegen import printer
-from designer.generate import build, write_files
+from designer.codegen.c import CPrinter
+from designer.build import build
+from designer.util.files import write_files
 from designer.spec import load_spec
 from designer.verify import REL_BOUND, verify
 
@@ -34,20 +36,20 @@ def test_verify_examples(gen_dir, example):
 
 def test_shared_printer_bug_caught_by_model(gen_dir, monkeypatch):
     """A bug in the structure both printers share makes C and Python agree -- the model catches it."""
-    orig = printer._StepPrinter._print_Rational
+    orig = printer.StepPrinter._print_Rational
 
     def off_by_ulps(self, expr):
         return orig(self, expr).replace("/", "*(1.0+1e-9)/", 1)
 
-    monkeypatch.setattr(printer._StepPrinter, "_print_Rational", off_by_ulps)
+    monkeypatch.setattr(printer.StepPrinter, "_print_Rational", off_by_ulps)
     rep = verify(gen_dir())
     assert rep.max_cpy_rel <= REL_BOUND
     assert rep.max_cmodel_rel > REL_BOUND and not rep.ok
 
 
 def test_c_printer_bug_caught_by_python(gen_dir, monkeypatch):
-    orig = printer.CPrinter.literal
-    monkeypatch.setattr(printer.CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-10) if v == 3.0 else v))
+    orig = CPrinter.literal
+    monkeypatch.setattr(CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-10) if v == 3.0 else v))
     rep = verify(gen_dir())
     assert rep.max_cpy_rel > REL_BOUND and not rep.ok
 

@@ -1,6 +1,6 @@
 """The analysis of one design: every number of ``designer analyze``, in one place.
 
-:func:`fast` computes what ``designer check`` needs (transfer functions, bandwidth, estimation
+:func:`linear_figures` computes what ``designer check`` needs (transfer functions, bandwidth, estimation
 error, u_n transient, overshoot, margins, Euler bounds, discretisation); :func:`analyze` adds
 the (T, k) map, the trade-off claims, the describing-function prediction with its simulation
 and the requirements.  Both return an :class:`AnalysisResult`: a plain ``dict`` of JSON-ready
@@ -14,8 +14,12 @@ import math
 import control as ct
 import numpy as np
 
+from ..measured import Battery, measure_map, nominal_margins, scenario_margins
+from ..model import Model, law_model
+from ..spec import Spec
 from . import describing, discrete, response, tk_map
 from .margins import freqresp, margins
+from .requirements import requirements
 from .transfer import (
     SymbolicLoop,
     error_tf,
@@ -91,7 +95,13 @@ def jsonable(x):
     return x
 
 
-def analysis_settings_for(spec):
+def applies_to(spec: Spec) -> bool:
+    """The linear estimator analysis is defined for the paper's law with the paper's estimator
+    (its (T, k) trade-off is that of an integral action on sigma) -- the one test of it."""
+    return spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper"
+
+
+def analysis_settings_for(spec: Spec):
     """``(frequencies, amplitudes)`` of the spec's [analysis], with the documented defaults."""
     a = spec.analysis
     freqs = list(a.disturbance_frequencies)
@@ -111,12 +121,12 @@ def _radius(M) -> float:
     return float(max(abs(np.linalg.eigvals(M))))
 
 
-def fast(model, full: bool = True) -> AnalysisResult:
+def linear_figures(model: Model, full: bool = True) -> AnalysisResult:
     """The frequency-response, margin and discretisation figures of the spec's design.
 
     ``full = False`` (``designer check``) leaves out the margins along the frozen sweep."""
-    if model.spec.law != "ntsm_ude":
-        raise ValueError("the estimator analysis is defined for the ntsm_ude law")
+    if not applies_to(model.spec):
+        raise ValueError("the estimator analysis is defined for the ntsm_ude law with the paper's estimator")
     spec = model.spec
     g = spec.gains
     ts = spec.sample_time
@@ -258,7 +268,7 @@ def frozen_sweep(sloop, e2p, n=9, with_margins=True) -> list:
 
 
 def analyze(model, *, simulate: bool = True, grid_points: int | None = None) -> AnalysisResult:
-    """The whole analysis: :func:`fast` plus the (T, k) map, the claims, describing functions
+    """The whole analysis: :func:`linear_figures` plus the (T, k) map, the claims, describing functions
     (with their simulation when ``simulate``), the measured layer and the requirements.
 
     Parameters
@@ -273,12 +283,10 @@ def analyze(model, *, simulate: bool = True, grid_points: int | None = None) -> 
     grid_points : int, optional
         Points per axis of the (T, k) map; default ``[analysis] grid_points``.
     """
-    from ..model import law_model
-
     full = model
     if model.spec.differentiator is not None:
         model = law_model(model.spec)
-    res = fast(model)
+    res = linear_figures(model)
     ctx = res.context
     freqs, amps, sigma0 = analysis_settings(model)
     ev = tk_map.Evaluator(model, freqs, sigma0, loop=ctx["sloop"])
@@ -300,10 +308,6 @@ def measured_layer(model, res, freqs, amps, sigma0):
     """The measured figures beside the linear ones (keys added to ``res``); returns the
     battery's runs.  Margins are measured on the nominal world, or on the spec's own plant model
     when it has one (the rig)."""
-    from ..measured.battery import Battery
-    from ..measured.margins import nominal_margins, scenario_margins
-    from ..measured.tk import measure_map
-
     spec = model.spec
     battery = Battery(spec, model)
     measured = battery.run(freqs, amps)
@@ -359,139 +363,4 @@ def describing_function(model, simulate=True, lsim_runs=None) -> dict:
     if hb["applicable"] and simulate:
         out["comparison"] = describing.compare(model, hb, model.spec.check.duration)
         out["initial_error_runs"] = describing.simulate_initial_errors(model, model.spec.check.duration)
-    return out
-
-
-def requirements(model, res, measured=None) -> list:
-    """``[{name, limit, value, ok, basis, status}]`` for every stated requirement, on the worst of
-    the linear and the measured figures (the analysis' own measured margins and transient)."""
-    figs = requirement_figures(model, res, None, measured, ())
-    if res.get("un_transient_peak_measured") is not None:
-        lin = res["un_transient_peak"]
-        v = max(x for x in (lin, res["un_transient_peak_measured"]) if x is not None)
-        figs["max_un_peak"] = {"value": v, "status": "measured",
-                               "basis": f"linear {lin}, measured {res['un_transient_peak_measured']:.4g}"}  # fmt: skip
-    stable = res["closed_loop_stable"]
-    if "gain_margin_measured_lower" in res:
-        lo, up = res["gain_margin_measured_lower"], res["gain_margin_measured_upper"]
-        db = min(20 * math.log10(1 / lo) if lo else math.inf, 20 * math.log10(up) if up else math.inf)
-        lin = res["gain_margin_db"] if stable else -math.inf
-        figs["min_gain_margin_db"] = {"value": min(lin, db), "status": "measured",
-                                      "basis": f"linear {lin:.4g} dB, measured {db:.4g} dB"}  # fmt: skip
-    if "delay_margin_measured_s" in res:
-        dm = res["delay_margin_measured_s"]
-        dm = math.inf if dm is None else dm
-        lin = res["delay_margin_s"] if stable else -math.inf
-        figs["min_delay_margin_s"] = {"value": min(lin, dm), "status": "measured",
-                                      "basis": f"linear {lin:.4g} s, measured {dm:.4g} s"}  # fmt: skip
-    out = []
-    for name, limit in model.spec.requirements.stated().items():
-        f = figs.get(name)
-        if f is None:
-            out.append({"name": name, "limit": limit, "value": None, "ok": False, "status": "unproven",
-                        "basis": "neither measured nor proven by analyze"})  # fmt: skip
-            continue
-        v = f["value"]
-        ok = v <= limit if name.startswith("max_") else v >= limit
-        out.append({"name": name, "limit": limit, "value": v, "ok": bool(ok), "status": f["status"], "basis": f["basis"]})
-    return out
-
-
-def sigma0_for(spec, model=None) -> float:
-    """sigma(0) of the u_n transient: [analysis] sigma0, else the largest |sigma(e(0))| over
-    [check] initial_errors (the paper's surface), else the largest |e1(0)|."""
-    if spec.analysis.sigma0 is not None:
-        return spec.analysis.sigma0
-    if model is not None and "p" in model.parts.info:
-        return sigma0_default(model)
-    return max(abs(e1) for e1, _ in spec.check.initial_errors) or 1.0
-
-
-def requirement_figures(model, res=None, battery=None, measured=None, results=()) -> dict:
-    """``{requirement: {"value", "basis", "status"}}``: the figure each ``[requirements]``
-    threshold is judged on -- the worst of the linear (``res``, None where the analysis does not
-    apply) and the measured ones (``measured``: the battery's runs; ``results``: the checks run
-    before, whose (m) measured the margin points and (l.sim) the sustained amplitude)."""
-    exact = bool(res is not None and res["linearisation"]["exact"])
-    lin_status = "proven" if exact else "unproven"
-    by_id = {r.id: r for r in results}
-    out = {}
-
-    # estimation error
-    pairs, basis = [], []
-    if res is not None:
-        lin = max(max(e["gain"], e["closed_loop_gain"]) for e in res["estimation_error_gain"])
-        pairs.append((lin, "linear"))
-        basis.append(f"linear {lin:.4g}")
-    meas = False
-    if measured is not None:
-        g = [s["measured_gain"] for s in measured["sinusoids"] if "measured_gain" in s]
-        if g:
-            pairs.append((max(g), "sinusoids"))
-            basis.append(f"measured sinusoids {max(g):.4g}")
-            meas = True
-        sc = measured.get("scenario") or {}
-        if sc.get("estimation_error_scenario") is not None:
-            pairs.append((sc["estimation_error_scenario"], "scenario"))
-            basis.append(f"measured scenario {sc['estimation_error_scenario']:.4g}")
-            meas = True
-    if pairs:
-        out["max_estimation_error_ratio"] = {"value": max(v for v, _ in pairs), "basis": ", ".join(basis),
-                                             "status": "measured" if meas else lin_status}  # fmt: skip
-    # u_n transient
-    pairs, basis, meas = [], [], False
-    if res is not None and res["un_transient_peak"] is not None:
-        pairs.append(res["un_transient_peak"])
-        basis.append(f"linear {res['un_transient_peak']:.4g}")
-    if battery is not None and battery.has_un:
-        pk = battery.un_peak(sigma0_for(model.spec, model))
-        pairs.append(pk["peak"])
-        basis.append(f"measured {pk['peak']:.4g} from e(0) = ({pk['sigma0']:.4g}, 0)")
-        meas = True
-    if pairs:
-        out["max_un_peak"] = {"value": max(pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
-    # phase margin: linear only
-    if res is not None:
-        pm = res["phase_margin_deg"] if res["closed_loop_stable"] else -math.inf
-        out["min_phase_margin_deg"] = {"value": pm, "status": lin_status,
-                                       "basis": "linear, sampled with one-sample delay" + ("" if exact else
-                                                                                          ", frozen (p != q): not a proof")}  # fmt: skip
-    # gain and delay margins: linear, and the measured points of (m) at the required values
-    points = (by_id["m"].data.get("measured_points") if "m" in by_id else None) or {}
-    req = model.spec.requirements
-    for name, lin_key, prefix in (("min_gain_margin_db", "gain_margin_db", "gain x"),
-                                  ("min_delay_margin_s", "delay_margin_s", "+")):  # fmt: skip
-        limit = getattr(req, name)
-        lin = None
-        if res is not None:
-            lin = res[lin_key] if res["closed_loop_stable"] else -math.inf
-        held = [v for k, v in points.items() if k.startswith(prefix)]
-        if limit is None or (lin is None and not held):
-            continue
-        basis = [f"linear {lin:.4g}"] if lin is not None else []
-        if held:
-            basis.append(f"measured loop {'holds' if all(held) else 'FAILS'} at the required "
-                         f"{'gain factors' if prefix == 'gain x' else 'extra delay'}")  # fmt: skip
-        if held and not all(held):
-            value = -math.inf
-        elif lin is not None:
-            value = lin
-        else:
-            value = limit  # the measured loop holds at the limit: the margin is at least that
-        out[name] = {"value": value, "basis": ", ".join(basis), "status": "measured" if held else lin_status}
-    # step overshoot
-    pairs, basis, meas = [], [], False
-    if res is not None:
-        pairs += [res["step_overshoot"], res["step_overshoot_closed_loop"]]
-        basis.append(f"linear Gf {res['step_overshoot']:.4g}, linearised loop {res['step_overshoot_closed_loop']:.4g}")
-    if measured is not None and "w_hat_overshoot" in measured["step"]:
-        pairs.append(measured["step"]["w_hat_overshoot"])
-        basis.append(f"measured {measured['step']['w_hat_overshoot']:.4g}")
-        meas = True
-    if pairs:
-        out["max_step_overshoot"] = {"value": max(pairs), "basis": ", ".join(basis),
-                                     "status": "measured" if meas else lin_status}  # fmt: skip
-    if "l.sim" in by_id and "largest_sustained_amplitude" in by_id["l.sim"].data:
-        v = by_id["l.sim"].data["largest_sustained_amplitude"]
-        out["max_limit_cycle_amplitude"] = {"value": v, "basis": "measured, battery (a)", "status": "measured"}
     return out

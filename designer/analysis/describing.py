@@ -34,7 +34,7 @@ import mpmath as mp
 import numpy as np
 import sympy as sp
 
-from .. import nominal
+from ..numeric.error_loop import error_loop, euler_map
 from ..symbolic import Sig
 
 #: range of the scan in the describing-function gain: B^(a-1) from 1e-8 to 1e8
@@ -69,7 +69,7 @@ class QuasiLinear:
     """The nominal loop with each power law of e2 replaced by its describing function."""
 
     def __init__(self, model):
-        X, Xdot = nominal.error_loop(model)
+        X, Xdot = error_loop(model)
         e2 = model.e2
         nodes = set()
         for ex in Xdot:
@@ -258,7 +258,7 @@ def measure(e1, e2, ts, start_amplitude) -> Measured:
 
 def simulate_from(model, x0, duration):
     """The nominal loop (Euler at Ts, casadi) from the full initial state ``x0``: (e1, e2)."""
-    step, ts = nominal.euler_map(model)
+    step, ts = euler_map(model)
     n = int(round(duration / ts))
     sim = step.mapaccum("sim", n)
     traj = np.asarray(sim(np.asarray(x0, dtype=float))).reshape(len(x0), n)
@@ -287,7 +287,7 @@ def simulate_initial_errors(model, duration) -> list:
     """The nominal loop from each of the spec's ``[check] initial_errors`` (estimator at rest),
     measured like :func:`measure` -- the runs of check (l.sim), with amplitude and frequency."""
     out = []
-    step, _ = nominal.euler_map(model)
+    step, _ = euler_map(model)
     n_states = step.size1_in(0)
     for e0 in model.spec.check.initial_errors:
         x0 = np.zeros(n_states)

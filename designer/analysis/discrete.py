@@ -13,7 +13,7 @@ import math
 import control as ct
 import numpy as np
 
-from ..lti import euler_step_bound_numeric
+from ..symbolic.lti import euler_step_bound_numeric
 from .margins import freqresp
 
 METHODS = ("euler", "zoh", "tustin")

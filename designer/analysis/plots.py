@@ -1,4 +1,4 @@
-"""Figures of ``designer analyze`` (matplotlib, Agg backend), written atomically.
+"""Figures of ``designer analyze`` (matplotlib figures without pyplot), written atomically.
 
 =======================  ====================================================================
 file                     what it shows
@@ -23,28 +23,18 @@ describing_function.png  harmonic balance: unstable quasi-linear roots vs e2 amp
 
 from __future__ import annotations
 
-import io
 import json
 import math
 
-import matplotlib
+import control as ct
+import numpy as np
 
-matplotlib.use("Agg")  # no display; must precede pyplot
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..errors import DesignerError  # noqa: E402
-from . import discrete  # noqa: E402
-from .margins import freqresp  # noqa: E402
-
-DPI = 110
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+from ..errors import DesignerError
+from ..util.figures import colormap, png, subplots
+from ..util.files import write_files
+from . import discrete
+from .core import jsonable
+from .margins import freqresp
 
 
 def _db(x):
@@ -60,14 +50,12 @@ def _omega(res, lo_factor=1e-2, hi_factor=1e2):
 
 
 def fig_bode_gf_e(res):
-    import control as ct
-
     ctx = res.context
     w = _omega(res)
     gf = freqresp(ct.ss(ctx["Gf"]), w)
     e = freqresp(ct.ss(ctx["E"]), w)
     ecl = freqresp(ctx["loop"].estimation_error(), w)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(8, 6.5), sharex=True)
     a1.semilogx(w, _db(gf), label="Gf")
     a1.semilogx(w, _db(e), label="E = 1 - Gf (paper, (22)/(25))")
     a1.semilogx(w, _db(ecl), "--", label="w~/w, linearised closed loop")
@@ -97,7 +85,7 @@ def fig_tk_map(res):
     """The (T, k) trade-off: linear (left: the paper's |E|) and measured (right: the nonlinear
     loop), each point at its u_n transient; measured cycling and diverging points are marked."""
     grid = res.get("tk_map")
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=False)
+    fig, axes = subplots(1, 2, figsize=(12, 5), sharey=False)
     if not grid:
         for ax in axes:
             ax.text(0.5, 0.5, "no (T, k) map in this result", ha="center", transform=ax.transAxes)
@@ -105,7 +93,7 @@ def fig_tk_map(res):
     pts = grid["points"]
     measured = "verdict" in pts[0]
     ks = sorted({p["k"] for p in pts if p["k"] is not None})
-    cmap = plt.get_cmap("viridis")
+    cmap = colormap("viridis")
     panels = [(axes[0], "error_paper", "un_peak", "linear: paper's |E(jw_d)| (assumes (10))", "pareto_paper",
                lambda p: p["stable"])]  # fmt: skip
     if measured:
@@ -163,7 +151,7 @@ def fig_tk_map(res):
 def fig_pole_zero(res):
     ctx = res.context
     ts = res["design"]["Ts"]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 9))
+    fig, axes = subplots(2, 2, figsize=(10, 9))
     marks = {"euler": ("tab:blue", "o"), "zoh": ("tab:green", "s"), "tustin": ("tab:red", "^")}
     th = np.linspace(0, 2 * math.pi, 400)
     for row, (name, sysc) in enumerate((("estimator sigma -> u_n", ctx["Hss"]), ("filter Gf", ctx["Fss"]))):
@@ -203,7 +191,7 @@ def fig_discretisation(res):
     lo = min(ctx["freqs"] + [res["bandwidth_rad_s"]]) / 10
     w = np.logspace(math.log10(lo), math.log10(math.pi / ts * 0.999), 800)
     hc = freqresp(sysc, w)
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    fig, (a1, a2, a3) = subplots(3, 1, figsize=(8, 8.5), sharex=True)
     a1.semilogx(w, _db(hc), "k", lw=2, label="continuous")
     a2.semilogx(w, np.degrees(np.angle(hc)), "k", lw=2, label="continuous")
     for k, sd in ds.items():
@@ -229,10 +217,8 @@ def fig_nyquist(res):
     """Left: near -1 with the unit circle (python-control's Nyquist plot of the continuous loop and
     the sampled loop with the delay).  Right: the whole curve with the radius compressed,
     r -> log10(1 + r), so the low-frequency part of a loop with integrators stays visible."""
-    import control as ct
-
     L = res.context["loop"]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5.8))
+    fig, (ax, bx) = subplots(1, 2, figsize=(12, 5.8))
     try:
         resp = ct.nyquist_response([L.loop()], warn_nyquist=False, warn_encirclements=False)
         ct.nyquist_plot(resp, ax=ax, label="continuous")
@@ -276,7 +262,7 @@ def fig_loop_bode(res):
     lin = res["linearisation"]
     sweep = lin.get("frozen_sweep")
     rows = 3 if sweep else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 3 * rows + 0.5))
+    fig, axes = subplots(rows, 1, figsize=(8, 3 * rows + 0.5))
     mc = res["margins"]["continuous"]
     lo = 1e-2 * max(mc["crossover_rad_s"] or 1.0, 1e-3)
     w = np.logspace(math.log10(lo), math.log10(math.pi / L.ts), 1500)
@@ -319,7 +305,7 @@ def fig_loop_bode(res):
 
 def fig_describing(res):
     d = res.get("describing_function") or {}
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = subplots(figsize=(8, 4.5))
     if not d.get("applicable"):
         ax.text(0.5, 0.5, d.get("reason", "no describing-function analysis"), ha="center", va="center",
                 transform=ax.transAxes, wrap=True)  # fmt: skip
@@ -366,7 +352,7 @@ def render(result) -> dict:
     """``{filename: PNG bytes}`` for every figure of ``result`` (the return of ``analyze``)."""
     if not hasattr(result, "context"):
         raise DesignerError("write_plots needs the result of designer.analysis.analyze(model) itself")
-    return {name: _png(fn(result)) for name, fn in FIGURES.items()}
+    return {name: png(fn(result)) for name, fn in FIGURES.items()}
 
 
 def write_plots(result, out_dir, json_name="analysis.json") -> list:
@@ -375,9 +361,6 @@ def write_plots(result, out_dir, json_name="analysis.json") -> list:
     Files are staged in a temporary directory next to ``out_dir`` and moved into place, so a
     failure leaves nothing half-written; ``result["plots"]`` lists the figure names.
     """
-    from ..generate import write_files
-    from .core import jsonable
-
     files = render(result)
     result["plots"] = sorted(files)
     if json_name:

@@ -33,10 +33,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import control as ct
 import numpy as np
 import sympy as sp
+from scipy.optimize import brentq
 
-from ..filters import s
+from ..model import build_model
+from ..symbolic.filters import s
 from . import response
 from .margins import freqresp
 from .transfer import SymbolicLoop, operating_point
@@ -90,8 +93,6 @@ class Evaluator:
         return (np.array(self._num(*args), dtype=float).ravel(), np.array(self._den(*args), dtype=float).ravel())
 
     def point(self, T, k=None) -> Point:
-        import control as ct
-
         vals = self.values(T, k)
         num, den = self.gf_coeffs(vals)
         jw = 1j * self.freqs
@@ -281,8 +282,6 @@ def claim_k(ev: Evaluator, grid: dict) -> dict:
 
 def _equal_error(ev, T0, k, target):
     """The point with damping ``k`` whose paper's error equals ``target`` (T retuned), or None."""
-    from scipy.optimize import brentq
-
     def f(logT):
         return ev.point(math.exp(logT), k).error_paper - target
 
@@ -337,10 +336,6 @@ def claim_filter(model, ev: Evaluator) -> dict:
     smaller u_n transient than (21).  The spec's filter is compared with the other one, tuned
     to the same ``error_paper``: for an order-2 spec, (21) with the matching T; for an order-1
     spec, (24) with k = 1 (critically damped) and the matching T."""
-    from scipy.optimize import brentq
-
-    from ..model import build_model
-
     g = model.spec.gains
     mine = ev.point(g["T"], g["k"])
     if not mine.stable:

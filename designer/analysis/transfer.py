@@ -6,7 +6,7 @@ the objects the generator prints --
 * ``Gf(s)`` and ``E(s) = 1 - Gf(s)`` (behind (22) and (25)) from the law's filter ``gf``;
 * the estimator action ``u_n/sigma`` of (23)/(26) from the *realised* estimator states (their
   rates and ``u_n`` as the model builds them, with ``ude_enable = 1``);
-* the linearised closed loop from the nominal error loop of :func:`designer.nominal.error_loop`
+* the linearised closed loop from the nominal error loop of :func:`designer.numeric.error_loop`
   (the law's ``tau`` and state rates around the double integrator (4)).
 
 The rational functions are turned into python-control objects through sympy ``Poly``
@@ -32,8 +32,10 @@ import numpy as np
 import scipy.linalg as sla
 import sympy as sp
 
-from .. import nominal
-from ..filters import s, transfer
+from ..model import Model
+from ..numeric.error_loop import error_loop
+from ..symbolic import Clamp
+from ..symbolic.filters import s, transfer
 
 #: names of the linear loop's outputs (rows of :attr:`LinearLoop.out`)
 OUTPUTS = ("e1", "e2", "sigma", "w_hat", "u_n", "tau")
@@ -66,22 +68,22 @@ def rational_tf(expr, values: dict) -> ct.TransferFunction:
     return ct.tf(cn / cd[0], cd / cd[0])
 
 
-def filter_expr(model):
+def filter_expr(model: Model):
     """``Gf(s)`` of the law (21) or (24), symbolic."""
     return model.parts.info["filter"].gf
 
 
-def filter_tf(model, values=None) -> ct.TransferFunction:
+def filter_tf(model: Model, values=None) -> ct.TransferFunction:
     """``Gf(s)`` at the spec's values (or ``values``)."""
     return rational_tf(filter_expr(model), values or model.param_values)
 
 
-def error_tf(model, values=None) -> ct.TransferFunction:
+def error_tf(model: Model, values=None) -> ct.TransferFunction:
     """``E(s) = 1 - Gf(s)``: ``w~ = E(s) w`` under (10), the transfer behind (22) and (25)."""
     return rational_tf(1 - filter_expr(model), values or model.param_values)
 
 
-def estimator_matrices(model):
+def estimator_matrices(model: Model):
     """``(A, B, C, D)`` (sympy) of the generated estimator from ``sigma`` to ``u_n``.
 
     Read off the realised states: their rates and ``u_n`` expanded down to ``sigma`` and the
@@ -89,8 +91,6 @@ def estimator_matrices(model):
     the saturation inactive (where a transfer function is defined; with anti-windup the input
     is tau_applied - u_eq, which is u_n while u is not saturated).
     """
-    from ..symbolic import Clamp
-
     sig = model.sym("sigma")
     ude = model.sym("ude_enable")
     z = [st.symbol for st in model.states]
@@ -110,12 +110,12 @@ def estimator_matrices(model):
     return A, B, C, D
 
 
-def estimator_expr(model):
+def estimator_expr(model: Model):
     """``u_n/sigma`` of the realised estimator as a rational function of s, eq. (14)/(23)/(26)."""
     return sp.factor(sp.simplify(transfer(*estimator_matrices(model))))
 
 
-def estimator_tf(model, values=None) -> ct.TransferFunction:
+def estimator_tf(model: Model, values=None) -> ct.TransferFunction:
     """``u_n/sigma`` at the spec's values: the estimator action of (23)/(26)."""
     return rational_tf(estimator_expr(model), values or model.param_values)
 
@@ -124,13 +124,13 @@ def _numeric(M, values) -> np.ndarray:
     return np.array(sp.Matrix(M).subs(values).evalf(), dtype=float)
 
 
-def estimator_ss(model, values=None) -> ct.StateSpace:
+def estimator_ss(model: Model, values=None) -> ct.StateSpace:
     """The realised estimator ``sigma -> u_n`` as a continuous state-space system."""
     values = values or model.param_values
     return ct.ss(*(_numeric(M, values) for M in estimator_matrices(model)))
 
 
-def filter_ss(model, values=None) -> ct.StateSpace:
+def filter_ss(model: Model, values=None) -> ct.StateSpace:
     """The realised filter ``Gf`` alone (input ``v = rho sigma - u_n``, output ``w_hat``)."""
     values = values or model.param_values
     return ct.ss(*(_numeric(M, values) for M in model.parts.info["realization"]))
@@ -265,11 +265,11 @@ class SymbolicLoop:
     so that a (T, k) sweep or a sweep along the sliding motion re-evaluates it numerically
     instead of re-deriving it."""
 
-    def __init__(self, model, e2_point: float | None = None):
+    def __init__(self, model: Model, e2_point: float | None = None):
         info = model.parts.info
         self.model = model
         self.exact = info["p"] == info["q"]
-        X, Xdot = nominal.error_loop(model)
+        X, Xdot = error_loop(model)
         e1, e2 = model.e1, model.e2
         if X[:2] != [e1, e2] or sp.simplify(Xdot[0] - e2) != 0:
             raise ValueError("the error loop is not e1' = e2, e2' = tau + w")
@@ -316,14 +316,14 @@ class SymbolicLoop:
                           float(vals[self.model.ts]))  # fmt: skip
 
 
-def sigma0_default(model) -> float:
+def sigma0_default(model: Model) -> float:
     """The largest ``|sigma(e(0))|`` over the spec's ``[check] initial_errors``."""
     m = model
     a = m.parts.info["p"] / m.parts.info["q"]
     return max(abs(e1 + np.sign(e2) * abs(e2) ** a) for e1, e2 in m.spec.check.initial_errors)
 
 
-def operating_point(model) -> float | None:
+def operating_point(model: Model) -> float | None:
     """``e2*`` of the frozen linearisation (``None`` for p = q); see the module docstring."""
     info = model.parts.info
     if info["p"] == info["q"]:
@@ -335,6 +335,6 @@ def operating_point(model) -> float | None:
     return max(max(abs(e1) ** (1 / a), abs(e2)) for e1, e2 in model.spec.check.initial_errors)
 
 
-def linear_loop(model, e2_point: float | None = None) -> LinearLoop:
+def linear_loop(model: Model, e2_point: float | None = None) -> LinearLoop:
     """The linearised loop at the spec's values, at the default point unless ``e2_point``."""
     return SymbolicLoop(model, e2_point if e2_point is not None else operating_point(model)).at()

@@ -1,81 +1,49 @@
 """Named design checks: each one proves, measures or refutes a property of the spec's design.
 
-Every result carries a **status** -- how the verdict was earned -- and a **severity** -- what
-the user must do about it:
-
-=================  ===========================================================================
-status             meaning
-=================  ===========================================================================
-``proven``         an exact symbolic or exact-arithmetic argument on the spec's own objects
-``measured``       the nonlinear sampled loop, on the stated runs of the measured battery
-``unproven``       no argument and no measurement covers the claim
-``violated``       the claim is refuted (proven false, or measured false)
-``not_applicable`` the claim does not apply to this design
-=================  ===========================================================================
-
-Severity ``error`` is a violated condition, an unstable or cycling loop, a violated
-requirement (generate refuses); ``warning`` asks for attention; ``pass`` is allowed only with
-``proven``, ``measured`` or ``not_applicable`` -- an unproven claim is at best a warning.
+Results, grades and formatting live in :mod:`designer.checks.results`; each law family's checks in
+its own module (``ntsm_ude``, ``section_v``), registered in :data:`LAW_CHECKS`; the measured ones in
+``measured``, the frequency-response and requirement ones in ``frequency``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from ..analysis import applies_to, linear_figures
+from ..analysis.core import analysis_settings_for
+from ..errors import DesignerError
+from ..ir import StepIR
+from ..measured import Battery
+from ..model import Model, law_model
+from .common import common_checks, differentiator_check
+from .frequency import analysis_checks
+from .measured import estimation_check, loop_check, loop_verdict
+from .ntsm_ude import ntsm_ude_checks
+from .results import EARNED, SEVERITIES, STATUSES, CheckResult, by_proof, format_results, worst
+from .section_v import cftc_checks, fosm_checks, ftsmc_checks, ntsmc_checks, pid_checks
 
-SEVERITIES = ("pass", "warning", "error")
-STATUSES = ("proven", "measured", "unproven", "violated", "not_applicable")
-#: the statuses a passing check may have
-EARNED = ("proven", "measured", "not_applicable")
+__all__ = ["run_checks", "CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results",
+           "LAW_CHECKS"]  # fmt: skip
 
-
-@dataclass
-class CheckResult:
-    id: str  # "a" ... "l", or "l.sim": the issue's letters, so the output reads like the paper
-    title: str
-    severity: str
-    message: str
-    data: dict = field(default_factory=dict)
-    status: str = ""
-
-    def __post_init__(self):
-        if self.severity not in SEVERITIES:
-            raise ValueError(f"check {self.id}: severity {self.severity!r}")
-        if self.status not in STATUSES:
-            raise ValueError(f"check {self.id}: status {self.status!r} (one of {', '.join(STATUSES)})")
-        if self.severity == "pass" and self.status not in EARNED:
-            raise ValueError(f"check {self.id}: a {self.status} claim cannot pass")
-
-    def as_dict(self):
-        return {"id": self.id, "title": self.title, "severity": self.severity, "status": self.status,
-                "message": self.message, "data": self.data}  # fmt: skip
+#: law key -> its own checks, ``f(model, verdict) -> [CheckResult]`` (``verdict``: battery (a))
+LAW_CHECKS = {
+    "ntsm_ude": ntsm_ude_checks,
+    "fosm": fosm_checks,
+    "ntsmc": ntsmc_checks,
+    "pid": pid_checks,
+    "ftsmc": ftsmc_checks,
+    "cftc": cftc_checks,
+}
 
 
-def by_proof(cid, title, ok, message, failure=None, data=None, fails="error") -> CheckResult:
-    """The result of an exact argument: ``pass``/``proven`` when ``ok``, else ``fails``/``violated``
-    with ``failure`` (default: the message) as the message."""
-    if ok:
-        return CheckResult(cid, title, "pass", message, data or {}, status="proven")
-    return CheckResult(cid, title, fails, message if failure is None else failure, data or {}, status="violated")
-
-
-def run_checks(model, ir=None) -> list[CheckResult]:
+def run_checks(model: Model, ir: StepIR | None = None) -> list[CheckResult]:
     """Every check of the model's law, the measured battery, and the frequency-response checks.
 
     With a [differentiator], the law's proofs and its linear analysis run on the same design
     with an exact velocity (their subject is the law), while the battery runs the generated
     step -- differentiator and sensing path included -- and the differentiator has its own
-    check.  ``ir`` is the model's lowered step when the caller has it already."""
-    from ..analysis import analysis_checks, linear_analysis
-    from ..errors import DesignerError
-    from ..measured.battery import Battery
-    from ..model import law_model as design
-    from .common import common_checks, differentiator_check
-    from .measured import estimation_check, loop_check, loop_verdict
-
+    check.  ``ir`` is the model's lowered step when the caller has it already.
+    """
     spec = model.spec
-    law_model = design(spec) if spec.differentiator is not None else model
-    from ..analysis.core import analysis_settings_for
-
+    lm = law_model(spec) if spec.differentiator is not None else model
     freqs, amps = analysis_settings_for(spec)
     try:
         battery = Battery(spec, model, ir)
@@ -84,33 +52,15 @@ def run_checks(model, ir=None) -> list[CheckResult]:
     except DesignerError as exc:  # no compiler, say: the measured claims stay unproven
         battery = measured = verdict = None
         why = " ".join(str(exc).split())[:400]
-    results = common_checks(law_model) + list(law_model.law.checks(law_model, verdict))
-    linear = linear_analysis(law_model)
+    results = common_checks(lm) + list(LAW_CHECKS[spec.law](lm, verdict))
+    linear = linear_figures(lm, full=False) if applies_to(spec) else None
     if verdict is None:
         results.append(CheckResult("l.sim", "closed loop, measured", "error", status="unproven",
                                    message=f"UNPROVEN: the measured battery could not run ({why})"))  # fmt: skip
     else:
         results.append(loop_check(verdict))
         results.append(estimation_check(battery, measured, linear))
-    results += analysis_checks(law_model, results, linear, battery, measured)
+    results += analysis_checks(lm, results, linear, battery, measured)
     if spec.differentiator is not None:
         results.append(differentiator_check(model, battery))
     return results
-
-
-def worst(results) -> str:
-    order = {s: i for i, s in enumerate(SEVERITIES)}
-    return max((r.severity for r in results), key=order.__getitem__, default="pass")
-
-
-def format_results(model, results) -> str:
-    spec = model.spec
-    lines = [f"{spec.name}: {model.parts.title}; Ts = {spec.sample_time:g} s"]
-    width = max(len(r.id) for r in results) + 2
-    for r in results:
-        lines.append(f"  {r.severity:<7} {r.status:<14} {('(' + r.id + ')'):<{width}} {r.title}: {r.message}")
-    counts = {s: sum(r.severity == s for r in results) for s in SEVERITIES}
-    how = {s: sum(r.status == s for r in results) for s in STATUSES}
-    lines.append(f"  {counts['pass']} pass, {counts['warning']} warning, {counts['error']} error "
-                 f"({', '.join(f'{v} {k}' for k, v in how.items() if v)})")  # fmt: skip
-    return "\n".join(lines)

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import sympy as sp
 
-from . import CheckResult, by_proof
+from ..measured import Battery
+from ..model import Model, discrete_system
+from ..numeric import model_function
+from .results import CheckResult, by_proof
 
 
 def common_checks(model):
@@ -48,7 +54,7 @@ def check_g_nonzero(model) -> CheckResult:
     )  # fmt: skip
 
 
-def differentiator_check(model, battery=None) -> CheckResult:
+def differentiator_check(model: Model, battery: Battery | None = None) -> CheckResult:
     """(dif): the Levant differentiator, measured alone and in the closed loop.
 
     Alone: the generated differentiator (its own states, from the model's discrete system through
@@ -59,17 +65,10 @@ def differentiator_check(model, battery=None) -> CheckResult:
     second half RMS(y_hat - y)/RMS(y), the slope of y_hat on y, and TV(u) per second.  Graded
     against ``[requirements] max_velocity_error_ratio`` when stated.
     """
-    import math
-
-    import numpy as np
-
-    from ..verify import model_function, output_names
-
     d = model.spec.differentiator
     ts = model.spec.sample_time
     fn, z0 = model_function(model)
-    names = output_names(model)
-    j = names.index("y_hat")
+    j = [o for o, _, _ in discrete_system(model).outputs].index("y_hat")
     w = 2 * math.pi * 2.0  # a 2 Hz test signal
     A = d.L / (2 * w * w)
     n = int(round(2.0 / ts))
@@ -117,10 +116,8 @@ def differentiator_check(model, battery=None) -> CheckResult:
     return CheckResult("dif", "Levant differentiator", "pass", msg, data, status="measured")
 
 
-def differentiator_in_loop(battery):
+def differentiator_in_loop(battery: Battery):
     """The differentiator in the closed loop of the battery's scenario (None without one)."""
-    import numpy as np
-
     sim = battery.spec.simulation
     if sim is None:
         return None
@@ -131,7 +128,7 @@ def differentiator_in_loop(battery):
     for key, world in cases:
         log = loop.run(n, cols=("y", "y_hat", "u"), world={"x0": sim.x0, "y0": sim.y0, **world})
         half = log[len(log) // 2 :]
-        y, yh, u = half[:, 0], half[:, 1], half[:, 2]
+        y, yh = half[:, 0], half[:, 1]
         ry = float(np.sqrt(np.mean(y * y)))
         out[key] = {
             "velocity_error_ratio": float(np.sqrt(np.mean((yh - y) ** 2))) / ry if ry > 0 else float("inf"),

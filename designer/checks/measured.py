@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 
-from . import CheckResult
+from ..measured import worker_pool
+from .results import CheckResult
 
 __all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check", "margin_points", "MARGIN_POINTS"]
 
@@ -153,9 +154,7 @@ def margin_points(battery, requirements=None):
 def measured_robustness(battery, gains, delay):
     """``{label: holds}`` of battery (a) with the actuator limits at each gain factor and with
     ``delay`` extra samples; run in parallel."""
-    from ..measured.battery import _pool
-
     cases = [(f"gain x{g:g}", {"input_gain": g}) for g in gains] + [(f"+{delay} sample delay", {"delay_samples": delay})]
-    with _pool() as pool:
+    with worker_pool() as pool:
         futs = [(label, [pool.submit(j) for j in battery.initial_error_jobs(world=w)]) for label, w in cases]
         return {label: battery.holds([f.result() for f in fs]) for label, fs in futs}

@@ -15,12 +15,16 @@ import math
 import numpy as np
 import sympy as sp
 
-from .. import nominal
-from ..filters import s, transfer
-from ..lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
+from ..analysis.transfer import estimator_matrices
+from ..model import Model, build_model
+from ..numeric.error_loop import error_loop
 from ..symbolic import rpow
-from . import CheckResult, by_proof
-from .proof import along as _along, branches as _branches, same as _same
+from ..symbolic.filters import Filter, s, transfer
+from ..symbolic.lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
+from ..symbolic.proof import along as _along
+from ..symbolic.proof import branches as _branches
+from ..symbolic.proof import same as _same
+from .results import CheckResult, by_proof
 
 
 # --------------------------------------------------------------------------- helpers
@@ -30,7 +34,7 @@ def _fmt(x):
 
 @dataclasses.dataclass
 class _Ctx:
-    model: object
+    model: Model
     p: int
     q: int
     a: sp.Rational
@@ -41,7 +45,7 @@ class _Ctx:
     sigma_e: sp.Expr  # sigma(e1, e2) as the law built it
     u_eq_sigma: sp.Expr  # u_eq(e2, sigma) as the law built it
     u_eq_e: sp.Expr  # u_eq(e1, e2)
-    filt: object
+    filt: Filter
     values: dict
 
 
@@ -189,8 +193,6 @@ def _paper_un_over_sigma(c):
 
 def _realised_estimator(c):
     """The generated estimator's transfer sigma -> u_n (estimator on), from the law's state rates."""
-    from ..analysis.transfer import estimator_matrices
-
     A, B, C, D = estimator_matrices(c.model)
     return sp.simplify(transfer(A, B, C, D)), A
 
@@ -375,15 +377,13 @@ def check_k(c):
 # --------------------------------------------------------------------------- (l)
 def linear_loop(model):
     """Jacobian of the nominal error loop at the origin (exact for p = q, where it is linear)."""
-    X, Xdot = nominal.error_loop(model)
+    X, Xdot = error_loop(model)
     J = sp.Matrix([[sp.diff(f, x) for x in X] for f in Xdot])
     zero = {x: 0 for x in X}
     return X, sp.simplify(J.subs(zero))
 
 
 def _pq_counterpart(model):
-    from ..model import build_model
-
     spec = model.spec
     gains = dict(spec.gains, p=1, q=1)
     return build_model(dataclasses.replace(spec, gains=gains))

@@ -16,17 +16,16 @@ import sympy as sp
 from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..symbolic import Finite, Positive
+from ..symbolic import Finite, Positive, catalogue
 
-#: spec function name / sympy class name -> C name (double); float variants append 'f'
-C_FUNCS = {
-    "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
-    "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "exp": "exp", "log": "log",
-    "sqrt": "sqrt", "pow": "pow", "fabs": "fabs", "cbrt": "cbrt",
-}  # fmt: skip
+__all__ = ["StepPrinter", "C_FUNCS", "zero_sum"]
+
+#: name the printer calls -> C name (double; float variants append 'f'): the catalogue's
+#: functions and the three the lowering itself uses
+C_FUNCS = {f.c: f.c for f in catalogue.FUNCTIONS} | {"pow": "pow", "fabs": "fabs", "cbrt": "cbrt"}
 
 
-class _StepPrinter(CodePrinter):
+class StepPrinter(CodePrinter):
     """Shared structure; subclasses provide spelling."""
 
     printmethod = "_designer_print"
@@ -181,77 +180,7 @@ class _StepPrinter(CodePrinter):
     _print_Positive = _print_Finite
 
 
-class CPrinter(_StepPrinter):
-    """C99 spelling; ``dtype`` "float" gives f-suffixed literals and the float functions.
-
-    ``int_names``: the spellings of int-typed values (``in->ude_enable``); a flag test on one of
-    them compares with ``0``, on anything else (a real) with ``0.0`` -- operands of one essential
-    type (MISRA C:2012 rule 10.4), the same comparison.
-    """
-
-    def __init__(self, names, helpers_prefix, dtype="double", int_names=frozenset()):
-        super().__init__(names, helpers_prefix)
-        self.dtype = dtype
-        self.int_names = frozenset(int_names)
-
-    def literal(self, value):
-        text = repr(float(value))
-        if "e" not in text and "." not in text:
-            text += ".0"
-        return text + ("f" if self.dtype == "float" else "")
-
-    def call(self, fname, *args):
-        f = C_FUNCS[fname] + ("f" if self.dtype == "float" else "")
-        return f"{f}({', '.join(args)})"
-
-    def cond(self, c, a, b):
-        return f"{c} ? {a} : {b}"
-
-    def flag(self, c):
-        return f"({c} != {'0' if c in self.int_names else self.literal(0.0)})"
-
-    def all_finite(self, args):
-        return _zero_sum(args, self.literal(0.0))
-
-    def cube_root(self, a):
-        if self.dtype == "float":
-            return f"cbrtf({a})"  # single precision: the float libm function
-        return self.helper("cbrt", a)
-
-
-class PyPrinter(_StepPrinter):
-    """Python spelling: math-module functions wrapped so that domain errors give the IEEE value
-    C would give (``nan``/``inf``) instead of raising; division by a non-constant goes through
-    ``_div`` for the same reason."""
-
-    def literal(self, value):
-        return repr(float(value))
-
-    def call(self, fname, *args):
-        if fname == "fabs":
-            return f"abs({args[0]})"
-        return f"_{fname}({', '.join(args)})"
-
-    def cond(self, c, a, b):
-        return f"{a} if {c} else {b}"
-
-    def flag(self, c):
-        return c
-
-    def all_finite(self, args):
-        return _zero_sum(args, self.literal(0.0))
-
-    def divide(self, num, den, den_expr):
-        if den_expr.is_number and den_expr != 0:
-            return f"{num}/{den}"
-        return f"_div({num}, {den})"
-
-    def helper(self, name, *args):
-        self.helpers_used.add(name)
-        return f"_{name}({', '.join(args)})"
-
-
-def _zero_sum(args, zero):
+def zero_sum(args, zero):
     """All finite: 0*v is +-0 for a finite v and NaN for +-inf or NaN, so the sum of the 0*v is
     0 exactly when every v is finite -- a multiply and an add per value, one comparison, no
     branch per value (and IEEE-exact, so C and Python decide alike)."""

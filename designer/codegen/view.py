@@ -77,29 +77,3 @@ def sim_parts(scenario) -> dict:
     if scenario.valve:
         parts["io_valve"] = scenario.io.valve_ir
     return parts
-
-
-def world_params(scenario):
-    """(name, value, doc) of the simulated world: plant, nominal model, [io], noise and ADC."""
-    seen, out = set(), []
-    irs = [scenario.plant_ir, scenario.lumped_ir] + ([scenario.sensor_ir] if scenario.sensor_ir else [])
-    for ir in irs:
-        for n, v, d in ir.params:
-            if n not in seen:
-                seen.add(n)
-                out.append((n, v, d))
-    if scenario.io is not None:
-        for p in scenario.io.params:
-            if p.name not in seen:
-                seen.add(p.name)
-                out.append((p.name, p.value, p.doc))
-    from ..sim.scenario import LOOP_KNOBS
-
-    spec = scenario.spec
-    out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
-    out += list(LOOP_KNOBS)
-    if spec.io is not None:
-        out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
-                ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),
-                ("adc_volts_max", spec.io.adc_volts_max, "ADC range, V")]  # fmt: skip
-    return out

@@ -7,14 +7,58 @@ Euler is applied by the lowering, not by the law).  It must define the signal ``
 paper's virtual control of eq. (3) -- and may define ``sigma`` and ``w_hat``.  The model adds
 the error definitions, the nominal compensation (2) and the actuator saturation around it, so
 every law goes through the same pipeline.
+
+Each gain is declared once, as a :class:`Gain`; parsing the spec, the run-time parameters
+(``<name>_params_t``), the description and the law's symbols all read that declaration.
 """
 
 from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import sympy as sp
+
+from ..errors import SpecError
+from ..util.tables import Table
+
+__all__ = ["Gain", "Param", "Signal", "State", "LawParts", "LawContext", "Law", "signal"]
+
+
+@dataclass(frozen=True)
+class Gain:
+    """A gain of a law: the spec key ``controller.<name>`` and a run-time parameter.
+
+    The value must lie in the open interval (``lo``, ``hi``) (``None``: unbounded on that side);
+    ``why`` says which theory asks for the bounds, for the error message.
+    """
+
+    name: str
+    doc: str
+    lo: float | None = 0.0
+    hi: float | None = None
+    why: str = ""
+
+    def parse(self, table: Table) -> float:
+        lo, hi = self.lo, self.hi
+        if hi is None:
+            return table.number(self.name, gt=lo)
+        v = table.number(self.name)
+        if (lo is not None and not v > lo) or (hi is not None and not v < hi):
+            if lo is not None and hi is not None:
+                rng = f"{lo:g} < {self.name} < {hi:g}"
+            elif lo is not None:
+                rng = f"{self.name} > {lo:g}"
+            else:
+                rng = f"{self.name} < {hi:g}"
+            raise SpecError(table.key(self.name), f"must satisfy {rng}{' (' + self.why + ')' if self.why else ''}, "
+                                                  f"got {v!r}")  # fmt: skip
+        return v
+
+    def symbol(self) -> sp.Symbol:
+        # a gain keeps the sign its bounds give it: the proofs may rely on it
+        return sp.Symbol(self.name, positive=True) if self.lo is not None and self.lo >= 0 else sp.Symbol(self.name, real=True)
 
 
 @dataclass(frozen=True)
@@ -69,7 +113,6 @@ class LawContext:
     """What a law may refer to besides its own gains: the errors, the measurements, the nominal
     plant and the applied (saturated) command ``u``."""
 
-    spec: object
     e1: sp.Symbol
     e2: sp.Symbol
     x: sp.Symbol
@@ -98,39 +141,86 @@ class LawContext:
         """u_raw - u: how far the command is beyond the actuator limits (0 when not saturated)."""
         return self.u_raw - self.u
 
+    @classmethod
+    def generic(cls, saturates=True, anti_windup=True) -> "LawContext":
+        """A context over plain symbols (general f, g): for deriving what a law builds."""
+        r = lambda n: sp.Symbol(n, real=True)  # noqa: E731
+        x, y = r("x"), r("y")
+        return cls(r("e1"), r("e2"), x, y, r("xd_ddot"), r("ude_enable"), sp.Function("f")(x, y),
+                   sp.Function("g")(x, y), r("u"), r("u_raw"), saturates, anti_windup)  # fmt: skip
+
 
 def signal(name: str, expr, doc: str) -> Signal:
     return Signal(name, sp.Symbol(name, real=True), sp.sympify(expr), doc)
 
 
 class Law:
-    """Interface of a law module; see :mod:`designer.laws.ntsm_ude` for the reference one."""
+    """A control law; see :mod:`designer.laws.ntsm_ude` for the reference one.
+
+    Subclasses set :attr:`key`, :attr:`title`, :attr:`gains` and :attr:`defaults` and implement
+    :meth:`build`; a law with gains that are not plain numbers overrides :meth:`parse` and
+    :meth:`params`.
+    """
 
     key: str = ""
     title: str = ""
-    gain_names: tuple = ()
+    gains: tuple[Gain, ...] = ()
     #: gains used by ``designer simulate --compare all`` when [simulation.compare.<key>] omits them
     defaults: dict = {}
 
-    def parse_compare(self, table) -> dict:
-        """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
-        from ..tables import Table
+    @property
+    def gain_names(self) -> tuple[str, ...]:
+        """Every spec key of the law under [controller] (besides ``law``)."""
+        return tuple(g.name for g in self.gains)
 
+    def parse(self, table: Table) -> dict:
+        """The gains from ``[controller]`` (``table``), validated; unknown keys are the caller's."""
+        return {g.name: g.parse(table) for g in self.gains}
+
+    def parse_compare(self, table: Table) -> dict:
+        """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
         merged = Table(copy.deepcopy({**self.defaults, **table.data}), table.path)
         gains = self.parse(merged)
         merged.finish()
         table.used |= set(table.data)
         return gains
 
-    def parse(self, table) -> dict:  # pragma: no cover - interface
+    def default_gains(self) -> dict:
+        """:attr:`defaults`, parsed."""
+        return self.parse_compare(Table({}, f"simulation.compare.{self.key}"))
+
+    def symbols(self, values: dict) -> dict:
+        """``{gain name: sympy Symbol}`` of the run-time gains."""
+        return {g.name: g.symbol() for g in self.gains}
+
+    def params(self, values: dict) -> list[Param]:
+        """The run-time parameters of the gains, in declaration order."""
+        sym = self.symbols(values)
+        return [Param(g.name, sym[g.name], values[g.name], g.doc) for g in self.gains if g.name in sym]
+
+    def describe(self, values: dict) -> str:
+        """``"FOSM, rho = 2, beta = 1"``: the law with its gains."""
+        return ", ".join([self.title] + [f"{g.name} = {values[g.name]:g}" for g in self.gains])
+
+    def build(self, ctx: LawContext, values: dict) -> LawParts:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def build(self, ctx: LawContext) -> LawParts:  # pragma: no cover
-        raise NotImplementedError
+    def configurations(self) -> list[dict]:
+        """Gain sets that together build every signal and state the law can have (default: its
+        compare defaults)."""
+        return [self.default_gains()]
 
-    def checks(self, model, verdict=None) -> list:
-        """The law's own checks; ``verdict`` is the measured battery's (a), or None."""
-        return []
+    def internal_names(self) -> frozenset:
+        """Every name the law itself uses: gains, signals and states of every configuration."""
+        return _internal_names(self)
 
-    def describe(self, spec) -> str:
-        return self.title
+
+@lru_cache(maxsize=None)
+def _internal_names(law: Law) -> frozenset:
+    out = set(law.gain_names)
+    for values in law.configurations():
+        for sat, aw in ((True, True), (False, False)):
+            parts = law.build(LawContext.generic(sat, aw), values)
+            out |= {p.name for p in parts.params} | {s.name for s in parts.signals} | {s.name for s in parts.states}
+    return frozenset(out)
+

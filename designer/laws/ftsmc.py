@@ -18,30 +18,24 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..errors import SpecError
-from ..symbolic import Select, Sig, positive
-from .base import Law, LawParts, Param, State, signal
+from ..symbolic import Select, Sig
+from .base import Gain, Law, LawParts, State, signal
 
 
 class Ftsmc(Law):
     key = "ftsmc"
     title = "FTSMC"
-    gain_names = ("mu", "alpha", "lam", "h")
+    gains = (
+        Gain("mu", "gain on e2"),
+        Gain("alpha", "exponent alpha", 0.0, 1.0, "finite-time homogeneity"),
+        Gain("lam", "gain on e1 (the paper's w)"),
+        Gain("h", "compensator filter time constant, s"),
+    )
     defaults = {"mu": 1.5, "alpha": 0.2, "lam": 2.0, "h": 0.01}  # Section V
 
-    def parse(self, t):
-        mu = t.number("mu", gt=0.0)
-        alpha = t.number("alpha")
-        if not 0.0 < alpha < 1.0:
-            raise SpecError(t.key("alpha"), f"must satisfy 0 < alpha < 1 (finite-time homogeneity), got {alpha!r}")
-        return {"mu": mu, "alpha": alpha, "lam": t.number("lam", gt=0.0), "h": t.number("h", gt=0.0)}
-
-    def describe(self, spec):
-        g = spec.gains
-        return f"FTSMC, mu = {g['mu']:g}, alpha = {g['alpha']:g}, lam = {g['lam']:g}, h = {g['h']:g}"
-
-    def build(self, ctx):
-        mu, alpha, lam, h = (positive(n) for n in self.gain_names)
+    def build(self, ctx, values):
+        g = self.symbols(values)
+        mu, alpha, lam, h = (g[n] for n in self.gain_names)
         zi, zd = sp.Symbol("zi", real=True), sp.Symbol("zd", real=True)
         z = signal("z", ctx.y - zi, "z = y - integral(f + g u) dt: integrates w")
         w_hat = signal("w_hat", (z.symbol - zd) / h, "disturbance estimate s/(h s + 1) z")
@@ -51,12 +45,9 @@ class Ftsmc(Law):
             -mu * Sig(ctx.e2, alpha) - lam * Sig(ctx.e1, alpha / (2 - alpha)) + u_n.symbol,
             "virtual control -mu e2^alpha - lam e1^(alpha/(2-alpha)) + u_n",
         )
-        g = ctx.spec.gains
         return LawParts(
-            title=self.describe(ctx.spec),
-            params=[Param("mu", mu, g["mu"], "gain on e2"), Param("alpha", alpha, g["alpha"], "exponent alpha"),
-                    Param("lam", lam, g["lam"], "gain on e1 (the paper's w)"),
-                    Param("h", h, g["h"], "compensator filter time constant, s")],  # fmt: skip
+            title=self.describe(values),
+            params=self.params(values),
             signals=[z, w_hat, u_n, tau],
             states=[
                 State("zi", zi, sp.S.Zero, "integral of f + g u", rate=ctx.nominal_acceleration),
@@ -65,11 +56,6 @@ class Ftsmc(Law):
             outputs=["u_n", "tau"],
             info={"h": h},
         )
-
-    def checks(self, model, verdict=None):
-        from ..checks.others import ftsmc_checks
-
-        return ftsmc_checks(model, verdict)
 
 
 LAW = Ftsmc()

@@ -34,9 +34,9 @@ from math import gcd
 import sympy as sp
 
 from ..errors import SpecError
-from ..filters import lowpass, realize, realize_miso, s
-from ..symbolic import Select, positive, rpow
-from .base import Law, LawParts, Param, State, signal
+from ..symbolic import Select, rpow
+from ..symbolic.filters import lowpass, realize, realize_miso, s
+from .base import Gain, Law, LawParts, State, signal
 
 MAX_PQ = 999
 ESTIMATORS = ("paper", "classical")
@@ -45,9 +45,19 @@ ESTIMATORS = ("paper", "classical")
 class NtsmUde(Law):
     key = "ntsm_ude"
     title = "NTSM+UDE (eqs. (2), (5), (7), (8), (11), (13))"
-    gain_names = ("p", "q", "rho", "T", "k", "estimator")
+    #: the run-time gains; p, q, the filter order and the estimator are structural (below)
+    gains = (
+        Gain("rho", "reaching gain rho of (8), 1/s"),
+        Gain("T", "filter time constant T of G_f, s"),
+        Gain("k", "filter damping k of (24)"),
+    )
+    structural = ("p", "q", "estimator", "order")
     # no legible Table 1: the compare defaults are the shipped paper example's gains (our choice)
-    defaults = {"p": 5, "q": 3, "rho": 50.0, "filter": {"order": 2, "T": 0.01, "k": 2.0}}
+    defaults = {"p": 5, "q": 3, "rho": 150.0, "filter": {"order": 2, "T": 0.02, "k": 2.0}}
+
+    @property
+    def gain_names(self):
+        return ("p", "q", "rho", "T", "k", "estimator")
 
     def parse(self, t):
         p = t.integer("p", ge=1, le=MAX_PQ)
@@ -58,44 +68,47 @@ class NtsmUde(Law):
             raise SpecError(t.key("q"), f"must be odd (p and q odd make e2^(p/q) real), got {q}")
         if not q <= p <= 2 * q:
             raise SpecError(t.key("p"), f"p/q must satisfy 1 <= p/q <= 2, got {p}/{q} = {p / q:.4g}")
-        rho = t.number("rho", gt=0.0)
+        rho = self.gains[0].parse(t)
         estimator = t.string("estimator", "paper", choices=ESTIMATORS)
         f = t.table("filter")
         order = f.integer("order")
         if order not in (1, 2):
             raise SpecError(f.key("order"), f"must be 1 (eq. (21)) or 2 (eq. (24)), got {order}")
-        T = f.number("T", gt=0.0)
+        T = self.gains[1].parse(f)
         k = None
         if order == 2:
-            k = f.number("k", gt=0.0)
+            k = self.gains[2].parse(f)
         elif f.has("k"):
             raise SpecError(f.key("k"), "only a second-order filter (order = 2) has a damping k")
         f.finish()
         return {"p": p, "q": q, "rho": rho, "estimator": estimator, "order": order, "T": T, "k": k}
 
-    def describe(self, spec):
-        g = spec.gains
+    def symbols(self, values):
+        sym = super().symbols(values)
+        if values.get("order") != 2:
+            del sym["k"]
+        return sym
+
+    def describe(self, g):
         filt = f"filter (21), T = {g['T']:g} s" if g["order"] == 1 else f"filter (24), T = {g['T']:g} s, k = {g['k']:g}"
         est = "" if g["estimator"] == "paper" else ", classical UDE estimator"
         return f"NTSM+UDE, p/q = {g['p']}/{g['q']}, rho = {g['rho']:g}, {filt}{est}"
 
-    def build(self, ctx):
-        g = ctx.spec.gains
+    def configurations(self):
+        base = self.default_gains()
+        return [dict(base, order=o, k=(base["k"] or 1.0) if o == 2 else None, estimator=e)
+                for o in (1, 2) for e in ESTIMATORS]  # fmt: skip
+
+    def build(self, ctx, g):
         e1, e2 = ctx.e1, ctx.e2
         p, q = g["p"], g["q"]
         # reduced p/q keeps the parity facts intact (p, q odd => reduced ones odd as well)
         d = gcd(p, q)
         p, q = p // d, q // d
-        rho, T = positive("rho"), positive("T")
-        k = positive("k") if g["order"] == 2 else None
-        params = [
-            Param("rho", rho, g["rho"], "reaching gain rho of (8), 1/s"),
-            Param("T", T, g["T"], "filter time constant T of G_f, s"),
-        ]
-        if k is not None:
-            params.append(Param("k", k, g["k"], "filter damping k of (24)"))
+        sym = self.symbols(g)
+        rho, T, k = sym["rho"], sym["T"], sym.get("k")
+        params = self.params(g)
         filt = lowpass(g["order"], T, k)
-
         sigma = signal("sigma", e1 + rpow(e2, p, q), "sliding variable (5)")
         u_eq = signal("u_eq", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - rho * sigma.symbol, "equivalent control (8)")
         if g["estimator"] == "paper":
@@ -137,7 +150,7 @@ class NtsmUde(Law):
             docs = ["G_f state: w_hat"] + [f"G_f state: d^{i}/dt^{i} w_hat".replace("d^1/dt^1", "d/dt") for i in range(1, n)]
         states = [State(f"zf{i}", z[i], sp.S.Zero, docs[i], rate=rates[i]) for i in range(n)]
         return LawParts(
-            title=self.describe(ctx.spec),
+            title=self.describe(g),
             params=params,
             signals=signals,
             states=states,
@@ -146,11 +159,6 @@ class NtsmUde(Law):
             info={"p": p, "q": q, "rho": rho, "filter": filt, "realization": realization, "z": z,
                   "estimator": g["estimator"]},  # fmt: skip
         )
-
-    def checks(self, model, verdict=None):
-        from ..checks.ntsm_ude import ntsm_ude_checks
-
-        return ntsm_ude_checks(model, verdict)
 
 
 LAW = NtsmUde()

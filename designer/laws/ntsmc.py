@@ -11,46 +11,25 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..errors import SpecError
-from ..symbolic import Sig, positive
-from .base import Law, LawParts, Param, signal
+from ..symbolic import Sig
+from .base import Gain, Law, LawParts, signal
 
 
 class Ntsmc(Law):
     key = "ntsmc"
     title = "NTSMC"
-    gain_names = ("rho", "beta")
+    gains = (Gain("rho", "switching gain rho"),
+             Gain("beta", "surface exponent beta", 1.0, 2.0, "nonsingular terminal surface"))  # fmt: skip
     defaults = {"rho": 2.0, "beta": 1.1}  # Section V
 
-    def parse(self, t):
-        rho = t.number("rho", gt=0.0)
-        beta = t.number("beta")
-        if not 1.0 < beta < 2.0:
-            raise SpecError(t.key("beta"), f"must satisfy 1 < beta < 2 (nonsingular terminal surface), got {beta!r}")
-        return {"rho": rho, "beta": beta}
-
-    def describe(self, spec):
-        return f"NTSMC, rho = {spec.gains['rho']:g}, beta = {spec.gains['beta']:g}"
-
-    def build(self, ctx):
-        rho, beta = positive("rho"), positive("beta")
+    def build(self, ctx, values):
+        g = self.symbols(values)
+        rho, beta = g["rho"], g["beta"]
         sigma = signal("sigma", ctx.e1 + Sig(ctx.e2, beta), "sliding variable e1 + e2^beta")
         tau = signal("tau", -Sig(ctx.e2, 2 - beta) / beta - rho * sp.sign(sigma.symbol),
                      "virtual control -e2^(2-beta)/beta - rho sign(sigma)")  # fmt: skip
-        g = ctx.spec.gains
-        return LawParts(
-            title=self.describe(ctx.spec),
-            params=[Param("rho", rho, g["rho"], "switching gain rho"), Param("beta", beta, g["beta"], "surface exponent beta")],
-            signals=[sigma, tau],
-            states=[],
-            outputs=["tau"],
-            info={"rho": rho, "beta": beta},
-        )
-
-    def checks(self, model, verdict=None):
-        from ..checks.others import ntsmc_checks
-
-        return ntsmc_checks(model, verdict)
+        return LawParts(title=self.describe(values), params=self.params(values), signals=[sigma, tau], states=[],
+                        outputs=["tau"], info={"rho": rho, "beta": beta})  # fmt: skip
 
 
 LAW = Ntsmc()

@@ -30,11 +30,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..engine import Loop
+from ..ir import StepIR
+from ..model import Model, nominal_world
+from ..spec import Spec
 from .classify import CHATTER, FAILED, SETTLED, Run, classify
-from .loop import Loop
-from .world import nominal_world
 
-__all__ = ["Battery", "fundamental", "UNLIMITED"]
+__all__ = ["Battery", "fundamental", "filter_time_constant", "worker_pool", "UNLIMITED"]
 
 UNLIMITED = 1e300  # an actuator limit that never acts
 #: a run that ends above tolerance is re-run this many times as long before it is judged
@@ -51,7 +53,8 @@ def fundamental(t, v, omega) -> float:
     return float(math.hypot(coef[0], coef[1]))
 
 
-def _pool():
+def worker_pool():
+    """The thread pool the measured runs share the cores with (ctypes releases the GIL)."""
     return ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
 
 
@@ -73,9 +76,9 @@ def filter_time_constant(model) -> float:
 class Battery:
     """The battery of one design (module docstring); build once, run as often as needed."""
 
-    spec: object
-    model: object = None
-    ir: object = None
+    spec: Spec
+    model: Model | None = None
+    ir: StepIR | None = None
     loop: Loop = field(init=False)
 
     def __post_init__(self):
@@ -111,7 +114,7 @@ class Battery:
 
     def initial_error_runs(self, **kw):
         """:meth:`initial_error_jobs`, run (in parallel)."""
-        with _pool() as pool:
+        with worker_pool() as pool:
             return [f.result() for f in [pool.submit(j) for j in self.initial_error_jobs(**kw)]]
 
     def _classified(self, n, params, world, e0n, tol, label) -> Run:
@@ -236,7 +239,7 @@ class Battery:
     # ------------------------------------------------------------------ the whole battery
     def run(self, freqs, amps):
         """(a)-(d) at the spec's numbers; a dict of JSON-ready values and :class:`Run` lists."""
-        with _pool() as pool:
+        with worker_pool() as pool:
             def submit(jobs):
                 return [pool.submit(j) for j in jobs]
 

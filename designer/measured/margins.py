@@ -20,12 +20,15 @@ for.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import sympy as sp
 
-from .battery import _pool
-from .loop import Loop
+from ..engine import Loop
+from ..spec import Spec
+from .battery import Battery, worker_pool
 
 __all__ = ["MarginSearch", "nominal_margins", "scenario_margins", "GAIN_RANGE", "GAIN_RESOLUTION"]
 
@@ -38,7 +41,7 @@ class MarginSearch:
     """A holds(gain, delay) predicate and its description; :meth:`gain` and :meth:`delay`
     search it."""
 
-    holds_at: object  # callable(gain: float, delay: int) -> bool
+    holds_at: Callable[[float, int], bool]
     basis: str
     ts: float
     max_delay: int
@@ -81,7 +84,7 @@ class MarginSearch:
 
     def all(self) -> dict:
         """The three margins, searched in parallel; JSON-ready."""
-        with _pool() as pool:
+        with worker_pool() as pool:
             up, lo, dl = pool.submit(self.gain, True), pool.submit(self.gain, False), pool.submit(self.delay)
             up, lo, dl = up.result(), lo.result(), dl.result()
 
@@ -101,7 +104,7 @@ class MarginSearch:
         }
 
 
-def nominal_margins(battery) -> MarginSearch:
+def nominal_margins(battery: Battery) -> MarginSearch:
     """The search on the battery's nominal world (module docstring)."""
 
     def holds_at(c, d):
@@ -113,18 +116,17 @@ def nominal_margins(battery) -> MarginSearch:
     return MarginSearch(holds_at, basis, battery.ts, battery.loop.scenario.max_delay)
 
 
-def settling_tolerance(spec) -> float:
+def settling_tolerance(spec: Spec) -> float:
+    """[simulation] settling_band, else 2 % of max |x_d| over the run (1e-3 for x_d = 0)."""
     sim = spec.simulation
     if sim.settling_band is not None:
         return sim.settling_band
     t = np.linspace(0.0, sim.duration, 2001)
-    import sympy as sp
-
     xd = sp.lambdify(sim.t, sim.reference, "numpy")(t)
     return 0.02 * float(np.max(np.abs(np.broadcast_to(xd, t.shape)))) or 1e-3
 
 
-def scenario_margins(spec, loop: Loop | None = None) -> MarginSearch:
+def scenario_margins(spec: Spec, loop: Loop | None = None) -> MarginSearch:
     """The search on the spec's own ``[simulation]`` world (the rig model and its sensing path)."""
     loop = loop or Loop(spec)
     sim = spec.simulation

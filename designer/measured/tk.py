@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from .battery import _pool
+from .battery import worker_pool
 from .classify import FAILED
 
 __all__ = ["measure_point", "measure_map"]
@@ -67,7 +67,7 @@ def measure_map(battery, grid: dict, freqs, amps, sigma0) -> dict:
     place; returns it."""
     pts = grid["points"]
     d = grid["design"]
-    with _pool() as pool:
+    with worker_pool() as pool:
         futs = [pool.submit(measure_point, battery, p["T"], p["k"], freqs, amps, sigma0) for p in pts]
         fd = pool.submit(measure_point, battery, d["T"], d["k"], freqs, amps, sigma0)
         for p, f in zip(pts, futs):

@@ -18,106 +18,110 @@ from pathlib import Path
 
 import numpy as np
 
+from ..build import manifest
+from ..checks import run_checks
+from ..engine import Loop
 from ..errors import DesignerError
-from ..laws import LAWS
-from ..progress import Progress
-from . import engine, figures, metrics
+from ..laws import LAWS, VARIANTS, variant_key
+from ..spec import Spec
+from ..util.progress import Progress
+from . import figures, metrics
 from .reference import reference_run
 
-ORDER = ("ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc")
+__all__ = ["simulate", "variants", "switch_off_metrics"]
 
 
-def variant_key(spec) -> str:
-    if spec.law == "ntsm_ude" and spec.gains.get("estimator") == "classical":
-        return "ntsm_ude_classical"
-    return spec.law
-
-
-def variants(spec, compare_all: bool):
-    """(key, spec) of every law to simulate; the spec's own law first, as written."""
-    main = variant_key(spec)
+def variants(spec: Spec, compare_all: bool):
+    """(key, spec) of every law to simulate; the spec's own law first, as written; with
+    ``compare_all`` every variant of the registry (:data:`designer.laws.VARIANTS`), in order."""
+    main = variant_key(spec.law, spec.gains)
     out = [(main, spec)]
     if not compare_all:
         return out
-    for key in ORDER:
-        if key == main:
+    for v in VARIANTS:
+        if v.key == main:
             continue
-        law = "ntsm_ude" if key.startswith("ntsm_ude") else key
-        if law == spec.law:
+        if v.law == spec.law:
             gains = dict(spec.gains)
-        elif law in spec.simulation.compare:
-            gains = dict(spec.simulation.compare[law])
+        elif v.law in spec.simulation.compare:
+            gains = dict(spec.simulation.compare[v.law])
         else:
-            from ..tables import Table
-
-            gains = LAWS[law].parse_compare(Table({}, f"simulation.compare.{law}"))
-        if law == "ntsm_ude":
-            gains["estimator"] = "classical" if key == "ntsm_ude_classical" else "paper"
-        out.append((key, dataclasses.replace(spec, name=f"{spec.name}_{key}", law=law, gains=gains)))
+            gains = LAWS[v.law].default_gains()
+        gains.update(v.forced)
+        out.append((v.key, dataclasses.replace(spec, name=f"{spec.name}_{v.key}", law=v.law, gains=gains)))
     return out
 
 
-def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
+def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
              figures_on=True, checks=True):
+    """The [simulation] scenario in closed loop: the spec's law, or with ``compare_all`` every
+    variant; metrics, the RK4 reference, the Python cross-check, Figures 1-10 and
+    ``metrics.json`` in ``out_dir``.  Returns the metrics document."""
+    with_checks = checks
     if spec.simulation is None:
         raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     todo = variants(spec, compare_all)
-    n = engine.samples(spec)
+    n = int(round(spec.simulation.duration / spec.sample_time))
     off = spec.simulation.estimator_off_at
     off = math.inf if off is None else off
     bar = Progress(len(todo) * (3 if reference else 2) + (1 if python_check else 0) + 1, "simulate") if progress else None
     tick = (lambda what: bar.step(what)) if bar else (lambda what: None)
 
-    builds = []
-    for key, sp_ in todo:
-        builds.append(engine.prepare(key, sp_, out / "code", checks=checks))
+    loops = [Loop(sp_, compile=False) for _, sp_ in todo]
+    with ThreadPoolExecutor(max_workers=2) as pool:  # the compilers run in parallel
+        list(pool.map(Loop.compile, loops))
+    checks = {}
+    for (key, sp_), loop in zip(todo, loops):
+        checks[key] = run_checks(loop.model, loop.ir) if with_checks else []
+        code = loop.write(out / "code" / key)
+        (code / "manifest.json").write_text(manifest(sp_, loop.model, checks[key],
+                                                     {k: v for k, v in loop.sources.items() if "_sim" not in k}))
         tick(f"generated {key}")
-    loops = [engine.CLoop(b, n, off) for b in builds]
     wall0 = time.perf_counter()
     with ThreadPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(lambda lp: lp.run(), loops))
+        results = list(pool.map(lambda lp: lp.run(n, cols=None, ude_off_at=off, timed=True), loops))
     wall = time.perf_counter() - wall0
     loop_seconds = sum(dt for _, dt in results)
     steps = sum(len(log) for log, _ in results)
     runs, laws = [], {}
-    for b, (log, dt) in zip(builds, results):
-        names = {s.name for s in b.model.parts.signals}
+    for (key, _), lp, (log, dt) in zip(todo, loops, results):
+        names = {s.name for s in lp.model.parts.signals}
         has_est, has_sigma = "w_hat" in names, "sigma" in names
-        col = {c: i for i, c in enumerate(b.columns)}
+        col = lp.col
         band = metrics.settling_band(spec, log[:, col["e1"]], log[:, col["xd"]])
-        m = metrics.compute(log, b.columns, spec.sample_time, band, has_est)
-        m["law"] = b.model.parts.title
-        m["checks"] = {r.id: r.severity for r in b.checks}
+        m = metrics.compute(log, lp.columns, spec.sample_time, band, has_est)
+        m["law"] = lp.model.parts.title
+        m["checks"] = {r.id: r.severity for r in checks[key]}
         m["diverged_at_sample"] = None if len(log) == n else len(log)
-        laws[b.key] = m
-        runs.append((b.key, b.columns, log, m, has_sigma, has_est))
-        tick(f"metrics {b.key}")
+        laws[key] = m
+        runs.append((key, lp.columns, log, m, has_sigma, has_est))
+        tick(f"metrics {key}")
     if reference:
-        for b, (log, _) in zip(builds, results):
-            t, xr, yr, ur = reference_run(b, len(log), off)
+        for (key, _), lp, (log, _) in zip(todo, loops, results):
+            t, xr, yr, ur = reference_run(lp, len(log), off)
             m = len(xr)
-            col = {c: i for i, c in enumerate(b.columns)}
+            col = lp.col
             dx = np.abs(log[:m, col["x"]] - xr)
             e1r = xr - log[:m, col["xd"]]
-            laws[b.key]["discretisation"] = {
+            laws[key]["discretisation"] = {
                 "max_abs_x_error": float(np.max(dx)),
                 "l2_rk4_reference": math.sqrt(float(np.sum(e1r * e1r)) / m),
                 "reference_seconds": m * spec.sample_time,
             }
-            tick(f"RK4 reference {b.key}")
+            tick(f"RK4 reference {key}")
     cross = None
     if python_check:
-        b, (log, _) = builds[0], results[0]
+        key, lp, (log, _) = todo[0][0], loops[0], results[0]
         t0 = time.perf_counter()
-        py = engine.run_python(b, len(log), off)
+        py = lp.run_python(len(log), off)
         py_seconds = time.perf_counter() - t0
         m = min(len(py), len(log))
         diff = np.abs(py[:m] - log[:m])
         scale = np.maximum(np.max(np.abs(log[:m]), axis=0), 1e-300)
         cross = {
-            "law": b.key,
+            "law": key,
             "samples": int(m),
             "max_abs_difference": float(np.max(diff)),
             "max_rel_difference": float(np.max(np.max(diff, axis=0) / scale)),
@@ -127,7 +131,7 @@ def simulate(spec, compare_all=False, out_dir="designer-out/sim", python_check=T
     files = figures.write_figures(runs, out) if figures_on else []
     experiment = None
     if spec.simulation.estimator_off_at is not None:
-        experiment = switch_off_metrics(spec, builds[0].columns, results[0][0])
+        experiment = switch_off_metrics(spec, loops[0].columns, results[0][0])
     if spec.io is not None and figures_on:
         files += figures.write_rig_figures(runs[0], out, spec)
     tick("figures")

@@ -9,21 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-import matplotlib
+from ..laws import style
+from ..util.figures import subplots
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-#: law key -> (label, colour, line style); the paper's colours (proposed blue, FOSM red, ...)
-STYLE = {
-    "ntsm_ude": ("NTSM+UDE (proposed)", "blue", "-"),
-    "ntsm_ude_classical": ("NTSM + classical UDE", "#6a5acd", "--"),
-    "fosm": ("FOSM", "red", "-"),
-    "ntsmc": ("NTSMC", "green", "-"),
-    "pid": ("PID", "magenta", "-"),
-    "ftsmc": ("FTSMC", "cyan", "-"),
-    "cftc": ("CFTC", "#e6c200", "-"),  # yellow, darkened enough to read on white
-}
 MAX_POINTS = 4000
 
 FIGURES = (
@@ -38,10 +26,6 @@ FIGURES = (
     ("fig09_energy.png", "Energy integral of u^2 dt (simulation)"),
     ("fig10_l2.png", "Performance index l2(e1) (simulation)"),
 )
-
-
-def style(key):
-    return STYLE.get(key, (key, "black", "-"))
 
 
 def envelope(t, v, max_points=MAX_POINTS):
@@ -61,7 +45,7 @@ def envelope(t, v, max_points=MAX_POINTS):
 
 
 def _axes(title, xlabel, ylabel):
-    fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=110)
+    fig, ax = subplots(figsize=(7.5, 3.8), dpi=110)
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -89,7 +73,6 @@ def _save(fig, ax, path, legend=True):
         ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
 
 
 def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:

@@ -4,7 +4,7 @@ The controller is still sampled at Ts (zero-order hold on u, as on the board), w
 sensor chain ([io] scaling, ADC, the same noise samples), but the true plant is integrated
 between samples by casadi's fixed-step Runge-Kutta integrator ('rk', four stages,
 :data:`SUBSTEPS` elements per sample) instead of one forward-Euler step.  The controller comes
-from the model's discrete system through casadi (:func:`designer.verify.model_function`), not
+from the model's discrete system through casadi (:func:`designer.numeric.model_function`), not
 from the printed code, so this run is also independent of the printers.
 """
 
@@ -14,8 +14,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ..casadi_bridge import to_casadi
-from ..verify import model_function
+from ..engine import Loop
+from ..numeric import model_function, to_casadi
 
 SUBSTEPS = 8  # RK4 elements per sample: local error ~ (Ts/8)^5 per element
 MAX_REFERENCE_SAMPLES = 100_000  # longer runs: the reference covers their first 10 s at 1e-4 s
@@ -32,11 +32,9 @@ def _plant_env(sc, xs, u):
     return env
 
 
-def reference_run(lb, n, ude_off_at=np.inf):
+def reference_run(lb: Loop, n, ude_off_at=np.inf):
     """(t, x, y, u) of the loop with the plant integrated by RK4 over at most
     :data:`MAX_REFERENCE_SAMPLES` samples."""
-    from .engine import _load
-
     model, sc = lb.model, lb.scenario
     n = min(n, MAX_REFERENCE_SAMPLES)
     ctrl, z0 = model_function(model)
@@ -78,7 +76,7 @@ def reference_run(lb, n, ude_off_at=np.inf):
     sim = step.mapaccum("loop_sim", n)
     t = np.arange(n) * ts
     udes = (t < ude_off_at).astype(float)
-    rng = _load(lb.dir / f"{spec.name}_sim.py", f"_dsim_rng_{lb.key}_{id(lb)}")._Rng(int(spec.simulation.seed))
+    rng = lb.python_modules()[1]._Rng(int(spec.simulation.seed))
     noises = np.array([rng.gauss() for _ in range(n)]) if spec.simulation.sensor_noise != 0.0 else np.zeros(n)
     init = {p.symbol: float(p.value) for p in sc.params}
     x0 = [float(sp.sympify(st.init).subs(init)) for st in sc.states] + [0.0]

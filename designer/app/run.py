@@ -1,0 +1,97 @@
+"""``designer run [SPEC]``: the main job, check -> generate -> verify -> simulate -> report."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..analysis import analyze, applies_to, write_plots
+from ..build import build
+from ..checks import format_results
+from ..claims import claims as judge
+from ..laws import style
+from ..model import build_model
+from ..sim import simulate
+from ..spec import load_spec
+from ..util.files import write_files
+from ..verify import verify
+from .report import write_report
+
+__all__ = ["run", "summary_table"]
+
+
+def summary_table(sim) -> str:
+    """The per-law metrics of a simulation as a text table."""
+    head = f"  {'law':<24} {'l2(e1)':>10} {'energy':>10} {'max|u|':>9} {'TV(u)/s':>10} {'settle[s]':>9} {'max|w-w^|':>10}"
+    lines = [head]
+    for key, m in sim["laws"].items():
+        st = f"{m['settling_time']:.3g}" if m["settling_time"] is not None else "never"
+        we = f"{m['max_abs_w_error_steady']:.3g}" if "max_abs_w_error_steady" in m else "-"
+        lines.append(f"  {style(key)[0]:<24} {m['l2']:10.4g} {m['energy']:10.4g} {m['max_abs_u']:9.4g} "
+                     f"{m['tv_u_per_s']:10.4g} {st:>9} {we:>10}")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _analysis_text(result) -> str:
+    keys = ("bandwidth_rad_s", "un_transient_peak", "step_overshoot", "gain_margin", "phase_margin_deg",
+            "delay_margin_s", "euler_max_Ts_estimator", "euler_max_Ts_loop", "closed_loop_stable")  # fmt: skip
+    parts = []
+    for k in keys:
+        v = result.get(k)
+        parts.append(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}")
+    gains = result.get("estimation_error_gain") or []
+    parts += [f"|E(j{g['omega']:g})| = {g['gain']:.4g}" for g in gains[:3]]
+    return "; ".join(parts) + ". The full numbers are in analysis/analysis.json."
+
+
+def run(spec_path, out_root) -> int:
+    """The main job: check, generate, verify, simulate, analyze, claims, report; the exit code."""
+    spec = load_spec(spec_path)
+    steps = 5 if spec.simulation is not None else 3
+    print(f"[1/{steps}] check     {spec_path}")
+    b = build(spec)
+    print(format_results(b.model, b.checks))
+    if not b.ok:
+        print("designer: a check found an error; stopping before generation", file=sys.stderr)
+        return 1
+    out = Path(out_root) / spec.name
+    print(f"[2/{steps}] generate  {out}")
+    write_files(b.files, out)
+    print(f"[3/{steps}] verify    {out}")
+    report = verify(out)
+    print(report.format())
+    sim = None
+    if spec.simulation is not None:
+        compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
+        print(f"[4/{steps}] simulate  {'all laws' if compare else spec.law}, {spec.simulation.duration:g} s")
+        sim = simulate(spec, compare_all=compare, out_dir=out / "simulation")
+        print(f"[5/{steps}] report    {out / 'report.html'}")
+    extra = []
+    if applies_to(spec):
+        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles")
+        result = analyze(build_model(spec))
+        paths = write_plots(result, out / "analysis")
+        extra.append({
+            "title": "Frequency response, margins and the (T, k) trade-off (designer analyze)",
+            "text": _analysis_text(result),
+            "dir": "analysis",
+            "figures": [p.name for p in paths if str(p).endswith(".png")],
+        })  # fmt: skip
+    print("[+] claims    the paper's claims on this design")
+    six = sim is not None and len(sim["laws"]) >= 6
+    claims = judge(spec, checks=b.checks, sim=sim if six else None)
+    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
+    n_warn = sum(r.severity == "warning" for r in b.checks)
+    print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
+          f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
+          f"C vs model {report.max_cmodel_rel:.3g})")  # fmt: skip
+    if sim is not None:
+        eng = sim["engine"]
+        print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
+        print(summary_table(sim))
+        if "e1_rms_with_estimator" in sim:
+            print(f"estimator switched off at {sim['experiment']['estimator_off_at']:g} s: e1 RMS "
+                  f"{sim['e1_rms_with_estimator']:.3g} m with, {sim['e1_rms_without_estimator']:.3g} m without "
+                  f"(mean {sim['e1_mean_with_estimator']:.3g} / {sim['e1_mean_without_estimator']:.3g} m)")  # fmt: skip
+    print(f"report: {path}")
+    return 0 if report.ok else 1

@@ -1,0 +1,245 @@
+"""The frequency-response, margin and requirement checks of ``designer check``, after (a)-(l.sim).
+
+=============  =================================================================  =====================
+id             what it reports                                                    severity / status
+=============  =================================================================  =====================
+fr             Gf bandwidth, estimation error |E(jw)| at the disturbance          warning if Euler
+               frequencies (paper's E and the linearised loop), u_n transient,    departs > 10 % in the
+               w_hat overshoot, Euler vs continuous estimator at Ts               passband; proven
+m              p = q: margins of the linear loop (continuous, sampled, sampled +  p = q: error unstable
+               one-sample delay), proven.  Otherwise the measured loop at gain    sampled, proven;
+               factors x0.5 and x2 and one extra sample of delay (or the          otherwise warning
+               [requirements] margins), with the frozen linear margins beside     when a point fails,
+                                                                                  measured
+df             describing-function limit cycles, simulated from the prediction    error: a predicted
+                                                                                  cycle sustains;
+                                                                                  measured
+req.<name>     each stated [requirements] threshold, judged on the worst of the   error if violated
+               linear and the measured figures
+=============  =================================================================  =====================
+
+The paper's (T, k) trade-off claims are judged by ``designer claims`` and ``designer analyze``:
+they are statements about the paper, not conditions on the design.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..analysis import core, describing
+from ..analysis.requirements import requirement_figures
+from .measured import margin_points, measured_robustness
+from .results import CheckResult
+
+EULER_DEPARTURE_WARN = 0.10
+
+
+def _f(x):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.4g}"
+
+
+def analysis_checks(model, results=(), linear=None, battery=None, measured=None) -> list:
+    """The checks of this module; ``results`` are the checks run before (the describing-function
+    check reads (l.sim) from them), ``linear`` the linear analysis (None where it does not
+    apply), ``battery``/``measured`` the measured battery and its runs (None: it could not run)."""
+    out = []
+    if linear is not None:
+        out.append(check_fr(model, linear))
+    out.append(check_margins(model, linear, battery))
+    if linear is not None:
+        out.append(check_df(model, results, battery))
+    out += requirement_checks(model, linear, battery, measured, list(results) + out)
+    return out
+
+
+def check_fr(model, res) -> CheckResult:
+    """(fr): the estimator's frequency response at the spec's numbers."""
+    est = res["estimation_error_gain"]
+    errs = ", ".join(
+        f"w = {_f(e['omega'])} rad/s: |E| = {_f(e['gain'])} (linearised loop {_f(e['closed_loop_gain'])})" for e in est
+    )
+    d = res["discretisation"]["estimator"]
+    eu, zo, tu = (d[f"{k}_departure_max"]["relative_error"] for k in ("euler", "zoh", "tustin"))
+    peak = res["un_transient_peak"]
+    peak_txt = _f(peak) if peak is not None and math.isfinite(peak) else "unbounded (the linearised loop is unstable)"
+    msg = (
+        f"Gf bandwidth {_f(res['bandwidth_rad_s'])} rad/s; estimation error {errs}; linear u_n peak {peak_txt} "
+        f"from sigma(0) = {_f(res['sigma0'])}; w_hat overshoot for a step in w {_f(100 * res['step_overshoot'])} % "
+        f"(linearised loop {_f(100 * res['step_overshoot_closed_loop'])} %); at Ts the Euler-stepped estimator departs "
+        f"from the continuous one by at most {_f(100 * eu)} % up to the bandwidth (ZOH {_f(100 * zo)} %, Tustin "
+        f"{_f(100 * tu)} %). The linear figures assume the loop slides, (10); (est) has the measured ones"
+    )
+    data = {k: core.jsonable(res[k]) for k in ("bandwidth_rad_s", "estimation_error_gain", "un_transient_peak",
+                                               "step_overshoot", "euler_max_Ts_estimator")}  # fmt: skip
+    if eu > EULER_DEPARTURE_WARN:
+        return CheckResult("fr", "estimator frequency response", "warning", data=data, status="violated",
+                           message=msg + f" -- Euler departs by more than {EULER_DEPARTURE_WARN:.0%}: the generated "
+                           "estimator is not the continuous design")  # fmt: skip
+    return CheckResult("fr", "estimator frequency response", "pass", msg, data, status="proven")
+
+
+def _linear_margins_text(res):
+    m = res["margins"]
+
+    def one(key, label):
+        x = m[key]
+        gm = x["gain_margin"]
+        # the nearest destabilising gain may lie below 1 (a conditionally stable loop): say which side
+        side = "a gain reduction" if gm is not None and math.isfinite(gm) and gm < 1 else "a gain increase"
+        return (f"{label}: PM {_f(x['phase_margin_deg'])} deg at {_f(x['crossover_rad_s'])} rad/s, GM {_f(gm)} "
+                f"({side}, {_f(x['gain_margin_db'])} dB away), delay margin {_f(x['delay_margin_s'])} s")  # fmt: skip
+
+    return "; ".join([one("continuous", "continuous"), one("sampled", "sampled at Ts"),
+                      one("sampled_delay", "with one-sample delay")])  # fmt: skip
+
+
+def check_margins(model, res, battery) -> CheckResult:
+    """(m): p = q: the linear loop's margins, proven; otherwise robustness measured at points."""
+    title = "stability margins"
+    req = model.spec.requirements
+    points = None
+    if battery is not None:
+        gains, delay = margin_points(battery, req)
+        points = measured_robustness(battery, gains, delay)
+        pts_txt = "measured (the generated step, battery (a) with the actuator limits): " + ", ".join(
+            f"{k}: {'holds' if v else 'FAILS'}" for k, v in points.items())
+    data = {"measured_points": points}
+    if res is not None:
+        data.update({k: core.jsonable(res[k]) for k in ("gain_margin", "phase_margin_deg", "delay_margin_s",
+                                                        "closed_loop_stable", "euler_max_Ts_loop",
+                                                        "sampled_max_Ts_loop", "sampled_max_Ts_loop_delay")})  # fmt: skip
+    if res is not None and res["linearisation"]["exact"]:
+        rad = res["spectral_radius"]
+        ok_sampled = res["closed_loop_stable_continuous"] and rad["euler"] < 1 and rad["sampled"] < 1
+        ok_delay = rad["sampled_delay"] < 1
+        txt = "p = q, the loop itself (unsaturated): " + _linear_margins_text(res)
+        if points is not None:
+            txt += "; " + pts_txt
+        if not ok_sampled:
+            return CheckResult("m", title, "error", "UNSTABLE: " + txt, data, status="violated")
+        if not ok_delay:
+            return CheckResult("m", title, "warning", "UNSTABLE with a one-sample delay: " + txt, data, status="violated")
+        return CheckResult("m", title, "pass", txt, data, status="proven")
+    lin = ""
+    if res is not None:
+        l_ = res["linearisation"]
+        lin = (f"; for orientation only, the frozen linearisation at e2* = {_f(l_['e2'])} on sigma = 0 (not a proof): "
+               + _linear_margins_text(res))  # fmt: skip
+    if points is None:
+        return CheckResult("m", title, "warning", "UNPROVEN: the measured battery did not run" + lin, data,
+                           status="unproven")  # fmt: skip
+    if all(points.values()):
+        return CheckResult("m", title, "pass", pts_txt + lin, data, status="measured")
+    return CheckResult("m", title, "warning", "MARGIN: " + pts_txt + " -- the loop does not hold at every point" + lin,
+                       data, status="violated")  # fmt: skip
+
+
+def check_df(model, results, battery=None) -> CheckResult:
+    """(df): limit cycles predicted by describing functions, measured from the prediction."""
+    title = "limit cycles: describing function vs simulation"
+    hb = describing.harmonic_balance(model)
+    if not hb["applicable"]:
+        return CheckResult("df", title, "pass", hb["reason"] + "; (l) decides stability", status="not_applicable")
+    cs = model.spec.check
+    scale = max(max(abs(a), abs(b)) for a, b in cs.initial_errors)
+    tol = cs.tolerance * scale  # below this (l.sim) calls a run converged
+    accept = model.spec.requirements.max_limit_cycle_amplitude
+    lsim = next((r for r in results if r.id == "l.sim"), None)
+    # with a [differentiator] (l.sim) measures another loop: the estimated velocity and the ADC
+    other_loop = battery is not None and battery.spec.differentiator is not None
+    if other_loop:
+        lsim = None
+    sim_cycles = [r for r in (lsim.data.get("runs", []) if lsim else []) if r["kind"] == "limit cycle"]
+    stable = [c for c in hb["cycles"] if c["stable"]]
+    unstable = [c for c in hb["cycles"] if not c["stable"]]
+    big = [c for c in stable if c["e1_amplitude"] >= tol]
+    small = [c for c in stable if c["e1_amplitude"] < tol]
+    parts = []
+    sev, status = "pass", "measured"
+    for c in big:
+        cmp = describing.compare(model, {"cycles": [c]}, cs.duration)[0]
+        sm = cmp["simulated"]
+        pred = f"predicted e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz (e2 {_f(c['e2_amplitude'])})"
+        if sm["kind"] == "limit cycle":
+            accepted = accept is not None and sm["e1_amplitude"] <= accept
+            if not accepted:
+                sev, status = "error", "violated"
+            parts.append(
+                f"LIMIT CYCLE{' (accepted by max_limit_cycle_amplitude)' if accepted else ''}: {pred}; simulated from "
+                f"it: {_f(sm['e1_amplitude'])} at {_f(sm['frequency_hz'])} Hz (amplitude {cmp['amplitude_error']:+.1%}, "
+                f"frequency {cmp['frequency_error']:+.1%})"
+            )
+        else:
+            parts.append(f"the prediction does not sustain: {pred}, but the loop started on it {sm['kind']}")
+    ends = [r["amplitude"] for r in (lsim.data.get("runs", []) if lsim else []) if r["kind"] in ("converged", "decaying")]
+    for c in small:
+        seen = f"; (l.sim)'s runs end at |e1| {_f(min(ends))}..{_f(max(ends))}" if ends else ""
+        parts.append(
+            f"a stable cycle of e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz is predicted, below "
+            f"the convergence tolerance {_f(tol)} of (l.sim): negligible{seen}"
+        )
+    for c in unstable:
+        parts.append(
+            f"an unstable cycle at e1 amplitude {_f(c['e1_amplitude'])} ({_f(c['frequency_hz'])} Hz): a threshold "
+            "between decaying and growing oscillations"
+        )
+    if other_loop:
+        parts.append("the describing function is of the law with an exact velocity; (l.sim) measures the loop with "
+                     "the differentiator and the sensing path, which the one-harmonic picture does not model")
+    if not big:
+        if sim_cycles:
+            if sev == "pass":
+                sev = "warning"
+            amps = ", ".join(f"{_f(r['amplitude'])} at {_f(r['frequency_hz'])} Hz" for r in sim_cycles)
+            parts.append(f"DISAGREE: no significant cycle predicted, but (l.sim) measures limit cycles ({amps}): the "
+                         "one-harmonic picture misses them")  # fmt: skip
+        elif not other_loop:
+            parts.insert(0, "no limit cycle predicted above the convergence tolerance and none in (l.sim): they agree")
+    lo, hi = hb["amplitude_range"]
+    msg = "; ".join(parts) + f" (harmonic balance over e2 amplitudes {_f(lo)}..{_f(hi)})"
+    data = {"cycles": core.jsonable(hb["cycles"]), "tolerance": tol}
+    return CheckResult("df", title, sev, msg, data, status=status)
+
+
+LABELS = {
+    "max_estimation_error_ratio": ("estimation error ratio |w~/w| (worst of |E|, the linearised loop, the measured "
+                                   "sinusoids and the measured scenario)", "<="),
+    "max_un_peak": ("u_n transient peak (worst of linear and measured)", "<="),
+    "min_phase_margin_deg": ("phase margin of the linearised loop, sampled with one-sample delay, deg", ">="),
+    "min_gain_margin_db": ("gain margin, dB (linear, and the measured loop at the required gain factors)", ">="),
+    "min_delay_margin_s": ("delay margin, s (linear, and the measured loop at the required extra delay)", ">="),
+    "max_step_overshoot": ("w_hat overshoot for a step in w (worst of Gf, the linearised loop and measured)", "<="),
+    "max_limit_cycle_amplitude": ("largest sustained |e1| of the measured loop (l.sim)", "<="),
+}
+
+
+def requirement_checks(model, res, battery=None, measured=None, results=()) -> list:
+    """One check per stated requirement, judged on the worst of the linear and measured figures
+    (:func:`designer.analysis.core.requirement_figures`)."""
+    out = []
+    figures = requirement_figures(model, res, battery, measured, results)
+    for name, limit in model.spec.requirements.stated().items():
+        if name == "max_velocity_error_ratio":
+            continue  # judged by (dif), on the differentiator's own measurement
+        label, op = LABELS[name]
+        fig = figures.get(name)
+        cid, title = f"req.{name}", f"requirement {name}"
+        if fig is None or fig["value"] is None:
+            out.append(CheckResult(cid, title, "warning", status="unproven",
+                                   message=f"UNPROVEN: {label}: nothing measures or proves it for this design"))
+            continue
+        v = fig["value"]
+        ok = v <= limit if op == "<=" else v >= limit
+        msg = f"{label} = {_f(v)}, required {op} {_f(limit)} ({fig['basis']})"
+        data = core.jsonable({"name": name, "limit": limit, "value": v, "ok": bool(ok), **fig})
+        if not ok:
+            out.append(CheckResult(cid, title, "error", "VIOLATED: " + msg, data, status="violated"))
+        elif fig["status"] == "unproven":
+            out.append(CheckResult(cid, title, "warning", "UNPROVEN: " + msg, data, status="unproven"))
+        else:
+            out.append(CheckResult(cid, title, "pass", msg, data, status=fig["status"]))
+    return out

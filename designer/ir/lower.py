@@ -1,0 +1,262 @@
+"""Lowering: the symbolic model becomes one discrete-time step, the form both printers read.
+
+The step follows CONTRACT section 3's timing: at sample k every output is a function of the
+state at k and the inputs at k; then each state advances by one forward-Euler step,
+``z[k+1] = z[k] + Ts * rate(k)`` (states that are already discrete take their ``next``).
+The result is a flat, ordered list of assignments -- named signals in the paper's symbols,
+common sub-expressions shared as ``cse<i>`` temporaries, and the next states -- over four
+kinds of names: inputs, params, states and locals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..model import Model, discrete_system
+from ..symbolic import Cbrt, Positive, Select, Sig
+
+
+@dataclass(frozen=True)
+class Assign:
+    name: str
+    symbol: sp.Symbol
+    expr: sp.Expr
+    kind: str  # "signal" | "temp" | "next"
+    doc: str = ""
+
+
+@dataclass
+class StepIR:
+    name: str
+    dtype: str  # "double" | "float"
+    inputs: list  # (name, ctype, doc)
+    params: list  # (name, value, doc)
+    states: list  # (name, init expr over params, doc)
+    constants: list  # (name, int value) -- structural #defines
+    body: list[Assign]
+    outputs: list  # (field name, local symbol, doc)
+    updates: list  # (state name, local symbol of the next value)
+    kinds: dict = field(default_factory=dict)  # sympy Symbol -> "input" | "param" | "state" | "local"
+    output_types: dict = field(default_factory=dict)  # output field -> "real" | "int" (default real)
+    #: (fault symbol, {output: value on a fault}): a non-zero fault selects the held outputs and
+    #: keeps the state; None for systems without a guard
+    guard: tuple | None = None
+    #: (name, symbol, expr over params): computed once by init/retune, read by the step
+    derived: list = field(default_factory=list)
+
+    def used(self, kind):
+        """Names of a kind that the body actually reads (only those are copied to locals)."""
+        free = set()
+        for a in self.body:
+            free |= a.expr.free_symbols
+        return [s.name for s, k in self.kinds.items() if k == kind and s in free]
+
+
+def lower(model: Model) -> StepIR:
+    """The controller model as one discrete step (its :func:`~designer.model.discrete_system`)."""
+    ds = discrete_system(model)
+    ir = lower_system(
+        name=model.spec.name,
+        dtype=model.spec.dtype,
+        inputs=ds.inputs,
+        params=ds.params,
+        states=ds.states,
+        signals=ds.signals,
+        outputs=ds.outputs,
+        constants=sorted(model.parts.constants.items()) + [("INPUT_MAX", model.spec.limits.input_max)],
+        ts=model.ts,
+        fast_powers=True,
+        extra_roots=[ds.fault] + [e for e in ds.hold.values() if isinstance(e, sp.Symbol)],
+        precompute=True,
+    )
+    ir.output_types = ds.output_types
+    ir.guard = (ds.fault, ds.hold)
+    return ir
+
+
+def lower_system(name, dtype, inputs, params, states, signals, outputs, constants, ts, advance=True,
+                 fast_powers=False, extra_roots=(), precompute=False) -> StepIR:
+    """Any system of named signals and states (the controller, or a simulated plant) as one step.
+
+    ``inputs`` are ``(name, symbol, ctype, doc)``; ``params``, ``states``, ``signals`` are the
+    :mod:`designer.laws.base` records; ``outputs`` are ``(field, symbol, doc)``.  With
+    ``advance=False`` the states are only read (an observation of the state), never updated.
+    """
+    body_exprs = []  # (name, symbol, expr, kind, doc)
+    for s in signals:
+        body_exprs.append((s.name, s.symbol, s.expr, "signal", s.doc))
+    signal_syms = {s.symbol for s in signals}
+    update_syms = []
+    for st in (states if advance else []):
+        nxt = st.next if st.next is not None else st.symbol + ts * st.rate
+        if nxt in signal_syms:  # already a named signal: update from it directly
+            update_syms.append(nxt)
+            continue
+        sym = sp.Symbol(f"{st.name}_next", real=True)
+        body_exprs.append((sym.name, sym, nxt, "next", f"{st.name} at k+1"))
+        update_syms.append(sym)
+
+    if fast_powers:
+        body_exprs = _power_families(body_exprs)
+    derived = []
+    if precompute:
+        body_exprs, derived = _hoist_params(body_exprs, {p.symbol for p in params})
+    exprs = [e for _, _, e, _, _ in body_exprs]
+    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("cse", real=True), order="canonical")
+    temp_deps = {t: e for t, e in temps}
+    emitted = set()
+    body = []
+
+    def emit_temps(expr):
+        for sym in sorted(expr.free_symbols & set(temp_deps) - emitted, key=_temp_index):
+            emit_temps(temp_deps[sym])
+            if sym not in emitted:
+                emitted.add(sym)
+                body.append(Assign(sym.name, sym, temp_deps[sym], "temp"))
+
+    for (aname, sym, _, kind, doc), red in zip(body_exprs, reduced):
+        emit_temps(red)
+        body.append(Assign(aname, sym, red, kind, doc))
+
+    updates = [(st.name, sym) for st, sym in zip(states, update_syms)] if advance else []
+    body = _live(body, {sym for _, sym, _ in outputs} | {sym for _, sym in updates} | set(extra_roots))
+
+    kinds = {}
+    for _, sym, _, _ in inputs:
+        kinds[sym] = "input"
+    for p in params:
+        kinds[p.symbol] = "param"
+    for st in states:
+        kinds[st.symbol] = "state"
+    for a in body:
+        kinds[a.symbol] = "local"
+    free = set().union(*[a.expr.free_symbols for a in body]) if body else set()
+    derived = [d for d in derived if d[1] in free]
+    for _, sym, _ in derived:
+        kinds[sym] = "derived"
+    return StepIR(
+        name=name,
+        dtype=dtype,
+        inputs=[(n, c, d) for n, _, c, d in inputs],
+        params=[(p.name, p.value, p.doc) for p in params],
+        states=[(st.name, st.init, st.doc) for st in states] if advance else [],
+        constants=list(constants),
+        body=body,
+        outputs=list(outputs),
+        updates=updates,
+        kinds=kinds,
+        derived=derived,
+    )
+
+
+def _hoist_params(body_exprs, params):
+    """Move every sub-expression of parameters alone (Ts/T^2, 2kTs/T, beta - 1, -state_max, ...)
+    out of the step: each becomes a derived value that <name>_init/<name>_retune compute once.
+    Within a product or a sum, the parameter-only factors or terms are gathered into one."""
+    table = {}
+
+    def param_only(e):
+        return e.free_symbols <= params and not e.is_Atom
+
+    def derive(e):
+        if e not in table:
+            table[e] = sp.Symbol(f"pre{len(table)}", real=True)
+        return table[e]
+
+    def walk(e):
+        if e.is_Atom:
+            return e
+        if e.free_symbols and e.free_symbols <= params:
+            return derive(e)
+        if e.is_Mul or e.is_Add:
+            fixed = [a for a in e.args if a.free_symbols <= params]
+            rest = [walk(a) for a in e.args if not a.free_symbols <= params]
+            if len(fixed) > 1 or (len(fixed) == 1 and param_only(fixed[0]) and fixed[0].free_symbols):
+                folded = e.func(*fixed)
+                fixed = [derive(folded) if folded.free_symbols else folded]
+            return e.func(*fixed, *rest)
+        return e.func(*[walk(a) for a in e.args])
+
+    out = [(n, sym, walk(e), kind, doc) for n, sym, e, kind, doc in body_exprs]
+    return out, [(sym.name, sym, e) for e, sym in table.items()]
+
+
+def _root(a, d, name):
+    """|v|^d for 0 < d < 1, cheapest first.  Returns (extra signals, R = |v|^d, |v|^(1-d) or
+    None): where the denominator of d is 2 or 3, one square or cube root r gives both,
+    R = r^n and |v|^(1-d) = r^(m-n) -- no division; otherwise one pow for R."""
+    if d.is_Rational and int(d.q) in (2, 3):
+        n, m = int(d.p), int(d.q)
+        root = Cbrt(a) if m == 3 else sp.sqrt(a)
+        sym = sp.Symbol(f"{'cbrt' if m == 3 else 'sqrt'}_{name}", real=True)
+        extra = [(sym.name, sym, root, "signal", f"{'cube' if m == 3 else 'square'} root of |{name}|")]
+        return extra, sym**n, sym ** (m - n)
+    return [], sp.Pow(a, d, evaluate=False), None
+
+
+def _power_families(body_exprs):
+    """One transcendental evaluation per signed base instead of one per power.
+
+    The laws use sig(v)^(1+d) together with sig(v)^(1-d) (NTSM: p/q and 2 - p/q; NTSMC: beta
+    and 2 - beta; CFTC: gamma and 2 - gamma).  With R = |v|^d (one cbrt, sqrt or pow):
+    sig(v)^(1+d) = v R and sig(v)^(1-d) = v / R, the latter 0 where R = 0 (v = 0); R > 0 for
+    every non-zero v, subnormals included, as d < 1.
+    """
+    sigs = {}
+    for _, _, e, _, _ in body_exprs:
+        for node in e.atoms(Sig):
+            sigs.setdefault(node.args[0], set()).add(node.args[1])
+    replace, new = {}, {}
+    for base, exps in sigs.items():
+        for a in sorted(exps, key=sp.default_sort_key):
+            # the partner 2 - a as it is spelled in the expressions, so that xreplace finds it
+            b = next((x for x in exps if sp.simplify(x - (2 - a)) == 0), None)
+            if a == 1 or b is None:
+                continue
+            d = sp.simplify(a - 1)
+            if d.is_negative or (d.is_positive is None and d.could_extract_minus_sign()):
+                continue  # take the pair from its other member, whose d is the positive one
+            name = base.name if base.is_Symbol else f"v{len(new)}"
+            abs_sym = sp.Symbol(f"abs_{name}", real=True)
+            r_sym = sp.Symbol(f"pow_{name}", real=True)
+            extra, r_expr, low = _root(abs_sym, d, name)
+            new[base] = [(abs_sym.name, abs_sym, sp.Abs(base), "signal", f"|{name}|"), *extra,
+                         (r_sym.name, r_sym, r_expr, "signal", f"|{name}|^({d}): one root for both powers")]  # fmt: skip
+            replace[Sig(base, 1 + d)] = base * r_sym
+            other = Sig(base, b)
+            if low is not None:
+                # sign(v)|v|^(1-d), exactly 0 at v = 0; a select rather than copysign keeps the
+                # step within what static analysers' libc models know
+                replace[other] = Select(Positive(-base), -low, low)
+            else:
+                replace[other] = Select(Positive(r_sym), base / r_sym, 0)
+    if not replace:
+        return body_exprs
+    out = []
+    pending = dict(new)
+    for base in list(pending):  # inputs and states: the roots go first
+        if not any(sym == base for _, sym, _, _, _ in body_exprs):
+            out += pending.pop(base)
+    for entry in body_exprs:
+        aname, sym, e, kind, doc = entry
+        out.append((aname, sym, e.xreplace(replace), kind, doc))
+        if sym in pending:
+            out += pending.pop(sym)
+    return out
+
+
+def _live(body, roots):
+    """Drop assignments nothing reads (an unused local would also be a compiler warning)."""
+    needed = set(roots)
+    keep = []
+    for a in reversed(body):
+        if a.symbol in needed:
+            keep.append(a)
+            needed |= a.expr.free_symbols
+    return list(reversed(keep))
+
+
+def _temp_index(sym):
+    return int(sym.name[3:])

@@ -1,0 +1,180 @@
+"""The symbolic controller model: plant compensation around a law, one source of truth.
+
+``build_model(spec)`` assembles, in order:
+
+1. the inputs of CONTRACT section 3 (x, y, xd, xd_dot, xd_ddot, ude_enable);
+2. the errors ``e1 = x - xd``, ``e2 = y - xd_dot`` (section II);
+3. the law's signals and states (``tau``, and ``sigma``/``w_hat`` where the law has them);
+4. the nominal compensation (2): ``u_raw = -(f - tau - xd_ddot)/g``;
+5. the actuator saturation ``u = Clamp(u_raw, u_min, u_max)`` when [actuator] is given.
+
+The checks read these expressions; the lowering turns the very same ones into the discrete
+step that both printers emit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..laws import LAWS, Law
+from ..laws.base import LawContext, LawParts, Param, Signal, State, signal
+from ..laws.differentiator import levant
+from ..spec import Spec
+from ..symbolic import Clamp
+from ..symbolic.names import BASE_OUTPUTS, INPUTS
+
+
+@dataclass(frozen=True)
+class Input:
+    name: str
+    symbol: sp.Symbol
+    ctype: str  # "real" or "int"
+    doc: str
+
+
+@dataclass
+class Model:
+    """The symbolic controller of one spec: inputs, parameters, states and signals in order."""
+
+    spec: Spec
+    law: Law
+    parts: LawParts
+    inputs: list[Input]
+    params: list[Param]
+    states: list[State]
+    signals: list[Signal]
+    outputs: list[str]
+    ts: sp.Symbol
+    e1: sp.Symbol
+    e2: sp.Symbol
+    _by_name: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        self._by_name = {s.name: s for s in self.signals}
+
+    def signal(self, name) -> Signal:
+        return self._by_name[name]
+
+    def sym(self, name) -> sp.Symbol:
+        for coll in (self.inputs, self.params, self.states, self.signals):
+            for item in coll:
+                if item.name == name:
+                    return item.symbol
+        raise KeyError(name)
+
+    def expand(self, expr, keep=()):
+        """Substitute signal definitions into ``expr`` until only inputs, params, states and
+        the symbols in ``keep`` remain."""
+        keep = set(keep)
+        subs = {}
+        for s in self.signals:
+            if s.symbol in keep:
+                continue
+            subs[s.symbol] = s.expr.xreplace(subs)
+        return sp.sympify(expr).xreplace(subs)
+
+    @property
+    def param_values(self) -> dict:
+        return {p.symbol: p.value for p in self.params}
+
+    def plant_fg(self):
+        return self.spec.plant.f, self.spec.plant.g
+
+
+def _topological(signals):
+    """Signals in an order where each comes after the signals it reads, otherwise as given.
+
+    A law may read a signal the model defines after it (the paper estimator's input reads the
+    applied u); the printed step must still compute u first.
+    """
+    by_sym = {s.symbol: s for s in signals}
+    done, out = set(), []
+
+    def visit(s, path=()):
+        if s.symbol in done:
+            return
+        if s.symbol in path:
+            raise ValueError(f"algebraic loop through the signal {s.name}")
+        for dep in sorted(s.expr.free_symbols & set(by_sym), key=lambda d: signals.index(by_sym[d])):
+            visit(by_sym[dep], path + (s.symbol,))
+        done.add(s.symbol)
+        out.append(s)
+
+    for s in signals:
+        visit(s)
+    return out
+
+
+def law_model(spec: Spec) -> Model:
+    """The design the law's theory is about: the same spec with an exact velocity (a
+    [differentiator] is checked on its own).  Checks and the frequency analysis read this one."""
+    return build_model(dataclasses.replace(spec, differentiator=None) if spec.differentiator else spec)
+
+
+def build_model(spec: Spec) -> Model:
+    law = LAWS[spec.law]
+    inputs = [Input(n, sp.Symbol(n, real=True), c, d) for n, c, d in INPUTS]
+    ins = {i.name: i.symbol for i in inputs}
+    dif_states, dif_params, dif_signals = [], [], []
+    y_used = ins["y"]
+    if spec.differentiator is not None:
+        d = spec.differentiator
+        dif_states, dif_params, dif_signals = levant(d.L, d.lambda1, d.lambda0, ins["x"])
+        y_used = dif_signals[-1].symbol  # y_hat: the law never sees the measured y
+    e1 = signal("e1", ins["x"] - ins["xd"], "position error e1 = x - x_d")
+    e2 = signal("e2", y_used - ins["xd_dot"], "velocity error e2 = y - dx_d/dt" if y_used is ins["y"]
+                else "velocity error e2 = y_hat - dx_d/dt (differentiator)")  # fmt: skip
+    act = spec.actuator
+    f, g = spec.plant.f.subs(ins["y"], y_used), spec.plant.g.subs(ins["y"], y_used)
+    ctx = LawContext(e1.symbol, e2.symbol, ins["x"], y_used, ins["xd_ddot"], ins["ude_enable"],
+                     f, g, sp.Symbol("u", real=True), sp.Symbol("u_raw", real=True),
+                     act is not None, act is not None and act.anti_windup)  # fmt: skip
+    parts = law.build(ctx, spec.gains)
+    names = {s.name for s in parts.signals}
+    signals = dif_signals + [e1, e2]
+    if "sigma" not in names:
+        signals.append(signal("sigma", 0, "sliding variable (this law has none)"))
+    if "w_hat" not in names:
+        signals.append(signal("w_hat", 0, "disturbance estimate (this law has none)"))
+    signals += parts.signals
+    tau = next(s.symbol for s in signals if s.name == "tau")
+    signals.append(signal("u_raw", -(f - tau - ins["xd_ddot"]) / g, "nominal compensation (2) before saturation"))
+    ts = sp.Symbol("Ts", positive=True)
+    params = [Param("Ts", ts, spec.sample_time, "sample time Ts of the forward-Euler step, s")]
+    params += parts.params + dif_params
+    u_raw = signals[-1].symbol
+    if spec.actuator is not None:
+        lo, hi = sp.Symbol("u_min", real=True), sp.Symbol("u_max", real=True)
+        params += [
+            Param("u_min", lo, spec.actuator.u_min, "lower actuator limit"),
+            Param("u_max", hi, spec.actuator.u_max, "upper actuator limit"),
+        ]
+        signals.append(signal("u", Clamp(u_raw, lo, hi), "actuator command after saturation"))
+    else:
+        signals.append(signal("u", u_raw, "actuator command (no [actuator] limits)"))
+    for pname, val in spec.plant.params.items():
+        params.append(Param(pname, spec.plant.symbols[pname], val, "nominal plant parameter"))
+    params.append(Param("state_max", sp.Symbol("state_max", positive=True), spec.limits.state_max,
+                        "every state is kept within [-state_max, state_max]"))  # fmt: skip
+    outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
+    if dif_states:
+        outputs.append("y_hat")
+    signals = _topological(signals)
+    return Model(
+        spec=spec,
+        law=law,
+        parts=parts,
+        inputs=inputs,
+        params=params,
+        states=dif_states + list(parts.states),
+        signals=signals,
+        outputs=outputs,
+        ts=ts,
+        e1=e1.symbol,
+        e2=e2.symbol,
+    )
+
+

@@ -1,0 +1,256 @@
+"""A derived error bound for the single-precision build: how far float32 C may be from the double
+reference, sample by sample.
+
+The lowered step (the very IR the C was printed from) is evaluated in double precision, and next
+to every value a bound ``e`` on |float32 value - double value| is carried through the assignments
+and across samples through the state -- a running error analysis in the style of interval
+arithmetic centred on the double value:
+
+* inputs, parameters and literals: rounding to float, ``u|v| + tiny`` (u = 2^-24, tiny = 2^-149
+  covers underflow of subnormals);
+* ``a + b + ...``: the operands' bounds plus one rounding per addition on the magnitudes;
+* ``a * b``: ``|a| e_b + |b| e_a + e_a e_b`` (exact, not first order) plus one rounding;
+* ``a / b``: ``(|a| e_b + |b| e_a) / (|b| (|b| - e_b))`` when ``e_b < |b|`` (else unbounded);
+* the catalogue's functions by their rule (:mod:`designer.symbolic.catalogue`): monotone ones
+  (signed and even powers, exp, log, sqrt, atan ...) by the image of the interval
+  ``[v - e, v + e]`` -- no linearisation, so |e2|^(1/3) near e2 = 0 is bounded by its Hölder
+  behaviour, not by an infinite derivative; cosh by the image of the interval's magnitudes; tan
+  by its image between poles (unbounded across one); atan2 by the angle at the corners of the
+  input rectangle (unbounded when it reaches the origin or the branch cut); sin, cos:
+  Lipschitz 1; each plus 2 ulp for libm's float functions;
+* ``sign``, ``Positive``, ``Select``: exact when the decision cannot change within the bound, else
+  the full jump between the alternatives;
+* ``Clamp``: 1-Lipschitz.
+
+Carried across many samples through the state, such a bound grows geometrically (the triangle
+inequality cannot use the stability of the recursion), so ``designer verify`` applies it one step
+at a time: the float32 step starts from the double reference's state rounded to float, and every
+output and next state must lie within the bound.  The free-running difference over a whole
+sequence is measured and reported beside it.
+
+It is rigorous under IEEE round-to-nearest float arithmetic, libm float functions within 2 ulp,
+no overflow, and C evaluating each printed expression in float without contraction
+(-ffp-contract=off) -- which the printers guarantee for the structure they emit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+
+from ..symbolic import Cbrt, Clamp, Finite, Positive, Select, Sig
+from ..symbolic.catalogue import BY_SYMPY
+
+__all__ = ["ErrorBound", "U", "LIBM"]
+
+U = 2.0**-24
+TINY = 2.0**-149
+LIBM = 2.0 * U  # float libm functions: within 2 ulp
+
+
+def _round(mag):
+    return U * mag + TINY
+
+
+def _image(f, v, e):
+    """Half-width bound of f over [v - e, v + e] around f(v), f monotone (either direction)."""
+    try:
+        fv = f(v)
+        lo, hi = f(v - e), f(v + e)
+    except (ValueError, OverflowError, ZeroDivisionError):
+        return math.nan, math.inf
+    return fv, max(abs(hi - fv), abs(fv - lo))
+
+
+def _spow(v, a):
+    return math.copysign(abs(v) ** a, v) if v != 0 else 0.0
+
+
+class ErrorBound:
+    """Evaluate an IR step in double with error bounds; ``step(inputs) -> {output: (value, bound)}``."""
+
+    def __init__(self, ir, params: dict):
+        self.ir = ir
+        self.params = {s: (float(params[s.name]), _round(abs(params[s.name])))
+                       for s, kind in ir.kinds.items() if kind == "param"}  # fmt: skip
+        self.state = {}
+        self.reset()
+
+    def reset(self):
+        kinds = self.ir.kinds
+        pmap = {s: self.params[s] for s in self.params}
+        syms = {s.name: s for s in kinds}
+        for name, init, _ in self.ir.states:
+            self.state[syms[name]] = self._ev(sp.sympify(init), pmap)
+        # derived values: computed once in float by init/retune, each with its own rounding
+        self.derived = {sym: self._ev(e, pmap) for _, sym, e in self.ir.derived}
+
+    def set_state(self, values: dict):
+        """Start the next step from these (double) state values, each rounded to float once."""
+        syms = {s.name: s for s in self.ir.kinds}
+        for name, v in values.items():
+            self.state[syms[name]] = (float(v), _round(abs(float(v))))
+
+    def step(self, inputs: dict):
+        env = dict(self.params)
+        syms = {s.name: s for s in self.ir.kinds}
+        for name, value in inputs.items():
+            v = float(value)
+            env[syms[name]] = (v, 0.0 if name == "ude_enable" else _round(abs(v)))
+        env.update(self.state)
+        env.update(self.derived)
+        for a in self.ir.body:
+            env[a.symbol] = self._ev(a.expr, env)
+        outs = {name: env[sym] for name, sym, _ in self.ir.outputs}
+        if self.ir.guard is not None:
+            fsym, hold = self.ir.guard
+            if env[fsym][0] != 0.0:  # a fault: held outputs, the state unchanged
+                for name, e in hold.items():
+                    outs[name] = self._ev(sp.sympify(e), env)
+                return outs
+        for name, sym in self.ir.updates:
+            self.state[syms[name]] = env[sym]
+        return outs
+
+    # ------------------------------------------------------------------ one node
+    def _ev(self, e, env):
+        if e.is_Symbol:
+            return env[e]
+        if e.is_Rational and not e.is_Integer:  # printed as (p.0f/q.0f): one rounded division
+            v = float(e)
+            return v, _round(abs(v))
+        if e.is_Number or e in (sp.pi, sp.E):
+            v = float(e)
+            return v, (0.0 if v == int(v) and abs(v) < 2**24 else _round(abs(v)))
+        if e.is_Add:
+            vals = [self._ev(a, env) for a in e.args]
+            v = sum(x for x, _ in vals)
+            mag = sum(abs(x) + err for x, err in vals)
+            return v, sum(err for _, err in vals) + (len(vals) - 1) * _round(mag)
+        if e.is_Mul:
+            v, err = self._ev(e.args[0], env)
+            for a in e.args[1:]:
+                if a.is_Pow and a.exp == -1:
+                    bv, be = self._ev(a.base, env)
+                    v, err = self._div(v, err, bv, be)
+                    continue
+                bv, be = self._ev(a, env)
+                nv = v * bv
+                err = abs(v) * be + abs(bv) * err + err * be + _round((abs(v) + err) * (abs(bv) + be))
+                v = nv
+            return v, err
+        if e.is_Pow:
+            return self._pow(e, env)
+        if isinstance(e, Sig):
+            (v, ev), (a, ea) = self._ev(e.args[0], env), self._ev(e.args[1], env)
+            fv, img = _image(lambda t: _spow(t, a), v, ev)
+            da = abs(fv * math.log(abs(v))) * ea if v != 0 else 0.0  # the exponent's own rounding
+            return fv, img + da + LIBM * abs(fv) + TINY
+        if isinstance(e, sp.Abs):
+            v, ev = self._ev(e.args[0], env)
+            return abs(v), ev
+        if isinstance(e, sp.sign):
+            v, ev = self._ev(e.args[0], env)
+            s = float((v > 0) - (v < 0))
+            return s, (0.0 if abs(v) > ev or ev == 0.0 else 2.0)
+        if isinstance(e, Clamp):
+            (v, ev), (lo, elo), (hi, ehi) = (self._ev(a, env) for a in e.args)
+            return min(max(v, lo), hi), max(ev, elo, ehi)
+        if isinstance(e, Select):
+            c = e.args[0]
+            flag, certain = self._decide(c, env)
+            (a, ea), (b, eb) = self._ev(e.args[1], env), self._ev(e.args[2], env)
+            chosen = (a, ea) if flag else (b, eb)
+            if certain:
+                return chosen
+            return chosen[0], max(ea, eb) + abs(a - b)
+        if isinstance(e, (Finite, Positive)):
+            flag, certain = self._decide(e, env)
+            return float(flag), (0.0 if certain else 1.0)
+        if isinstance(e, Cbrt):  # cbrtf in single precision
+            v, ev = self._ev(e.args[0], env)
+            fv, img = _image(math.cbrt, v, ev)
+            return fv, img + LIBM * abs(fv) + TINY
+        f = BY_SYMPY.get(e.func)
+        if f is not None and f.printed == "call":
+            return self._function(f, [self._ev(a, env) for a in e.args])
+        raise ValueError(f"error bound: unsupported node {e.func.__name__}")
+
+    def _function(self, f, args):
+        """A catalogue function by its float32 rule (module docstring); ``args``: (value, bound)."""
+        impl = getattr(math, f.name)
+        if f.bound == "atan2":
+            (y, ey), (x, ex) = args
+            v = math.atan2(y, x)
+            if not (math.isfinite(v) and math.isfinite(ey) and math.isfinite(ex)):
+                return math.nan, math.inf
+            if (abs(x) <= ex and abs(y) <= ey) or (x - ex < 0 and abs(y) <= ey):
+                return v, math.inf  # the rectangle reaches the origin or the branch cut
+            corners = [math.atan2(y + a * ey, x + b * ex) for a in (-1, 1) for b in (-1, 1)]
+            return v, max(abs(c - v) for c in corners) + LIBM * abs(v) + TINY
+        ((v, ev),) = args
+        if not (math.isfinite(v) and math.isfinite(ev)):
+            return math.nan, math.inf
+        if f.bound == "lipschitz1":
+            return impl(v), ev + LIBM
+        if f.bound == "monotone":
+            fv, img = _image(impl, v, ev)
+        elif f.bound == "even":  # decreasing, then increasing about 0: the magnitudes' image
+            lo = 0.0 if abs(v) <= ev else abs(v) - ev
+            fv = impl(v)
+            try:
+                img = max(abs(impl(abs(v) + ev) - fv), abs(fv - impl(lo)))
+            except OverflowError:
+                img = math.inf
+        elif f.bound == "tan":  # monotone between poles
+            k_lo, k_hi = math.floor((v - ev) / math.pi + 0.5), math.floor((v + ev) / math.pi + 0.5)
+            if k_lo != k_hi:
+                return impl(v), math.inf
+            fv, img = _image(impl, v, ev)
+        else:
+            raise ValueError(f"error bound: no rule {f.bound!r} for {f.name}")
+        return fv, img + LIBM * abs(fv) + TINY
+
+    def _decide(self, c, env):
+        """(flag, certain): the double decision, and whether float32 must take the same one."""
+        if isinstance(c, Finite):
+            vals = [self._ev(a, env) for a in c.args]
+            return all(math.isfinite(v) and math.isfinite(err) for v, err in vals), True
+        if isinstance(c, Positive):
+            v, ev = self._ev(c.args[0], env)
+            return v > 0, abs(v) > ev or ev == 0.0
+        v, ev = self._ev(c, env)
+        return v != 0, ev == 0.0 or abs(v) > ev
+
+    def _div(self, a, ea, b, eb):
+        if not eb < abs(b):
+            return (a / b if b != 0 else math.nan), math.inf
+        q = a / b
+        return q, (abs(a) * eb + abs(b) * ea) / (abs(b) * (abs(b) - eb)) + _round(abs(q) + ea / (abs(b) - eb))
+
+    def _pow(self, e, env):
+        b, x = e.base, e.exp
+        if x == -1:
+            bv, be = self._ev(b, env)
+            return self._div(1.0, 0.0, bv, be)
+        if x.is_Integer and 2 <= int(x) <= 4:  # printed as a product: int(x) - 1 roundings
+            v, err = self._ev(b, env)
+            n = int(x)
+            val = v**n
+            _, img = _image(lambda t: t**n if n % 2 else abs(t) ** n, v, err)
+            return val, img + (n - 1) * _round((abs(v) + err) ** n)
+        if x == sp.S.Half:
+            v, err = self._ev(b, env)
+            fv, img = _image(math.sqrt, v, min(err, abs(v)))
+            return fv, img + _round(abs(fv))
+        if isinstance(b, sp.Abs):  # pow(fabs(v), a): even in v, monotone in |v|
+            (v, ev), (a, ea) = self._ev(b.args[0], env), self._ev(x, env)
+            fv, img = _image(lambda t: abs(t) ** a, abs(v), ev) if abs(v) >= ev else (abs(v) ** a, (abs(v) + ev) ** a)
+            da = abs(fv * math.log(abs(v))) * ea if v != 0 else 0.0
+            return fv, img + da + LIBM * abs(fv) + TINY
+        (v, ev), (a, ea) = self._ev(b, env), self._ev(x, env)
+        if v > 0 and ev < v:
+            fv, img = _image(lambda t: t**a, v, ev)
+            return fv, img + abs(fv * math.log(v)) * ea + LIBM * abs(fv) + TINY
+        return math.nan, math.inf

@@ -1,0 +1,386 @@
+"""Loading and validating a design spec (CONTRACT section 1).
+
+The spec is TOML, read with :mod:`tomllib`.  Validation is complete before anything else runs:
+every value is type- and range-checked, every table rejects unknown keys, and the plant
+expressions are parsed by :mod:`designer.expr`.  Any failure is a :class:`~designer.errors.SpecError`
+naming the dotted key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sympy as sp
+
+from ..errors import SpecError
+from ..laws import LAWS
+from ..plants import parse_pneumatic
+from ..symbolic.names import C_HEADERS, C_KEYWORDS
+from ..util.tables import Table, check_number
+from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
+from .expressions import parse_expression
+from .names import check_param_name
+
+MAX_SPEC_BYTES = 256 * 1024
+MAX_NAME_LEN = 24
+
+NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
+PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+#: default initial errors (e1, e2) of the nominal-loop simulation of check (l)
+DEFAULT_INITIAL_ERRORS = ((1.0, 0.0), (-0.1, 0.0), (0.0, 0.5), (0.01, -0.01))
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    f: sp.Expr
+    g: sp.Expr
+    f_text: str
+    g_text: str
+    params: dict  # name -> float, in spec order
+    symbols: dict  # name -> sympy Symbol (x, y and the params)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    u_min: float
+    u_max: float
+    anti_windup: bool = True
+
+
+@dataclass(frozen=True)
+class LimitsSpec:
+    """[limits]: bounds the generated code guarantees (states) and assumes (inputs, for analysers)."""
+
+    state_max: float = 1e6  # every state is clamped to [-state_max, state_max]
+    input_max: float = 1e3  # |x|, |y|, |xd|, |xd_dot|, |xd_ddot| for static analysis (not enforced)
+
+
+@dataclass(frozen=True)
+class CheckSpec:
+    """Settings of the numerical nominal-loop check (l)."""
+
+    initial_errors: tuple = DEFAULT_INITIAL_ERRORS
+    duration: float = 30.0
+    tolerance: float = 1e-4  # converged: final |e1| envelope below tolerance * |e(0)|
+
+
+@dataclass(frozen=True)
+class DifferentiatorSpec:
+    """[differentiator]: Levant's first-order robust exact differentiator for the velocity."""
+
+    L: float  # bound of |x''| the differentiator is designed for, m/s^2
+    lambda1: float = 1.5
+    lambda0: float = 1.1
+
+
+@dataclass(frozen=True)
+class IoSpec:
+    """[io]: the code's boundary on the rig -- sensor volts in, valve volts out, the reference."""
+
+    reference: sp.Expr  # x_d(t) the ISR generates
+    reference_text: str
+    sensor_volts_min: float = 0.0  # V at the start of the stroke
+    sensor_volts_max: float = 10.0  # V at its end
+    stroke: float = 0.5  # m
+    position_offset: float = 0.25  # m: controller x = sensor position - offset
+    adc_bits: int = 16
+    adc_volts_min: float = -10.0
+    adc_volts_max: float = 10.0
+    valve_centre: float = 5.0  # V: the valve's centre (no flow)
+    valve_gain: float = 1.0  # V per unit of u
+    valve_volts_min: float = 0.0
+    valve_volts_max: float = 10.0
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """The [simulation] section: the scenario ``designer simulate`` runs (see the README)."""
+
+    duration: float
+    x0: float
+    y0: float
+    reference: sp.Expr  # x_d(t)
+    reference_text: str
+    disturbance: sp.Expr  # w(t, x, y)
+    disturbance_text: str
+    plant: PlantSpec  # the true plant (the nominal one unless [simulation.plant] is given)
+    estimator_off_at: float | None
+    settling_band: float | None
+    compare: dict  # law key -> raw gain table (validated when the spec is loaded)
+    t: sp.Symbol
+    plant_model: str = "nominal"  # "nominal": x' = y, y' = f + g u + w;  "pneumatic": the rig
+    pneumatic: dict | None = None  # the rig's parameters (designer.sim.pneumatic.PARAMETERS)
+    sensor_noise: float = 0.0  # RMS noise on the measured position (V with [io], else m)
+    seed: int = 1
+    settle_time: float = 10.0  # s: the part of each phase the experiment metrics leave out
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    sample_time: float
+    precision: str
+    plant: PlantSpec
+    law: str
+    gains: dict  # law-specific, validated by the law
+    actuator: ActuatorSpec | None
+    check: CheckSpec
+    source: str = field(repr=False)
+    simulation: SimulationSpec | None = None
+    limits: LimitsSpec = LimitsSpec()
+    differentiator: DifferentiatorSpec | None = None
+    io: IoSpec | None = None
+    sha256: str = ""
+    origin: str = ""
+    analysis: AnalysisSpec = field(default_factory=AnalysisSpec)  # [analysis], optional
+    requirements: RequirementsSpec = field(default_factory=RequirementsSpec)  # [requirements], optional
+
+    @property
+    def dtype(self) -> str:
+        return "float" if self.precision == "float32" else "double"
+
+
+def load_spec(path) -> Spec:
+    """Read and validate the spec at ``path``."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise SpecError("spec", f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
+    return parse_spec(data, origin=str(p))
+
+
+def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
+    """Validate spec bytes; see the module docstring."""
+    if len(data) > MAX_SPEC_BYTES:
+        raise SpecError("spec", f"file is {len(data)} bytes; the limit is {MAX_SPEC_BYTES}")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError("spec", f"not UTF-8 text (byte {exc.start})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError("spec", f"not valid TOML: {exc}") from None
+    except (RecursionError, ValueError) as exc:
+        raise SpecError("spec", f"not valid TOML: {type(exc).__name__}") from None
+
+    top = Table(doc, "")
+    name = _name(top.string("name"))
+    ts = top.number("sample_time", gt=0.0)
+    if ts > 1.0:
+        raise SpecError("sample_time", f"must be at most 1 s for a real-time loop, got {ts!r}")
+    precision = top.string("precision", "float64", choices=("float64", "float32"))
+
+    ctl = top.table("controller")
+    law_key = ctl.string("law", choices=tuple(LAWS))
+    # with a [simulation], --compare all builds every law around the same plant parameters
+    laws = tuple(LAWS) if top.has("simulation") else (law_key,)
+    law = LAWS[law_key]
+    plant = _plant(top.table("plant"), laws)
+    gains = law.parse(ctl)
+    ctl.finish()
+
+    act = top.table("actuator", required=False)
+    actuator = None
+    if act is not None:
+        lo = act.number("u_min")
+        hi = act.number("u_max")
+        if not lo < hi:
+            raise SpecError("actuator.u_max", f"must be greater than u_min ({lo!r}), got {hi!r}")
+        aw = act.raw("anti_windup", True)
+        if not isinstance(aw, bool):
+            raise SpecError("actuator.anti_windup", f"must be true or false, got {aw!r}")
+        act.finish()
+        actuator = ActuatorSpec(lo, hi, aw)
+
+    check = _check(top.table("check", required=False))
+    lt = top.table("limits", required=False)
+    limits = LimitsSpec()
+    if lt is not None:
+        limits = LimitsSpec(lt.number("state_max", 1e6, gt=0.0), lt.number("input_max", 1e3, gt=0.0))
+        lt.finish()
+    dt = top.table("differentiator", required=False)
+    differentiator = None
+    if dt is not None:
+        differentiator = DifferentiatorSpec(
+            dt.number("L", gt=0.0), dt.number("lambda1", 1.5, gt=0.0), dt.number("lambda0", 1.1, gt=0.0)
+        )
+        dt.finish()
+    io = _io(top.table("io", required=False))
+    simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS, io)
+    analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
+    requirements = parse_requirements(top.table("requirements", required=False))
+    top.finish()
+    return Spec(
+        name=name,
+        sample_time=ts,
+        precision=precision,
+        plant=plant,
+        law=law_key,
+        gains=gains,
+        actuator=actuator,
+        check=check,
+        source=text,
+        sha256=hashlib.sha256(data).hexdigest(),
+        origin=origin,
+        simulation=simulation,
+        limits=limits,
+        analysis=analysis,
+        requirements=requirements,
+        differentiator=differentiator,
+        io=io,
+    )
+
+
+def _name(v: str) -> str:
+    if not NAME_RE.match(v):
+        raise SpecError("name", f"must be a lower-case C identifier [a-z][a-z0-9_]*, got {v!r}")
+    if len(v) > MAX_NAME_LEN:
+        raise SpecError("name", f"must be at most {MAX_NAME_LEN} characters, got {len(v)}")
+    if v in C_KEYWORDS:
+        raise SpecError("name", f"{v!r} is a C/C++ keyword")
+    if v in C_HEADERS:
+        raise SpecError("name", f"{v!r} would make the generated {v}.h shadow the C library header <{v}.h>")
+    return v
+
+
+def _plant(t: Table, laws: tuple) -> PlantSpec:
+    """A plant table: its parameters (names checked against everything ``laws`` build) and f, g."""
+    x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
+    params = {}
+    symbols = {"x": x, "y": y}
+    pt = t.table("params", required=False)
+    if pt is not None:
+        for pname, value in pt.data.items():
+            key = pt.key(pname)
+            if not PARAM_RE.match(pname):
+                raise SpecError(key, "parameter names must be identifiers [A-Za-z][A-Za-z0-9_]*")
+            if len(pname) > 31:
+                raise SpecError(key, "parameter names must be at most 31 characters")
+            check_param_name(pname, key, laws)
+            val = check_number(value, key)
+            params[pname] = val
+            # the sign assumption lets the checks prove g != 0; a tuned value keeps the spec's sign
+            assume = {"positive": True} if val > 0 else {"negative": True} if val < 0 else {"real": True}
+            symbols[pname] = sp.Symbol(pname, **assume)
+            pt.used.add(pname)
+    f_text = t.raw("f")
+    g_text = t.raw("g")
+    f = parse_expression(f_text, t.key("f"), symbols)
+    g = parse_expression(g_text, t.key("g"), symbols)
+    if g == 0:
+        raise SpecError(t.key("g"), "g is identically zero: the plant cannot be controlled")
+    t.finish()
+    return PlantSpec(f=f, g=g, f_text=f_text, g_text=g_text, params=params, symbols=symbols)
+
+
+def _check(t: Table | None) -> CheckSpec:
+    if t is None:
+        return CheckSpec()
+    errs = DEFAULT_INITIAL_ERRORS
+    if t.has("initial_errors"):
+        arr = t.array("initial_errors")
+        if not 1 <= len(arr) <= 16:
+            raise SpecError(t.key("initial_errors"), "must hold 1 to 16 pairs [e1, e2]")
+        out = []
+        for i, pair in enumerate(arr):
+            k = f"{t.key('initial_errors')}[{i}]"
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise SpecError(k, "must be a pair [e1, e2]")
+            e = (check_number(pair[0], k), check_number(pair[1], k))
+            if e == (0.0, 0.0):
+                raise SpecError(k, "the zero error is the equilibrium itself; give a non-zero pair")
+            out.append(e)
+        errs = tuple(out)
+    duration = t.number("duration", 30.0, gt=0.0, le=600.0)
+    tol = t.number("tolerance", 1e-4, gt=0.0, lt=1.0)
+    t.finish()
+    return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol)
+
+
+MAX_SIM_DURATION = 3600.0
+
+
+def _reference(t: Table, default="0"):
+    tsym = sp.Symbol("t", real=True)
+    ref_text = t.raw("reference", default)
+    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym})
+    for order in (1, 2):
+        d = sp.diff(reference, tsym, order)
+        if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
+            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
+    return reference, ref_text
+
+
+def _io(t: Table | None) -> IoSpec | None:
+    if t is None:
+        return None
+    ref, ref_text = _reference(t, None)
+    d = IoSpec(ref, ref_text)
+    vals = {}
+    for f in ("sensor_volts_min", "sensor_volts_max", "position_offset", "adc_volts_min", "adc_volts_max",
+              "valve_centre", "valve_volts_min", "valve_volts_max"):
+        vals[f] = t.number(f, getattr(d, f))
+    vals["stroke"] = t.number("stroke", d.stroke, gt=0.0)
+    vals["valve_gain"] = t.number("valve_gain", d.valve_gain)
+    if vals["valve_gain"] == 0:
+        raise SpecError(t.key("valve_gain"), "must not be 0 (u would not reach the valve)")
+    vals["adc_bits"] = t.integer("adc_bits", d.adc_bits, ge=1, le=32)
+    for lo, hi in (("sensor_volts_min", "sensor_volts_max"), ("adc_volts_min", "adc_volts_max"),
+                   ("valve_volts_min", "valve_volts_max")):  # fmt: skip
+        if not vals[lo] < vals[hi]:
+            raise SpecError(t.key(hi), f"must be greater than {lo} ({vals[lo]!r}), got {vals[hi]!r}")
+    if not vals["valve_volts_min"] <= vals["valve_centre"] <= vals["valve_volts_max"]:
+        raise SpecError(t.key("valve_centre"), "must lie within [valve_volts_min, valve_volts_max]")
+    t.finish()
+    return IoSpec(ref, ref_text, **vals)
+
+
+def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None) -> SimulationSpec | None:
+    if t is None:
+        return None
+    tsym = sp.Symbol("t", real=True)
+    duration = t.number("duration", gt=0.0, le=MAX_SIM_DURATION)
+    x0 = t.number("x0", 0.0)
+    y0 = t.number("y0", 0.0)
+    reference, ref_text = _reference(t, io.reference_text if io is not None else "0")
+    plant_model = t.string("plant_model", "nominal", choices=("nominal", "pneumatic"))
+    pneumatic = None
+    if plant_model == "pneumatic":
+        if io is None:
+            raise SpecError(t.key("plant_model"), "the pneumatic rig needs an [io] section (sensor and valve volts)")
+        pneumatic = parse_pneumatic(t.table("pneumatic", required=False))
+    elif t.has("pneumatic"):
+        raise SpecError(t.key("pneumatic"), 'only with plant_model = "pneumatic"')
+    noise = t.number("sensor_noise", 0.0, ge=0.0)
+    seed = t.integer("seed", 1, ge=0, le=2**62)
+    settle = t.number("settle_time", 10.0, ge=0.0)
+    pt = t.table("plant", required=False)
+    plant = nominal if pt is None else _plant(pt, ())
+    dist_text = t.raw("disturbance", "0")
+    names = dict(plant.symbols, t=tsym)
+    disturbance = parse_expression(dist_text, t.key("disturbance"), names)
+    off = t.raw("estimator_off_at", None)
+    if off is not None:
+        off = check_number(off, t.key("estimator_off_at"), ge=0.0)
+    band = t.raw("settling_band", None)
+    if band is not None:
+        band = check_number(band, t.key("settling_band"), gt=0.0)
+    compare = {}
+    ct = t.table("compare", required=False)
+    if ct is not None:
+        for key in ct.data:
+            ct.used.add(key)
+            if key not in laws:
+                raise SpecError(ct.key(key), f"unknown law (one of {', '.join(laws)})")
+            compare[key] = laws[key].parse_compare(Table(ct.data[key], ct.key(key)))
+        ct.finish()
+    t.finish()
+    return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym,
+                          plant_model, pneumatic, noise, seed, settle)  # fmt: skip

@@ -1,0 +1,54 @@
+"""The names a spec may not give its own parameters, each with the reason it is taken.
+
+Derived, not listed: the generated interface (:mod:`designer.symbolic.names`), the function
+catalogue, the differentiator's definition, and every gain, signal and state the laws build
+(:meth:`designer.laws.base.Law.internal_names`) -- a name a law introduces tomorrow is reserved
+tomorrow.  Names of the shape the lowering makes up (``cse0``, ``pre1``, ``abs_e2``, ``zf0``,
+``x_next`` ...) are refused by pattern.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from ..errors import SpecError
+from ..laws import LAWS, differentiator
+from ..symbolic import catalogue
+from ..symbolic.names import BASE_OUTPUTS, C_KEYWORDS, GENERATED_PATTERN, INPUTS, PY_KEYWORDS, STEP_NAMES, WORLD_NAMES
+
+__all__ = ["reserved", "check_param_name"]
+
+
+@lru_cache(maxsize=None)
+def reserved(laws: tuple[str, ...]) -> dict:
+    """``{name: why it is taken}`` for a spec whose generated code may build ``laws``."""
+    taken = {}
+    for n in catalogue.names():
+        taken[n] = "the name of a math function or constant"
+    for n in sorted(differentiator.names()):
+        taken[n] = "a name of the [differentiator]"
+    for n in WORLD_NAMES:
+        taken[n] = "a parameter of the simulated world"
+    for n in STEP_NAMES:
+        taken[n] = "reserved for a signal of the generated code"
+    for n in BASE_OUTPUTS:
+        taken[n] = "reserved for a signal of the generated code (an output)"
+    for n, _, _ in INPUTS:
+        taken[n] = "reserved for a signal of the generated code (an input)"
+    for key in laws:
+        for n in sorted(LAWS[key].internal_names()):
+            taken.setdefault(n, f"a gain, signal or state of the {key} law")
+    return taken
+
+
+def check_param_name(name: str, key: str, laws: tuple[str, ...]) -> None:
+    """Refuse a parameter name the generated code or a law already uses (one line naming the key,
+    and what to do)."""
+    if name in C_KEYWORDS or name in PY_KEYWORDS:
+        raise SpecError(key, f"{name!r} is a C or Python keyword")
+    why = reserved(laws).get(name)
+    if why is not None:
+        raise SpecError(key, f"{name!r} is {why}; rename the parameter (e.g. {name}_p)")
+    if GENERATED_PATTERN.match(name):
+        raise SpecError(key, f"{name!r} has the form of a name the generated code makes up (cse0, pre0, abs_*, "
+                             f"pow_*, *_next, zf0 ...); rename the parameter")  # fmt: skip

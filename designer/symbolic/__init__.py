@@ -1,0 +1,7 @@
+"""sympy vocabulary: the nodes the laws are written in, the function catalogue, the names of the
+generated interface, the estimator filters, linear-system facts and sign-branch proofs."""
+
+from .nodes import Cbrt, Clamp, Finite, Positive, Select, Sig, is_identically_zero, positive, real, rpow, sign_cases
+
+__all__ = ["Sig", "Clamp", "Select", "Finite", "Positive", "Cbrt", "rpow", "real", "positive", "sign_cases",
+           "is_identically_zero"]  # fmt: skip

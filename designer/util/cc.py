@@ -1,0 +1,155 @@
+"""The C compiler: one flag table, one way to compile, and a cache of built shared libraries.
+
+Every build of generated C goes through :func:`compile_shared` (or :func:`compile_object`), with
+the flags of :data:`FLAGS`, so that the code verified is the code simulated and measured.  A
+shared library is cached on disk by the hash of its sources, flags and compiler (a second
+``designer check`` of the same design, or a sweep's workers, do not compile again); the cache
+lives under the user cache directory (``$XDG_CACHE_HOME/designer``, ``~/.cache/designer``) or
+``$DESIGNER_CACHE_DIR`` and keeps the :data:`CACHE_ENTRIES` most recently used libraries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import platformdirs
+
+from ..errors import DesignerError
+
+#: every compiler flag the project uses, by purpose -- the one table (verify, the engine, the
+#: targets, the tests and the benchmarks all take theirs from here)
+FLAGS = {
+    "std": ("-std=c99",),
+    "opt": ("-O2",),
+    # no fused multiply-add: the C performs exactly the operations the Python reference does
+    "exact": ("-ffp-contract=off",),
+    "warnings": ("-Wall", "-Wextra", "-Werror", "-pedantic"),
+    # the static-analysis builds add these (the generated code is clean under them too)
+    "warnings_extra": ("-Wshadow", "-Wconversion", "-Wdouble-promotion", "-Wstrict-prototypes",
+                       "-Wmissing-prototypes", "-Wfloat-conversion"),
+    "shared": ("-fPIC", "-shared"),
+    "sanitize": ("-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"),
+}
+
+
+def flags(*names: str) -> tuple[str, ...]:
+    """The flags of the named groups of :data:`FLAGS`, in order."""
+    return tuple(f for n in names for f in FLAGS[n])
+
+
+#: what every build of generated C uses
+STRICT = flags("std", "opt", "warnings", "exact")
+CACHE_ENTRIES = 64
+#: how many lines of a failed compilation the error message keeps
+ERROR_LINES = 40
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if not cc:
+        raise DesignerError("no C compiler found (set CC or install gcc)")
+    return cc
+
+
+@lru_cache(maxsize=8)
+def compiler_version(cc: str | None = None) -> str:
+    cc = cc or compiler()
+    try:
+        res = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        return (res.stdout.splitlines() or [cc])[0].strip()
+    except (OSError, subprocess.TimeoutExpired):
+        return cc
+
+
+def cache_dir() -> Path:
+    """``$DESIGNER_CACHE_DIR``, else the user cache directory (``$XDG_CACHE_HOME/designer``)."""
+    base = os.environ.get("DESIGNER_CACHE_DIR")
+    if base:
+        return Path(base)
+    return Path(platformdirs.user_cache_dir("designer", appauthor=False))
+
+
+def failure(what: str, stderr: str) -> DesignerError:
+    """The error for a failed compilation: the first :data:`ERROR_LINES` lines of the output."""
+    lines = [ln for ln in stderr.strip().splitlines() if ln.strip()] or ["(no output)"]
+    more = f"\n... ({len(lines) - ERROR_LINES} more lines)" if len(lines) > ERROR_LINES else ""
+    return DesignerError(f"compiling {what} failed:\n" + "\n".join(lines[:ERROR_LINES]) + more)
+
+
+def _run(cmd, what):
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except subprocess.TimeoutExpired:
+        raise DesignerError(f"compiling {what} did not finish in 600 s") from None
+    if res.returncode != 0:
+        raise failure(what, res.stderr)
+
+
+def compile_object(sources: dict[str, str], main: str, extra=()) -> None:
+    """Compile ``main`` of ``sources`` (file name -> C text) to an object with :data:`STRICT`, in a
+    private directory: a build check, nothing is kept or run."""
+    with tempfile.TemporaryDirectory(prefix="designer-cc-") as work:
+        w = Path(work)
+        for name, text in sources.items():
+            (w / name).write_text(text, encoding="utf-8")
+        _run([compiler(), *STRICT, *extra, "-c", str(w / main), "-o", str(w / "out.o")], main)
+
+
+def compile_shared(sources: dict[str, str], what: str, libname: str = "lib", cache: bool = True, extra=()) -> Path:
+    """Build ``sources`` (file name -> C text; headers included) into a shared library.
+
+    The files are written into a private directory (never compiled from a caller's folder, so
+    no other file can be picked up by an include), compiled with ``FLAGS["strict"]`` and
+    ``FLAGS["shared"]``, and the library is returned from the cache when the same sources were
+    built before.
+    """
+    cc = compiler()
+    opts = (*STRICT, *FLAGS["shared"], *extra)
+    h = hashlib.sha256()
+    for part in (compiler_version(cc), " ".join(opts)):
+        h.update(part.encode() + b"\0")
+    for name in sorted(sources):
+        h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
+    key = h.hexdigest()[:32]
+    root = cache_dir()
+    lib = root / key / f"{libname}.so"
+    if cache and lib.is_file():
+        os.utime(lib.parent)
+        return lib
+    with tempfile.TemporaryDirectory(prefix="designer-cc-") as work:
+        w = Path(work)
+        for name, text in sources.items():
+            (w / name).write_text(text, encoding="utf-8")
+        out = w / f"{libname}.so"
+        cfiles = [str(w / n) for n in sorted(sources) if n.endswith(".c")]
+        _run([cc, *opts, "-o", str(out), *cfiles, "-lm"], what)
+        if not cache:
+            keep = Path(tempfile.mkdtemp(prefix="designer-lib-"))
+            shutil.move(str(out), keep / out.name)
+            return keep / out.name
+        try:
+            (root / key).mkdir(parents=True, exist_ok=True)
+            tmp = root / key / f".{libname}.{os.getpid()}.so"
+            shutil.copyfile(out, tmp)
+            os.replace(tmp, lib)  # atomic: concurrent builders of the same key agree
+        except OSError:
+            keep = Path(tempfile.mkdtemp(prefix="designer-lib-"))
+            shutil.move(str(out), keep / out.name)
+            return keep / out.name
+    _prune(root)
+    return lib
+
+
+def _prune(root: Path):
+    try:
+        entries = sorted((p for p in root.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime, reverse=True)
+    except OSError:
+        return
+    for old in entries[CACHE_ENTRIES:]:
+        shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,105 @@
+"""Typed, key-tracking access to one TOML table of a spec.
+
+Every accessor names the dotted key in its error, and :meth:`Table.finish` rejects any key the
+reader did not ask for, so a misspelt key is an error rather than a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import SpecError
+
+_MISSING = object()
+
+
+def _typename(v):
+    return {bool: "boolean", int: "integer", float: "number", str: "string", list: "array", dict: "table"}.get(
+        type(v), type(v).__name__
+    )
+
+
+class Table:
+    """A view on one TOML table at dotted ``path``."""
+
+    def __init__(self, data, path: str):
+        if not isinstance(data, dict):
+            raise SpecError(path or "spec", f"must be a table, got {_typename(data)}")
+        self.data = data
+        self.path = path
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name, default=_MISSING):
+        self.used.add(name)
+        if name not in self.data:
+            if default is _MISSING:
+                raise SpecError(self.key(name), "required key is missing")
+            return default
+        return self.data[name]
+
+    def number(self, name, default=_MISSING, *, gt=None, ge=None, lt=None, le=None) -> float:
+        v = self.raw(name, default)
+        return check_number(v, self.key(name), gt=gt, ge=ge, lt=lt, le=le)
+
+    def integer(self, name, default=_MISSING, *, ge=None, le=None) -> int:
+        v = self.raw(name, default)
+        k = self.key(name)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise SpecError(k, f"must be an integer, got {_typename(v)} {v!r}")
+        if ge is not None and v < ge:
+            raise SpecError(k, f"must be >= {ge}, got {v}")
+        if le is not None and v > le:
+            raise SpecError(k, f"must be <= {le}, got {v}")
+        return v
+
+    def string(self, name, default=_MISSING, *, choices=None) -> str:
+        v = self.raw(name, default)
+        k = self.key(name)
+        if not isinstance(v, str):
+            raise SpecError(k, f"must be a string, got {_typename(v)}")
+        if choices is not None and v not in choices:
+            raise SpecError(k, f"must be one of {', '.join(choices)}; got {v!r}")
+        return v
+
+    def table(self, name, required=True) -> "Table | None":
+        if name not in self.data and not required:
+            self.used.add(name)
+            return None
+        return Table(self.raw(name), self.key(name))
+
+    def array(self, name, default=_MISSING) -> list:
+        v = self.raw(name, default)
+        if not isinstance(v, list):
+            raise SpecError(self.key(name), f"must be an array, got {_typename(v)}")
+        return v
+
+    def finish(self):
+        """Reject keys nobody asked for."""
+        for name in self.data:
+            if name not in self.used:
+                known = ", ".join(sorted(self.used)) or "none"
+                raise SpecError(self.key(name), f"unknown key (known keys here: {known})")
+
+
+def check_number(v, key, *, gt=None, ge=None, lt=None, le=None) -> float:
+    """A finite real TOML number (integer or float, not boolean) within the given bounds."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SpecError(key, f"must be a number, got {_typename(v)} {v!r}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise SpecError(key, f"must be a finite number, got {v}")
+    if gt is not None and not v > gt:
+        raise SpecError(key, f"must be > {gt}, got {v!r}")
+    if ge is not None and not v >= ge:
+        raise SpecError(key, f"must be >= {ge}, got {v!r}")
+    if lt is not None and not v < lt:
+        raise SpecError(key, f"must be < {lt}, got {v!r}")
+    if le is not None and not v <= le:
+        raise SpecError(key, f"must be <= {le}, got {v!r}")
+    return v

@@ -1,0 +1,139 @@
+"""The comparison: C against the Python reference, the reference against the casadi model.
+
+See :mod:`designer.verify` for the criteria.  A bug in one printer shows in the first comparison,
+a bug both printers share in the second; a float32 build is held to its derived bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import DesignerError
+from ..ir import StepIR
+from ..model import Model, discrete_system
+from ..numeric import ErrorBound, model_function, model_per_step
+from .reference import run_python_with_states
+from .report import Comparison, VerifyReport
+
+__all__ = ["compare"]
+
+
+def _rel_elementwise(a, b):
+    both = np.isfinite(a) & np.isfinite(b)
+    diff = np.where(both, np.abs(a - b), 0.0)
+    scale = np.maximum(np.abs(a), np.abs(b))
+    rel = np.where(diff == 0, 0.0, diff / np.where(scale == 0, 1.0, scale))
+    same_nonfinite = np.all((np.isnan(a) == np.isnan(b)) & (np.isinf(a) == np.isinf(b)) & (~np.isinf(a) | (a == b)))
+    return float(diff.max(initial=0.0)), float(rel.max(initial=0.0)), bool(same_nonfinite)
+
+
+def _rel_magnitude(a, b, mag, skip=None):
+    """max_k |a_k - b_k| / M_k: each sample against the magnitude of its own terms (skipping the
+    samples in ``skip``: at a decision boundary within rounding)."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    if skip is not None:
+        ok &= ~skip
+    diff = np.abs(a - b)[ok]
+    scale = np.abs(mag[ok])
+    mx = float(diff.max(initial=0.0))
+    if mx == 0.0:
+        return 0.0, 0.0
+    rel = np.where(diff == 0, 0.0, diff / np.where(scale > 0, scale, 1e-300))
+    return mx, float(rel.max(initial=0.0))
+
+
+def _rel_normwise(a, b, mag=None):
+    """max|a - b| over the sequence relative to the largest magnitude of the terms (or of b)."""
+    both = np.isfinite(a) & np.isfinite(b)
+    diff = np.abs(a - b)[both]
+    scale = np.abs(b[both] if mag is None else mag[both]).max(initial=0.0)
+    mx = float(diff.max(initial=0.0))
+    if mx == 0.0:
+        return 0.0, 0.0
+    return mx, mx / scale if scale > 0 else math.inf
+
+
+def compare(model: Model, ir: StepIR, ref, seqs, c_outs, target, compiler_desc, c_states=None, cctl=None) -> VerifyReport:
+    """The report for C outputs ``c_outs`` (one array per sequence, columns in output order).
+
+    The C is compared with the Python reference sample by sample (outputs, and next states when
+    the target reports them); the reference is compared with the casadi model one step at a time
+    from its own state.  A bug in one printer shows in the first comparison, a bug both printers
+    share in the second.  For float32 (host only) the C is held to the derived bound instead.
+    """
+    spec = model.spec
+    f32 = spec.precision == "float32"
+    if f32 and cctl is None:
+        raise DesignerError(f"--target {target}: a float32 build is verified on the host only (its bound needs "
+                            "the C's state at every step)")  # fmt: skip
+    fn, _ = model_function(model, magnitudes=True)
+    report = VerifyReport(spec.name, target, compiler_desc, spec.precision, [s.name for s in seqs],
+                          sum(len(s.inputs) for s in seqs))  # fmt: skip
+    names = [o for o, _, _ in discrete_system(model).outputs]
+    rows = {o: Comparison(o) for o in names}
+    snames = [st.name for st in discrete_system(model).states]
+    for st in snames:
+        rows[f"{st}'"] = Comparison(f"{st}'")
+    for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
+        py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
+        m_out, m_next, m_mag, m_next_mag, ambiguous = model_per_step(fn, py_states, seq.inputs)
+        report.decision_samples += int(np.count_nonzero(ambiguous))
+        if f32 and cctl is not None:
+            _float_bound(report, model, ir, ref, cctl, seq.inputs, names)
+        for j, st in enumerate(snames):
+            r = rows[f"{st}'"]
+            mab, mrel = _rel_magnitude(py_states[1:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
+            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+            if c_states is not None and not f32:
+                ab, rel, _ = _rel_elementwise(c_states[k][1:, j], py_states[1:, j])
+                r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+        for j, o in enumerate(names):
+            ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
+            mab, mrel = _rel_magnitude(py_out[:, j], m_out[:, j], m_mag[:, j], ambiguous)
+            _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
+            _, mgrel = _rel_magnitude(c_out[:, j], py_out[:, j], m_mag[:, j], ambiguous)
+            r = rows[o]
+            r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+            r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)
+            r.cpy_rel_mag = max(r.cpy_rel_mag, mgrel)
+            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+            if not same and not f32:
+                report.mismatched_nonfinite.append(f"{o} ({seq.name})")
+            if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
+                report.nonfinite.append(f"{o} ({seq.name})")
+    report.rows = list(rows.values())
+    return report
+
+
+def _float_bound(report, model, ir, ref, cctl, inputs, names):
+    """float32, one step at a time: from the double reference's state (rounded to float), every
+    output and next state of the C must lie within the running-error bound of
+    :mod:`designer.errbound`."""
+    ds = discrete_system(model)
+    eb = ErrorBound(ir, {p.name: p.value for p in ds.params})
+    py = ref.Controller()
+    snames = [st.name for st in ds.states]
+    in_names = [i.name for i in model.inputs]
+    for row in inputs:
+        before = {n: getattr(py.state, n) for n in snames}
+        for n, v in before.items():
+            setattr(cctl.state, n, v)
+        eb.set_state(before)
+        c_out = cctl.step_row(row)
+        p_out = py.step(*row[:5], ude_enable=int(row[5]))
+        bounds = eb.step(dict(zip(in_names, row)))
+        pairs = [(o, c_out[j], p_out[j], bounds[o][1]) for j, o in enumerate(names)]
+        pairs += [(f"{n}'", getattr(cctl.state, n), getattr(py.state, n), eb.state[eb_sym(eb, n)][1]) for n in snames]
+        for o, c, p, bound in pairs:
+            d = abs(float(c) - float(p))
+            if not math.isfinite(d):
+                d = 0.0 if (math.isnan(c) and math.isnan(p)) else math.inf
+            ratio = 0.0 if d == 0.0 else (d / bound if bound > 0 else math.inf)
+            pd, pb, pr = report.float_bound.get(o, (0.0, 0.0, 0.0))
+            report.float_bound[o] = (max(pd, d), max(pb, bound if math.isfinite(bound) else pb), max(pr, ratio))
+
+
+def eb_sym(eb, name):
+    return next(s for s in eb.ir.kinds if s.name == name)

@@ -1,0 +1,98 @@
+"""The host target: the controller compiled into a shared library and loaded with ctypes."""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from ..codegen.c import struct_types
+from ..ir import StepIR
+from ..util.cc import compile_object, compile_shared, compiler_version
+from .compare import compare
+from .manifest import Generated, load_generated
+from .report import VerifyReport
+from .sequences import verify_sequences
+
+__all__ = ["CController", "verify_host", "open_controller", "load_reference"]
+
+
+class CController:
+    """The compiled C controller behind the same step() as the Python reference."""
+
+    def __init__(self, lib_path, ir: StepIR):
+        self.lib_path, self.ir = lib_path, ir
+        self.lib = ctypes.CDLL(str(lib_path))
+        name = ir.name
+        self.name = name
+        self.P, self.S, self.I, self.O = struct_types(ir)
+        self.params, self.state, self.inp, self.out = self.P(), self.S(), self.I(), self.O()
+        self._default = getattr(self.lib, f"{name}_params_default")
+        self._init = getattr(self.lib, f"{name}_init")
+        self._step = getattr(self.lib, f"{name}_step")
+        for f in (self._default, self._init, self._step):
+            f.restype = None
+        self._default(ctypes.byref(self.params))
+        self.outputs = [n for n, _, _ in ir.outputs]
+        self.input_names = [n for n, _, _ in ir.inputs]
+        self.reset()
+
+    def reset(self):
+        self._init(ctypes.byref(self.state), ctypes.byref(self.params))
+
+    def retune(self):
+        """After changing self.params: the C's <name>_retune (the derived values)."""
+        fn = getattr(self.lib, f"{self.name}_retune")
+        fn.restype = None
+        fn(ctypes.byref(self.state), ctypes.byref(self.params))
+
+    def step_row(self, row):
+        for n, v in zip(self.input_names, row):
+            setattr(self.inp, n, int(v) if n == "ude_enable" else float(v))
+        self._step(ctypes.byref(self.state), ctypes.byref(self.params), ctypes.byref(self.inp), ctypes.byref(self.out))
+        return [getattr(self.out, o) for o in self.outputs]
+
+    def run(self, inputs):
+        self.reset()
+        return np.array([self.step_row(r) for r in inputs])
+
+    def run_with_states(self, inputs, state_names):
+        """Outputs, and the state before each step and after the last one (rows)."""
+        self.reset()
+        outs, states = [], []
+        for r in inputs:
+            states.append([getattr(self.state, n) for n in state_names])
+            outs.append(self.step_row(r))
+        states.append([getattr(self.state, n) for n in state_names])
+        return np.array(outs), np.array(states)
+
+
+def verify_host(gen: Generated) -> VerifyReport:
+    """Compile the verified controller sources (in a private directory: nothing else in DIR can be
+    picked up), load them, drive C, Python and the model with the same sequences, compare."""
+    name = gen.spec.name
+    seqs = verify_sequences(gen.model, gen.reference)
+    lib = compile_shared({f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": gen.text(f"{name}.c")}, f"{name}.c",
+                         libname=f"lib{name}", cache=False)  # fmt: skip
+    if gen.has(f"{name}_isr.c"):  # the fixed-rate entry builds cleanly too
+        compile_object({n: gen.text(n) for n in (f"{name}.h", f"{name}_isr.h", f"{name}_isr.c")}, f"{name}_isr.c")
+    cctl = CController(lib, gen.ir)
+    snames = [st for st, _, _ in gen.ir.states]
+    runs = [cctl.run_with_states(seq.inputs, snames) for seq in seqs]
+    return compare(gen.model, gen.ir, gen.reference, seqs, [o for o, _ in runs], "host", compiler_version(),
+                   c_states=[st for _, st in runs], cctl=cctl)  # fmt: skip
+
+
+def open_controller(out_dir) -> CController:
+    """The controller of a generated directory, checked (:func:`~designer.verify.load_generated`),
+    compiled with the strict flags and loaded: ``step_row``, ``run``, ``params``, ``state``."""
+    gen = load_generated(out_dir)
+    name = gen.spec.name
+    lib = compile_shared({f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": gen.text(f"{name}.c")}, f"{name}.c",
+                         libname=f"lib{name}", cache=False)  # fmt: skip
+    return CController(lib, gen.ir)
+
+
+def load_reference(out_dir):
+    """The Python reference module of a generated directory, from its checked text."""
+    return load_generated(out_dir).reference

@@ -1,0 +1,130 @@
+"""What ``designer verify`` found: one comparison row per output and next state, and the verdict."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["VerifyReport", "Comparison", "REL_BOUND"]
+
+#: the pass bound, relative (see :mod:`designer.verify`)
+REL_BOUND = 1e-12
+
+
+@dataclass
+class Comparison:
+    output: str
+    cpy_abs: float = 0.0
+    cpy_rel: float = 0.0
+    cpy_rel_norm: float = 0.0  # normwise to the output's own scale: reported
+    cpy_rel_mag: float = 0.0  # normwise to the magnitude of the terms: the criterion off the host
+    cmodel_abs: float = 0.0
+    cmodel_rel: float = 0.0
+
+
+@dataclass
+class VerifyReport:
+    name: str
+    target: str
+    compiler: str
+    precision: str
+    sequences: list
+    samples: int
+    rows: list = field(default_factory=list)
+    nonfinite: list = field(default_factory=list)
+    mismatched_nonfinite: list = field(default_factory=list)
+    #: float32 only: output -> (max |C - Python|, largest bound, max |C - Python|/bound)
+    float_bound: dict = field(default_factory=dict)
+    #: samples left out of the model comparison: a discontinuous decision within rounding
+    decision_samples: int = 0
+
+    @property
+    def max_bound_ratio(self):
+        return max((r for _, _, r in self.float_bound.values()), default=0.0)
+
+    @property
+    def max_cpy_rel_mag(self):
+        return max((r.cpy_rel_mag for r in self.rows), default=0.0)
+
+    @property
+    def max_cpy_rel(self):
+        return max((r.cpy_rel for r in self.rows), default=0.0)
+
+    @property
+    def max_cmodel_rel(self):
+        return max((r.cmodel_rel for r in self.rows), default=0.0)
+
+    @property
+    def ok(self):
+        if self.precision == "float32":
+            c_ok = self.max_bound_ratio <= 1.0
+        elif self.target in ("host", "sanitize"):
+            c_ok = self.max_cpy_rel <= REL_BOUND  # the same libm: bit for bit, sample by sample
+        else:
+            # another processor's libm rounds pow/sin/exp differently by an ulp: the bound is then
+            # 1e-12 of the magnitude of the terms, as for the model
+            c_ok = self.max_cpy_rel_mag <= REL_BOUND
+        return c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
+
+    def as_dict(self):
+        return {
+            "name": self.name,
+            "target": self.target,
+            "compiler": self.compiler,
+            "precision": self.precision,
+            "sequences": self.sequences,
+            "samples": self.samples,
+            "bound_rel": REL_BOUND,
+            "outputs": {
+                r.output: {
+                    "c_vs_python_max_abs": r.cpy_abs,
+                    "c_vs_python_max_rel": r.cpy_rel,
+                    "c_vs_python_max_rel_normwise": r.cpy_rel_norm,
+                    "c_vs_python_max_rel_magnitude": r.cpy_rel_mag,
+                    "c_vs_model_max_abs": r.cmodel_abs,
+                    "c_vs_model_max_rel_normwise": r.cmodel_rel,
+                }
+                for r in self.rows
+            },
+            "nonfinite_on_edge_cases": self.nonfinite,
+            "model_samples_at_a_decision_boundary": self.decision_samples,
+            "float32_bound": {o: {"max_abs_difference": d, "max_bound": b, "max_ratio": r}
+                              for o, (d, b, r) in self.float_bound.items()},  # fmt: skip
+            "ok": self.ok,
+        }
+
+    def format(self) -> str:
+        lines = [
+            f"verify {self.name} ({self.target}, {self.compiler}, {self.precision}): "
+            f"{len(self.sequences)} sequences ({', '.join(self.sequences)}), {self.samples} samples",
+            f"  {'output':<8} {'C-Python abs':>13} {'rel':>9} {'rel(norm)':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
+        ]
+        for r in self.rows:
+            lines.append(
+                f"  {r.output:<8} {r.cpy_abs:13.3g} {r.cpy_rel:9.3g} {r.cpy_rel_norm:9.3g}   {r.cmodel_abs:12.3g} "
+                f"{r.cmodel_rel:9.3g}"
+            )
+        if self.nonfinite:
+            lines.append(f"  NON-FINITE outputs on edge cases: {', '.join(self.nonfinite)}")
+        else:
+            lines.append("  every output finite for e2 = 0, -0, +-1e-300, subnormal e2 and NaN/inf inputs")
+        if self.mismatched_nonfinite:
+            lines.append(f"  non-finite values differ between C and Python: {', '.join(self.mismatched_nonfinite)}")
+        if self.decision_samples:
+            lines.append(f"  {self.decision_samples} samples at a decision boundary within rounding (sign, saturation): "
+                         "left out of the model comparison")  # fmt: skip
+        verdict = "PASS" if self.ok else "FAIL"
+        if self.precision == "float32":
+            lines.append("  float32, one step at a time from the reference's state: |C - Python| against the derived bound"
+                         " (' = next state):")  # fmt: skip
+            for o, (d, b, r) in self.float_bound.items():
+                lines.append(f"  {o:<8} max |diff| {d:10.3g}   max bound {b:10.3g}   max |diff|/bound {r:8.3g}")
+            lines.append(
+                f"{verdict}: float32 C within its derived bound (max ratio {self.max_bound_ratio:.3g} <= 1); "
+                f"Python vs model max rel {self.max_cmodel_rel:.3g} (bound {REL_BOUND:g})"
+            )
+            return "\n".join(lines)
+        lines.append(
+            f"{verdict}: C vs Python max rel {self.max_cpy_rel:.3g}, C vs model max rel {self.max_cmodel_rel:.3g} "
+            f"(bound {REL_BOUND:g})"
+        )
+        return "\n".join(lines)

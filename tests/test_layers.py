@@ -1,0 +1,155 @@
+"""The package's shape: import-linter's contracts, no cycle, public names documented, one source
+of truth for the function catalogue and the reserved names (and the two bugs they fixed)."""
+
+import ast
+import importlib
+import inspect
+import pkgutil
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import designer
+from conftest import IN_CI, ROOT, make_spec, to_toml
+from designer.cli import main
+from designer.symbolic import catalogue
+
+PACKAGE = Path(designer.__file__).resolve().parent
+
+
+def test_import_contracts_hold():
+    """lint-imports (the layers, no sibling cycles, the backends' and numerics' independence)."""
+    tool = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
+    if not Path(tool).exists():
+        if IN_CI:
+            pytest.fail("lint-imports is required in CI (pip install '.[test]')")
+        pytest.skip("import-linter not installed (pip install '.[test]')")
+    res = subprocess.run([tool], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout[-3000:]
+    assert "0 broken" in res.stdout
+
+
+def _modules():
+    for info in pkgutil.walk_packages([str(PACKAGE)], prefix="designer."):
+        if info.name.endswith("__main__"):
+            continue
+        yield importlib.import_module(info.name)
+
+
+def test_no_function_local_imports():
+    """Imports sit at the top of their modules: none is hidden in a function to dodge a cycle."""
+    found = []
+    for path in PACKAGE.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for fn in ast.walk(tree):
+            if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                found += [f"{path.relative_to(PACKAGE)}:{n.lineno}" for n in ast.walk(fn)
+                          if isinstance(n, (ast.Import, ast.ImportFrom))]  # fmt: skip
+    assert not found, found
+
+
+def test_every_public_function_has_a_docstring():
+    """numpydoc docstrings on the public API: every name a package face exports (``__all__``) that
+    is a function or class, and every public method of those classes, is documented."""
+    missing = []
+    for mod in _modules():
+        names = getattr(mod, "__all__", None)
+        if names is None:
+            continue
+        for name in names:
+            obj = getattr(mod, name)
+            if not (inspect.isfunction(obj) or inspect.isclass(obj)) or obj.__module__ != mod.__name__:
+                continue
+            if not inspect.getdoc(obj):
+                missing.append(f"{mod.__name__}.{name}")
+            if inspect.isclass(obj):
+                for mname, m in vars(obj).items():
+                    if mname.startswith("_") or not inspect.isfunction(m):
+                        continue
+                    if not inspect.getdoc(m):
+                        missing.append(f"{mod.__name__}.{name}.{mname}")
+    assert not missing, missing
+
+
+def test_no_object_typed_fields():
+    """No dataclass field typed ``object`` standing in for a real type."""
+    bad = []
+    for path in PACKAGE.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):
+                for st in node.body:
+                    if isinstance(st, ast.AnnAssign) and "object" in ast.unparse(st.annotation).split(" | "):
+                        bad.append(f"{path.relative_to(PACKAGE)}:{st.lineno} {ast.unparse(st)}")
+    assert not bad, bad
+
+
+# --------------------------------------------------------------------------- the catalogue
+def test_every_consumer_takes_the_catalogue():
+    from designer.codegen.printer import C_FUNCS
+    from designer.codegen.python.artefacts import MATH_FUNCTIONS
+    from designer.numeric.casadi_bridge import _FUNCS
+    from designer.spec.expressions import FUNCTIONS
+
+    assert set(FUNCTIONS) == set(catalogue.BY_NAME)
+    for f in catalogue.FUNCTIONS:
+        assert f.c in C_FUNCS, f.name
+        if f.printed in ("call", "sqrt"):
+            assert (f.name, f.numpy) in MATH_FUNCTIONS
+        if f.printed != "sqrt":
+            assert f.sympy in _FUNCS, f.name
+
+
+SAFE_ARGUMENT = {"asin": "0.5*sin(x)", "acos": "0.5*sin(x)", "log": "2 + sin(x)", "sqrt": "2 + sin(x)",
+                 "atan2": "x, 2 + cos(x)"}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fn", [f.name for f in catalogue.FUNCTIONS if f.printed in ("call", "sqrt")])
+def test_float32_with_every_catalogue_function_verifies(fn, tmp_path, capsys):
+    """The bug: a float32 spec with cosh or tan generated, then verify failed with an internal
+    error (the error bound had no rule for them).  Now every function of the catalogue has one."""
+    arg = SAFE_ARGUMENT.get(fn, "0.3*x")
+    f = f"0.1*{fn}({arg})"
+    doc = make_spec(**{"name": "f32", "precision": "float32", "plant.f": f, "actuator": {"u_min": -100.0,
+                                                                                      "u_max": 100.0}})  # fmt: skip
+    spec = tmp_path / "f.toml"
+    spec.write_text(to_toml(doc))
+    out = tmp_path / "out"
+    assert main(["generate", str(spec), "--out", str(out)]) == 0, capsys.readouterr().err
+    rc = main(["verify", str(out)])
+    text = capsys.readouterr()
+    assert rc == 0, text.out + text.err
+    assert "internal error" not in text.err
+
+
+# --------------------------------------------------------------------------- reserved names
+@pytest.mark.parametrize("law,name", [("ftsmc", "zi"), ("ftsmc", "zd"), ("pid", "zi"), ("ntsm_ude", "zf0"),
+                                      ("ftsmc", "z"), ("cftc", "power"), ("ntsm_ude", "u_eq")])
+def test_a_parameter_may_not_take_a_law_name(law, name, write_spec, capsys):
+    """The bug: law = "ftsmc" with a plant parameter ``zi`` was accepted, became the same sympy
+    symbol as the law's state and generate exited 3.  Now the law's own names are reserved."""
+    from designer.laws import LAWS
+
+    gains = LAWS[law].default_gains()
+    ctl = {"law": law, **({k: v for k, v in gains.items() if k not in ("order", "T", "k", "estimator")}
+                          | ({"filter": {"order": 2, "T": gains["T"], "k": gains["k"]}} if law == "ntsm_ude" else {}))}
+    doc = make_spec(**{"controller": ctl, "plant.params": {name: 1.0}, "plant.f": f"-{name}*x"})
+    assert main(["generate", str(write_spec(doc)), "--out", str(write_spec(doc).parent / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"plant.params.{name}" in err and "rename" in err
+
+
+def test_every_reserved_name_is_refused_and_explained(write_spec, capsys):
+    from designer.spec.names import reserved
+
+    taken = reserved(("ntsm_ude",))
+    for name in list(taken)[:: max(1, len(taken) // 25)]:
+        if not name.isidentifier() or not name[0].isalpha():
+            continue
+        doc = make_spec(**{"plant.params": {name: 1.0}})
+        assert main(["check", str(write_spec(doc))]) == 2, name
+        assert f"plant.params.{name}" in capsys.readouterr().err
