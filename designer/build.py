@@ -70,6 +70,8 @@ def artefact_names(spec: Spec, backends=tuple(BACKENDS)) -> set[str]:
 
 
 def manifest(spec: Spec, model: Model, results, files) -> str:
+    """``manifest.json``'s text: the spec and its hash, the generator version, every file's hash, the
+    generated interface, the check results."""
     ds = discrete_system(model)
     doc = {
         "generator": "designer",

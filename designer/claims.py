@@ -316,6 +316,7 @@ def estimator_off_error(spec, battery):
 
 
 def format_claims(doc) -> str:
+    """The claims as ``designer claims`` prints them: verdict, id, the paper's text, the evidence."""
     lines = [f"{doc['name']}: the paper's claims on this design"]
     width = max(len(c["id"]) for c in doc["claims"])
     for c in doc["claims"]:

@@ -69,7 +69,7 @@ def test_every_public_function_has_a_docstring():
                 for mname, m in vars(obj).items():
                     if mname.startswith("_") or not inspect.isfunction(m):
                         continue
-                    if not inspect.getdoc(m):
+                    if not inspect.getdoc(getattr(obj, mname)):  # a documented base method documents it
                         missing.append(f"{mod.__name__}.{name}.{mname}")
     assert not missing, missing
 

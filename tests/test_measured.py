@@ -310,7 +310,7 @@ def test_loop_knobs_against_the_python_twin(tmp_path):
 def test_battery_runs_every_law():
     for law in ("fosm", "ntsmc", "pid", "ftsmc", "cftc"):
         from designer.laws import LAWS
-        from designer.util.tables import Table
+        from designer.util.toml_table import Table
 
         gains = LAWS[law].parse_compare(Table({}, "x"))
         ctl = {"law": law, **{k: v for k, v in gains.items()}}

@@ -29,8 +29,7 @@ import math
 import control as ct
 import numpy as np
 
-from ..errors import DesignerError
-from ..util.figures import colormap, png, subplots
+from ..util.figures import colormap, render_all, subplots
 from ..util.files import write_files
 from . import discrete
 from .core import jsonable
@@ -349,10 +348,9 @@ FIGURES = {
 
 
 def render(result) -> dict:
-    """``{filename: PNG bytes}`` for every figure of ``result`` (the return of ``analyze``)."""
-    if not hasattr(result, "context"):
-        raise DesignerError("write_plots needs the result of designer.analysis.analyze(model) itself")
-    return {name: png(fn(result)) for name, fn in FIGURES.items()}
+    """``{file name: PNG bytes}`` of every figure of ``result`` (drawn in parallel)."""
+    names = list(FIGURES)
+    return dict(zip(names, render_all([(FIGURES[n], (result,)) for n in names])))
 
 
 def write_plots(result, out_dir, json_name="analysis.json") -> list:

@@ -16,6 +16,9 @@ TEMPLATE = "report/report.html.jinja"
 
 def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="simulation", extra_sections=(),
                  claims=None):
+    """Write ``report.html`` into ``out_dir``: the checks with their status, the claims, the verification,
+    the simulation's metrics and figures, and ``extra_sections`` (title, text, figure folder, figures);
+    returns its path."""
     out = Path(out_dir)
     band = None
     if sim:

@@ -10,11 +10,16 @@ import sympy as sp
 from ..measured import Battery
 from ..model import Model, discrete_system
 from ..numeric import model_function
+from ..util.cache import json_cached
 from .results import CheckResult, by_proof
 
 
 def common_checks(model):
-    return [check_compensation(model), check_g_nonzero(model)]
+    """(a) and (g0): the compensation and g != 0, cached under the design's structure."""
+    def compute():
+        return [check_compensation(model).as_dict(), check_g_nonzero(model).as_dict()]
+
+    return [CheckResult.from_dict(d) for d in json_cached("common", model.structure(), compute)]
 
 
 def check_compensation(model) -> CheckResult:

@@ -42,21 +42,21 @@ def _f(x):
     return f"{x:.4g}"
 
 
-def analysis_checks(model, results=(), linear=None, battery=None, measured=None) -> list:
+def analysis_checks(model, results=(), linear=None, battery=None, measured=None, points=None, hb=None) -> list:
     """The checks of this module; ``results`` are the checks run before (the describing-function
     check reads (l.sim) from them), ``linear`` the linear analysis (None where it does not
     apply), ``battery``/``measured`` the measured battery and its runs (None: it could not run)."""
     out = []
     if linear is not None:
-        out.append(check_fr(model, linear))
-    out.append(check_margins(model, linear, battery))
+        out.append(frequency_response(model, linear))
+    out.append(stability_margins(model, linear, battery, points))
     if linear is not None:
-        out.append(check_df(model, results, battery))
+        out.append(describing_function_cycles(model, results, battery, hb))
     out += requirement_checks(model, linear, battery, measured, list(results) + out)
     return out
 
 
-def check_fr(model, res) -> CheckResult:
+def frequency_response(model, res) -> CheckResult:
     """(fr): the estimator's frequency response at the spec's numbers."""
     est = res["estimation_error_gain"]
     errs = ", ".join(
@@ -97,14 +97,14 @@ def _linear_margins_text(res):
                       one("sampled_delay", "with one-sample delay")])  # fmt: skip
 
 
-def check_margins(model, res, battery) -> CheckResult:
-    """(m): p = q: the linear loop's margins, proven; otherwise robustness measured at points."""
+def stability_margins(model, res, battery, points=None) -> CheckResult:
+    """(m): p = q: the linear loop's margins, proven; otherwise robustness measured at points
+    (``points``: :func:`~designer.checks.measured.measured_robustness`'s, when measured already)."""
     title = "stability margins"
     req = model.spec.requirements
-    points = None
     if battery is not None:
-        gains, delay = margin_points(battery, req)
-        points = measured_robustness(battery, gains, delay)
+        if points is None:
+            points = measured_robustness(battery, *margin_points(battery, req))
         pts_txt = "measured (the generated step, battery (a) with the actuator limits): " + ", ".join(
             f"{k}: {'holds' if v else 'FAILS'}" for k, v in points.items())
     data = {"measured_points": points}
@@ -138,10 +138,11 @@ def check_margins(model, res, battery) -> CheckResult:
                        data, status="violated")  # fmt: skip
 
 
-def check_df(model, results, battery=None) -> CheckResult:
-    """(df): limit cycles predicted by describing functions, measured from the prediction."""
+def describing_function_cycles(model, results, battery=None, hb=None) -> CheckResult:
+    """(df): limit cycles predicted by describing functions, measured from the prediction
+    (``hb``: :func:`~designer.analysis.describing.harmonic_balance`'s result, when computed)."""
     title = "limit cycles: describing function vs simulation"
-    hb = describing.harmonic_balance(model)
+    hb = hb or describing.harmonic_balance(model)
     if not hb["applicable"]:
         return CheckResult("df", title, "pass", hb["reason"] + "; (l) decides stability", status="not_applicable")
     cs = model.spec.check

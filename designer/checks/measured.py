@@ -54,6 +54,7 @@ class LoopVerdict:
         self.largest_sustained = max(sustained, default=0.0)
 
     def text(self) -> str:
+        """The runs in words: the world, the tolerance, each run's verdict, the noise floor."""
         cs = self.battery.spec.check
         parts = []
         for label, runs in self.groups:
@@ -76,6 +77,7 @@ class LoopVerdict:
 
 
 def loop_verdict(battery, measured) -> LoopVerdict:
+    """Battery (a) of ``measured`` summed up (:class:`LoopVerdict`)."""
     return LoopVerdict(battery, measured)
 
 
@@ -151,10 +153,17 @@ def margin_points(battery, requirements=None):
     return gains, delay
 
 
-def measured_robustness(battery, gains, delay):
-    """``{label: holds}`` of battery (a) with the actuator limits at each gain factor and with
-    ``delay`` extra samples; run in parallel."""
+def robustness_jobs(battery, gains, delay):
+    """``[(label, [jobs])]``: battery (a) with the actuator limits at each gain factor and with
+    ``delay`` extra samples."""
     cases = [(f"gain x{g:g}", {"input_gain": g}) for g in gains] + [(f"+{delay} sample delay", {"delay_samples": delay})]
-    with worker_pool() as pool:
-        futs = [(label, [pool.submit(j) for j in battery.initial_error_jobs(world=w)]) for label, w in cases]
-        return {label: battery.holds([f.result() for f in fs]) for label, fs in futs}
+    return [(label, battery.initial_error_jobs(world=w)) for label, w in cases]
+
+
+def measured_robustness(battery, gains, delay, pool=None):
+    """``{label: holds}`` of :func:`robustness_jobs`, run in parallel (in ``pool`` when given)."""
+    if pool is None:
+        with worker_pool() as own:
+            return measured_robustness(battery, gains, delay, own)
+    futs = [(label, [pool.submit(j) for j in jobs]) for label, jobs in robustness_jobs(battery, gains, delay)]
+    return {label: battery.holds([f.result() for f in fs]) for label, fs in futs}

@@ -24,6 +24,7 @@ from ..symbolic.lti import euler_step_bound, euler_step_bound_numeric, hurwitz_c
 from ..symbolic.proof import along as _along
 from ..symbolic.proof import branches as _branches
 from ..symbolic.proof import same as _same
+from ..util.cache import json_cached
 from .results import CheckResult, by_proof
 
 
@@ -71,15 +72,22 @@ def _ctx(model):
 
 
 def ntsm_ude_checks(model, verdict=None):
+    """Checks (b)-(l) of the paper's law; ``verdict`` is battery (a)'s, or a callable returning it
+    (the battery may still be running while the proofs are made).  (b)-(j) depend on the
+    design's structure alone and are cached under it; (k) and (l) are evaluated at its numbers."""
     c = _ctx(model)
-    return [
-        check_b(c), check_c(c), check_d(c), check_e(c), check_f(c), check_g(c), check_h(c),
-        check_i(c), check_j(c), check_k(c), check_l(c, verdict),
-    ]  # fmt: skip
+
+    def structural():
+        return [r.as_dict() for r in (sigma_dot_is_6(c), sigma_dot_is_9(c), reaching_17(c), e2_zero_not_attractor(c),
+                                      finite_time_20(c), estimator_14(c), estimation_error_22_25(c), filter_gf(c),
+                                      pq_boundaries(c))]  # fmt: skip
+
+    proofs = [CheckResult.from_dict(d) for d in json_cached("ntsm_ude", model.structure(), structural)]
+    return proofs + [euler_estimator(c), closed_loop_with_estimator(c, verdict)]
 
 
 # --------------------------------------------------------------------------- (b)-(f)
-def check_b(c):
+def sigma_dot_is_6(c):
     """(b): sigma' of (5) is (6)."""
     tau, w = sp.Symbol("tau", real=True), sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, tau + w, c.t)
@@ -92,7 +100,7 @@ def check_b(c):
     return by_proof("b", "sigma' of (5) is (6)", ok, msg, "sigma' differs from (6)")
 
 
-def check_c(c):
+def sigma_dot_is_9(c):
     """(c): with (7)-(8), sigma' is (9)."""
     u_n, w = sp.Symbol("u_n", real=True), sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e + u_n + w, c.t)
@@ -102,7 +110,7 @@ def check_c(c):
     return by_proof("c", "sigma' with (7)-(8) is (9)", ok, msg, "sigma' differs from (9)")
 
 
-def check_d(c):
+def reaching_17(c):
     """(d): with w_hat = w, sigma sigma' = -(p rho/q) e2^(p/q-1) sigma^2 <= 0, by the parity of p - q."""
     w = sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e - w + w, c.t)  # u_n = -w_hat = -w
@@ -128,7 +136,7 @@ def check_d(c):
     )  # fmt: skip
 
 
-def check_e(c):
+def e2_zero_not_attractor(c):
     """(e): e2 = 0 is not an attractor off the surface, (18)-(19)."""
     sig = c.model.sym("sigma")
     paper18 = -sp.Rational(c.q, c.p) * rpow(c.e2, 2 * c.q - c.p, c.q) - c.rho * sig
@@ -154,7 +162,7 @@ def check_e(c):
     )  # fmt: skip
 
 
-def check_f(c):
+def finite_time_20(c):
     """(f): on sigma = 0 the time from e1(0) to the origin is (20)."""
     e1, t = c.e1, c.t
     e2_on = -rpow(e1, c.q, c.p)  # the surface solved for e2
@@ -216,7 +224,7 @@ def _classical_estimator(c):
     return transfer(A, Be2, C, De2), transfer(A, Bt, C, sp.zeros(1, 1)), A
 
 
-def check_g_classical(c):
+def estimator_classical_is_gf(c):
     """(g) for the classical UDE: the generated states realise w_hat = Gf (e2' - tau) = Gf w."""
     t_e2, t_tau, _ = _classical_estimator(c)
     gf = c.filt.gf
@@ -234,10 +242,10 @@ def check_g_classical(c):
     )  # fmt: skip
 
 
-def check_g(c):
+def estimator_14(c):
     """(g): (14) from (13); (23) for (21), (26) for (24); the generated estimator realises it."""
     if c.model.parts.info["estimator"] == "classical":
-        return check_g_classical(c)
+        return estimator_classical_is_gf(c)
     G, u_n, sig = sp.Symbol("G"), sp.Symbol("u_n"), sp.Symbol("sigma")
     sol = sp.solve(sp.Eq(u_n, -c.rho * G * sig + G * u_n), u_n)
     ok14 = len(sol) == 1 and sp.simplify(sol[0] - (-G / (1 - G) * c.rho * sig)) == 0
@@ -256,7 +264,7 @@ def check_g(c):
     )  # fmt: skip
 
 
-def check_h(c):
+def estimation_error_22_25(c):
     """(h): estimation error (22) for (21), (25) for (24), with the source's typo in (22) named."""
     W = sp.Symbol("W")  # Laplace transform of w
     gf, T = c.filt.gf, c.filt.T
@@ -281,7 +289,7 @@ def check_h(c):
     )  # fmt: skip
 
 
-def check_i(c):
+def filter_gf(c):
     """(i): Gf strictly proper, unity DC gain, Hurwitz for every T, k > 0."""
     num, den = c.filt.num_den()
     strictly = sp.degree(num, s) < sp.degree(den, s)
@@ -298,7 +306,7 @@ def check_i(c):
     return by_proof("i", "filter Gf", ok, msg, f"Gf fails: {msg}")
 
 
-def check_j(c):
+def pq_boundaries(c):
     """(j): the boundaries p/q = 1 and p/q = 2."""
     if c.p == c.q:
         return CheckResult(
@@ -333,7 +341,7 @@ def euler_bound_gf(filt):
     return {"k<=1": under, "k>1": sp.simplify(fast.subs(r, sp.sqrt(k**2 - 1)))}
 
 
-def check_k(c):
+def euler_estimator(c):
     """(k): forward-Euler stability of the estimator filter at Ts (and of the realised estimator)."""
     m = c.model
     ts = m.spec.sample_time
@@ -389,7 +397,7 @@ def _pq_counterpart(model):
     return build_model(dataclasses.replace(spec, gains=gains))
 
 
-def check_l(c, verdict=None):
+def closed_loop_with_estimator(c, verdict=None):
     """(l): closed-loop stability with the estimator in the loop -- analytic for p = q, measured otherwise."""
     m = c.model
     lin_model = m if c.p == c.q else _pq_counterpart(m)
@@ -428,6 +436,8 @@ def check_l(c, verdict=None):
     counterpart = f"the p = q counterpart, {char}: {cond_txt}, {'stable' if stable_ct and stable_dt else 'UNSTABLE'}"
     head = (f"p != q: no proof (the loop is nonlinear and not differentiable at e2 = 0, and {why}); "
             f"for orientation, {counterpart}")  # fmt: skip
+    if callable(verdict):
+        verdict = verdict()
     if verdict is None:
         return CheckResult("l", "closed loop with the estimator", "error", f"UNPROVEN: {head}; the measured battery "
                            "did not run, so closed-loop stability is neither proven nor measured", data,

@@ -47,7 +47,13 @@ class CheckResult:
         if self.severity == "pass" and self.status not in EARNED:
             raise ValueError(f"check {self.id}: a {self.status} claim cannot pass")
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "CheckResult":
+        """The inverse of :meth:`as_dict` (a cached result)."""
+        return cls(d["id"], d["title"], d["severity"], d["message"], d["data"], status=d["status"])
+
     def as_dict(self):
+        """The result as JSON-ready values (``designer check --json``'s entry)."""
         return {"id": self.id, "title": self.title, "severity": self.severity, "status": self.status,
                 "message": self.message, "data": self.data}  # fmt: skip
 
@@ -61,11 +67,13 @@ def by_proof(cid, title, ok, message, failure=None, data=None, fails="error") ->
 
 
 def worst(results) -> str:
+    """The most severe severity of ``results`` (``pass`` for none)."""
     order = {s: i for i, s in enumerate(SEVERITIES)}
     return max((r.severity for r in results), key=order.__getitem__, default="pass")
 
 
 def format_results(model, results) -> str:
+    """The results as ``designer check`` prints them: one line per check, the counts last."""
     spec = model.spec
     lines = [f"{spec.name}: {model.parts.title}; Ts = {spec.sample_time:g} s"]
     width = max(len(r.id) for r in results) + 2

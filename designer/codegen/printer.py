@@ -44,21 +44,32 @@ class StepPrinter(CodePrinter):
 
     # --- spelling hooks -------------------------------------------------------------------
     def literal(self, value: float) -> str:
+        """A real constant in the target language, exactly (17 significant digits round-trip)."""
         raise NotImplementedError
 
     def call(self, fname: str, *args: str) -> str:
+        """A call of the math function ``fname`` (a :data:`C_FUNCS` key) on printed arguments."""
         raise NotImplementedError
 
     def cond(self, c: str, a: str, b: str) -> str:
+        """The conditional expression: ``a`` where the printed test ``c`` holds, else ``b``."""
         raise NotImplementedError
 
     def divide(self, num: str, den: str, den_expr) -> str:
+        """``num / den``; ``den_expr`` is the sympy denominator (a language may guard it)."""
         return f"{num}/{den}"
 
     def flag(self, c: str) -> str:
+        """The test that a printed flag is non-zero."""
+        raise NotImplementedError
+
+    def all_finite(self, args: list) -> str:
+        """The test that every printed value is finite (no NaN, no infinity)."""
         raise NotImplementedError
 
     def helper(self, name: str, *args: str) -> str:
+        """A call of one of the generated file's own helpers (sig, sign, clamp, cbrt), recorded so the
+        template emits it."""
         self.helpers_used.add(name)
         return f"{self.hp}{name}({', '.join(args)})"
 
@@ -156,6 +167,7 @@ class StepPrinter(CodePrinter):
         return self.cube_root(self._print(expr.args[0]))
 
     def cube_root(self, a):
+        """The real cube root of a printed non-negative value."""
         return self.helper("cbrt", a)
 
     def _print_Clamp(self, expr):

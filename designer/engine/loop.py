@@ -13,6 +13,7 @@ this class; the Python twin ``<name>_sim.py`` (around the Python reference) cros
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import threading
 import time
@@ -60,11 +61,9 @@ class Loop:
         self.columns = BASE_COLUMNS + tuple(o for o, _, _ in ds.outputs)
         self.col = {c: i for i, c in enumerate(self.columns)}
         self.meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-        files = dict(cgen.generate(self.ir, self.meta))
-        files.update(cgen.generate_sim(self.scenario, self.ir, self.columns, self.meta))
-        if self.scenario.valve:
-            files.update(cgen.generate_isr(self.ir, self.meta, self.scenario.io))
-        self.sources = files
+        # compiled from a print without the numbers (every run passes its parameters), so one library
+        # serves every retune of a structure -- the cache key is the structure
+        self.sources = self.print_sources(structural=True)
         self.lib_path = None
         if compile:
             self.compile()
@@ -73,6 +72,21 @@ class Loop:
         self.world_names = [n for n, _, _ in self.scenario.world_params]
         self.world_defaults = {n: float(v) for n, v, _ in self.scenario.world_params}
         self._fns = {}
+
+    def print_sources(self, structural: bool = False) -> dict[str, str]:
+        """The loop's C: as ``designer generate`` prints it, or (``structural``) with every parameter
+        default printed as 0 -- what is compiled, since every run passes its parameters."""
+        ir, sc = self.ir, self.scenario
+        meta = self.meta
+        if structural:
+            ir = dataclasses.replace(ir, params=[(n, 0.0, d) for n, _, d in ir.params])
+            sc = dataclasses.replace(sc, world_params=[(n, 0.0, d) for n, _, d in sc.world_params])
+            meta = dict(meta, spec_sha256="(the structure of " + meta["name"] + ": every number is passed at run time)")
+        files = dict(cgen.generate(ir, meta))
+        files.update(cgen.generate_sim(sc, ir, self.columns, meta))
+        if sc.valve:
+            files.update(cgen.generate_isr(ir, meta, sc.io))
+        return files
 
     def compile(self) -> "Loop":
         """Build (or take from the cache) the shared library; the compiler runs outside the GIL, so
@@ -110,6 +124,7 @@ class Loop:
             self.compile()
 
     def samples(self, duration: float) -> int:
+        """The number of samples of a run of ``duration`` seconds at the spec's Ts."""
         return max(1, int(round(duration / self.spec.sample_time)))
 
     def _structs(self, params, world):
@@ -182,7 +197,7 @@ class Loop:
         """The loop's C and Python sources into ``out_dir`` (for a reader; nothing runs from there)."""
         d = Path(out_dir)
         d.mkdir(parents=True, exist_ok=True)
-        for name, text in {**self.sources, **self.python_sources()}.items():
+        for name, text in {**self.print_sources(structural=False), **self.python_sources()}.items():
             (d / name).write_text(text, encoding="utf-8")
         return d
 

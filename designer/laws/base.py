@@ -21,7 +21,7 @@ from functools import lru_cache
 import sympy as sp
 
 from ..errors import SpecError
-from ..util.tables import Table
+from ..util.toml_table import Table
 
 __all__ = ["Gain", "Param", "Signal", "State", "LawParts", "LawContext", "Law", "signal"]
 
@@ -41,6 +41,7 @@ class Gain:
     why: str = ""
 
     def parse(self, table: Table) -> float:
+        """The gain's value from the ``[controller]`` table, validated against its bounds."""
         lo, hi = self.lo, self.hi
         if hi is None:
             return table.number(self.name, gt=lo)
@@ -58,6 +59,7 @@ class Gain:
 
     def symbol(self) -> sp.Symbol:
         # a gain keeps the sign its bounds give it: the proofs may rely on it
+        """The gain's sympy symbol, with the sign its bounds give it."""
         return sp.Symbol(self.name, positive=True) if self.lo is not None and self.lo >= 0 else sp.Symbol(self.name, real=True)
 
 
@@ -151,6 +153,7 @@ class LawContext:
 
 
 def signal(name: str, expr, doc: str) -> Signal:
+    """A :class:`Signal` named ``name``: a real symbol standing for ``expr``."""
     return Signal(name, sp.Symbol(name, real=True), sp.sympify(expr), doc)
 
 
@@ -203,6 +206,7 @@ class Law:
         return ", ".join([self.title] + [f"{g.name} = {values[g.name]:g}" for g in self.gains])
 
     def build(self, ctx: LawContext, values: dict) -> LawParts:  # pragma: no cover - interface
+        """The law's parameters, signals and states in the context ``ctx`` at the gains ``values``."""
         raise NotImplementedError
 
     def configurations(self) -> list[dict]:

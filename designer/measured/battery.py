@@ -165,6 +165,8 @@ class Battery:
 
     # ------------------------------------------------------------------ (b)
     def sinusoid_durations(self, omega):
+        """``(transient, window)`` of battery (b) at ``omega``: 5 filter time constants and 3 periods,
+        whichever is longer, then 3 periods."""
         period = 2 * math.pi / omega
         transient = max(5.0 * self.tau_f, 3.0 * period)
         return transient, 3.0 * period
@@ -237,23 +239,31 @@ class Battery:
         return out
 
     # ------------------------------------------------------------------ the whole battery
-    def run(self, freqs, amps):
-        """(a)-(d) at the spec's numbers; a dict of JSON-ready values and :class:`Run` lists."""
-        with worker_pool() as pool:
-            def submit(jobs):
-                return [pool.submit(j) for j in jobs]
+    def run(self, freqs, amps, pool=None, also=None):
+        """(a)-(d) at the spec's numbers; a dict of JSON-ready values and :class:`Run` lists.
 
-            fa = submit(self.initial_error_jobs(limits=False))
-            fl = submit(self.initial_error_jobs(limits=True)) if self.spec.actuator is not None else None
-            fn = submit(self.initial_error_jobs(noise=True)) if self.noise else None
-            fs = [pool.submit(self.sinusoid, w, a) for w, a in zip(freqs, amps)]
-            fstep = pool.submit(self.step, amps[0] if amps else 1.0)
-            fscn = pool.submit(self.scenario)
-            return {
-                "initial_errors": [f.result() for f in fa],
-                "initial_errors_limited": [f.result() for f in fl] if fl else None,
-                "initial_errors_noise": [f.result() for f in fn] if fn else None,
-                "sinusoids": [f.result() for f in fs],
-                "step": fstep.result(),
-                "scenario": fscn.result(),
-            }
+        ``also(pool)``, when given, is called once the battery's jobs are queued, so that more runs
+        share the same workers; its result is then returned beside the battery's."""
+        if pool is None:
+            with worker_pool() as own:
+                return self.run(freqs, amps, own, also)
+
+        def submit(jobs):
+            return [pool.submit(j) for j in jobs]
+
+        fa = submit(self.initial_error_jobs(limits=False))
+        fl = submit(self.initial_error_jobs(limits=True)) if self.spec.actuator is not None else None
+        fn = submit(self.initial_error_jobs(noise=True)) if self.noise else None
+        fs = [pool.submit(self.sinusoid, w, a) for w, a in zip(freqs, amps)]
+        fstep = pool.submit(self.step, amps[0] if amps else 1.0)
+        fscn = pool.submit(self.scenario)
+        extra = also(pool) if also is not None else None
+        out = {
+            "initial_errors": [f.result() for f in fa],
+            "initial_errors_limited": [f.result() for f in fl] if fl else None,
+            "initial_errors_noise": [f.result() for f in fn] if fn else None,
+            "sinusoids": [f.result() for f in fs],
+            "step": fstep.result(),
+            "scenario": fscn.result(),
+        }
+        return (out, extra) if also is not None else out

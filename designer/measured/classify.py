@@ -58,9 +58,11 @@ class Run:
     rerun_ratio: float | None = None
 
     def as_dict(self):
+        """The run as JSON-ready values."""
         return asdict(self)
 
     def describe(self) -> str:
+        """The verdict in words, with the numbers behind it."""
         if self.kind == "converged":
             return f"converged, |e1| < {self.amplitude:.2g}"
         if self.kind == "decaying":

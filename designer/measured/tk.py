@@ -27,6 +27,7 @@ __all__ = ["measure_point", "measure_map"]
 
 
 def measure_point(battery, T, k, freqs, amps, sigma0) -> dict:
+    """One grid point measured: its verdict, measured estimation error and u_n peak (module docstring)."""
     params = {"T": float(T)}
     if k is not None:
         params["k"] = float(k)

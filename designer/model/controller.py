@@ -80,6 +80,19 @@ class Model:
     def param_values(self) -> dict:
         return {p.symbol: p.value for p in self.params}
 
+    def structure(self) -> str:
+        """The design's structure, without its numbers: the law with its structural gains (all of
+        them for a law that declares none), the plant expressions and its parameters' signs, the
+        actuator and the differentiator.  Results derived from the structure alone may be cached
+        under it."""
+        spec = self.spec
+        keys = getattr(self.law, "structural", None)
+        gains = {k: spec.gains[k] for k in keys} if keys else dict(spec.gains)
+        signs = sorted((n, "+" if v > 0 else "-" if v < 0 else "0") for n, v in spec.plant.params.items())
+        act = spec.actuator
+        return repr((spec.law, sorted(gains.items()), sp.srepr(spec.plant.f), sp.srepr(spec.plant.g), signs,
+                     act is not None, act is not None and act.anti_windup, spec.differentiator is not None))
+
     def plant_fg(self):
         return self.spec.plant.f, self.spec.plant.g
 

@@ -116,6 +116,8 @@ def _provably_finite(expr, finite_syms):
 
 
 def discrete_system(model: Model) -> DiscreteSystem:
+    """The model as one sample executes it (:class:`DiscreteSystem`): forward Euler, the state clamp
+    and the fault guard."""
     ts = model.ts
     smax = model.sym("state_max")
     signals = list(model.signals)

@@ -18,7 +18,7 @@ import sympy as sp
 
 from ..laws.base import Param
 from ..spec import PlantSpec, SimulationSpec
-from ..symbolic import Positive
+from ..symbolic import Positive, Select
 from ..symbolic.names import TEST_SIGNALS
 
 __all__ = ["nominal_world", "disturbance_with_tests"]
@@ -28,7 +28,8 @@ def disturbance_with_tests(w, t):
     """``(expr, params)``: the spec's w with the run-time test signals of
     :data:`~designer.symbolic.names.TEST_SIGNALS` (scaled w, a sinusoid, a step)."""
     P = {n: sp.Symbol(n, real=True) for n, _, _ in TEST_SIGNALS}
-    expr = (P["dist_scale"] * w + P["test_amp"] * sp.sin(P["test_omega"] * t)
+    # a term scaled to zero is not evaluated at all: the battery's runs skip the spec's sines
+    expr = (Select(P["dist_scale"], P["dist_scale"] * w, 0) + Select(P["test_amp"], P["test_amp"] * sp.sin(P["test_omega"] * t), 0)
             + P["test_step"] * Positive(t - P["test_step_time"]))  # fmt: skip
     return expr, [Param(n, P[n], v, d) for n, v, d in TEST_SIGNALS]
 

@@ -78,6 +78,7 @@ class ErrorBound:
         self.reset()
 
     def reset(self):
+        """Back to the initial state (and the derived values), each with its float rounding."""
         kinds = self.ir.kinds
         pmap = {s: self.params[s] for s in self.params}
         syms = {s.name: s for s in kinds}
@@ -93,6 +94,7 @@ class ErrorBound:
             self.state[syms[name]] = (float(v), _round(abs(float(v))))
 
     def step(self, inputs: dict):
+        """One step from ``inputs`` (name -> value): ``{output: (double value, bound on |float - double|)}``."""
         env = dict(self.params)
         syms = {s.name: s for s in self.ir.kinds}
         for name, value in inputs.items():

@@ -78,6 +78,7 @@ def decisions(ds):
 
 
 def run_model(fn, z0, inputs):
+    """The model stepped over ``inputs`` from ``z0``: one row of outputs per sample."""
     sim = fn.mapaccum("model_sim", inputs.shape[0])
     _, outs = sim(z0, inputs.T)
     return np.asarray(outs).T

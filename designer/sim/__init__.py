@@ -77,7 +77,7 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
         checks[key] = run_checks(loop.model, loop.ir) if with_checks else []
         code = loop.write(out / "code" / key)
         (code / "manifest.json").write_text(manifest(sp_, loop.model, checks[key],
-                                                     {k: v for k, v in loop.sources.items() if "_sim" not in k}))
+                                                     {k: v for k, v in loop.print_sources().items() if "_sim" not in k}))
         tick(f"generated {key}")
     wall0 = time.perf_counter()
     with ThreadPoolExecutor(max_workers=2) as pool:

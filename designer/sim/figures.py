@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..laws import style
-from ..util.figures import subplots
+from ..util.figures import render_all, subplots
 
 MAX_POINTS = 4000
 
@@ -68,76 +68,88 @@ def _robust_limits(ax, values):
                     (0.01, 0.02), xycoords="axes fraction", fontsize=7, color="gray")  # fmt: skip
 
 
-def _save(fig, ax, path, legend=True):
+def _finish(fig, ax, legend=True):
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    fig.savefig(path)
+    return fig
+
+
+def _write(out_dir, jobs) -> list[str]:
+    """Draw ``[(file name, figure builder)]`` in parallel and write the PNGs; returns the names."""
+    names = [n for n, _ in jobs]
+    for name, data in zip(names, render_all([(build, ()) for _, build in jobs])):
+        (out_dir / name).write_bytes(data)
+    return names
 
 
 def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
     """runs: list of (key, columns, log, metrics, has_sigma, has_estimate); returns file names."""
-    out = []
     first_cols, first_log = runs[0][1], runs[0][2]
     c0 = {c: i for i, c in enumerate(first_cols)}
     t0 = first_log[:, c0["t"]]
+    jobs = []
 
     def series(name, ylabel, fname, title, ref_col=None, which=lambda r: True, robust=False):
-        fig, ax = _axes(title, "time t [s]", ylabel)
-        tail = []
-        if ref_col is not None:
-            ax.plot(*envelope(t0, first_log[:, c0[ref_col]]), "k--", lw=1.2, label="reference" if ref_col != "w" else "w")
-        for key, cols, log, _m, has_sigma, has_est in runs:
-            if not which((key, has_sigma, has_est)):
-                continue
+        def build():
+            fig, ax = _axes(title, "time t [s]", ylabel)
+            tail = []
+            if ref_col is not None:
+                ax.plot(*envelope(t0, first_log[:, c0[ref_col]]), "k--", lw=1.2,
+                        label="reference" if ref_col != "w" else "w")  # fmt: skip
+            for key, cols, log, _m, has_sigma, has_est in runs:
+                if not which((key, has_sigma, has_est)):
+                    continue
+                c = {cc: i for i, cc in enumerate(cols)}
+                lab, col, ls = style(key)
+                ax.plot(*envelope(log[:, c["t"]], log[:, c[name]]), color=col, ls=ls, lw=1.0, label=lab)
+                tail.append(log[len(log) // 20 :, c[name]])
+            if robust and tail:
+                _robust_limits(ax, np.concatenate(tail))
+            return _finish(fig, ax)
+
+        jobs.append((fname, build))
+
+    def phase():
+        fig, ax = _axes(FIGURES[2][1], f"e1 [{unit_x}]", f"e2 [{unit_x}/s]")
+        for key, cols, log, _m, _s, _e in runs:
             c = {cc: i for i, cc in enumerate(cols)}
             lab, col, ls = style(key)
-            ax.plot(*envelope(log[:, c["t"]], log[:, c[name]]), color=col, ls=ls, lw=1.0, label=lab)
-            tail.append(log[len(log) // 20 :, c[name]])
-        if robust and tail:
-            _robust_limits(ax, np.concatenate(tail))
-        _save(fig, ax, out_dir / fname)
-        out.append(fname)
+            step = max(1, len(log) // (4 * MAX_POINTS))
+            ax.plot(log[::step, c["e1"]], log[::step, c["e2"]], color=col, ls=ls, lw=0.9, label=lab)
+        return _finish(fig, ax)
+
+    def energy():
+        fig, ax = _axes(FIGURES[8][1], "time t [s]", "integral of u^2 dt")
+        for key, cols, log, _m, _s, _e in runs:
+            c = {cc: i for i, cc in enumerate(cols)}
+            lab, col, ls = style(key)
+            ts = log[1, c["t"]] - log[0, c["t"]] if len(log) > 1 else 1.0
+            ax.plot(*envelope(log[:, c["t"]], np.cumsum(log[:, c["u"]] ** 2) * ts), color=col, ls=ls, lw=1.0, label=lab)
+        return _finish(fig, ax)
+
+    def l2():
+        fig, ax = _axes(FIGURES[9][1], "", f"l2(e1) [{unit_x}]")
+        keys = [r[0] for r in runs]
+        vals = [r[3]["l2"] for r in runs]
+        bars = ax.bar(range(len(keys)), vals, color=[style(k)[1] for k in keys], edgecolor="black", lw=0.5)
+        ax.set_xticks(range(len(keys)), [style(k)[0] for k in keys], rotation=20, ha="right", fontsize=8)
+        for b, v in zip(bars, vals):
+            ax.annotate(f"{v:.3g}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=8)
+        return _finish(fig, ax, legend=False)
 
     series("x", f"x [{unit_x}]", "fig01_x.png", FIGURES[0][1], ref_col="xd")
     series("y", f"y [{unit_x}/s]", "fig02_y.png", FIGURES[1][1], ref_col="xd_dot")
-
-    fig, ax = _axes(FIGURES[2][1], f"e1 [{unit_x}]", f"e2 [{unit_x}/s]")
-    for key, cols, log, _m, _s, _e in runs:
-        c = {cc: i for i, cc in enumerate(cols)}
-        lab, col, ls = style(key)
-        step = max(1, len(log) // (4 * MAX_POINTS))
-        ax.plot(log[::step, c["e1"]], log[::step, c["e2"]], color=col, ls=ls, lw=0.9, label=lab)
-    _save(fig, ax, out_dir / "fig03_phase.png")
-    out.append("fig03_phase.png")
-
+    jobs.append(("fig03_phase.png", phase))
     series("e1", f"e1 [{unit_x}]", "fig04_e1.png", FIGURES[3][1])
     series("e2", f"e2 [{unit_x}/s]", "fig05_e2.png", FIGURES[4][1], robust=True)
     series("u", f"u {unit_u}".strip(), "fig06_u.png", FIGURES[5][1], robust=True)
     series("sigma", "sigma", "fig07_sigma.png", FIGURES[6][1], which=lambda r: r[1], robust=True)
     series("w_hat", f"w, w_hat [{unit_x}/s^2]", "fig08_w_hat.png", FIGURES[7][1], ref_col="w", which=lambda r: r[2],
            robust=True)  # fmt: skip
-
-    fig, ax = _axes(FIGURES[8][1], "time t [s]", "integral of u^2 dt")
-    for key, cols, log, _m, _s, _e in runs:
-        c = {cc: i for i, cc in enumerate(cols)}
-        lab, col, ls = style(key)
-        ts = log[1, c["t"]] - log[0, c["t"]] if len(log) > 1 else 1.0
-        energy = np.cumsum(log[:, c["u"]] ** 2) * ts
-        ax.plot(*envelope(log[:, c["t"]], energy), color=col, ls=ls, lw=1.0, label=lab)
-    _save(fig, ax, out_dir / "fig09_energy.png")
-    out.append("fig09_energy.png")
-
-    fig, ax = _axes(FIGURES[9][1], "", f"l2(e1) [{unit_x}]")
-    keys = [r[0] for r in runs]
-    vals = [r[3]["l2"] for r in runs]
-    bars = ax.bar(range(len(keys)), vals, color=[style(k)[1] for k in keys], edgecolor="black", lw=0.5)
-    ax.set_xticks(range(len(keys)), [style(k)[0] for k in keys], rotation=20, ha="right", fontsize=8)
-    for b, v in zip(bars, vals):
-        ax.annotate(f"{v:.3g}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=8)
-    _save(fig, ax, out_dir / "fig10_l2.png", legend=False)
-    out.append("fig10_l2.png")
-    return out
+    jobs.append(("fig09_energy.png", energy))
+    jobs.append(("fig10_l2.png", l2))
+    return _write(out_dir, jobs)
 
 
 RIG_FIGURES = (
@@ -155,7 +167,7 @@ def write_rig_figures(run, out_dir, spec) -> list[str]:
     c = {cc: i for i, cc in enumerate(cols)}
     t = log[:, c["t"]]
     off = spec.simulation.estimator_off_at
-    out = []
+    jobs = []
 
     def mark(ax):
         if off is not None:
@@ -164,16 +176,18 @@ def write_rig_figures(run, out_dir, spec) -> list[str]:
                         ha="left", va="top")  # fmt: skip
 
     def one(fname, title, ylabel, curves, robust=False):
-        fig, ax = _axes(title, "time t [s]", ylabel)
-        tail = []
-        for name, style_, label in curves:
-            ax.plot(*envelope(t, log[:, c[name]]), style_, lw=1.0, label=label)
-            tail.append(log[len(log) // 20 :, c[name]])
-        if robust:
-            _robust_limits(ax, np.concatenate(tail))
-        mark(ax)
-        _save(fig, ax, out_dir / fname)
-        out.append(fname)
+        def build():
+            fig, ax = _axes(title, "time t [s]", ylabel)
+            tail = []
+            for name, style_, label in curves:
+                ax.plot(*envelope(t, log[:, c[name]]), style_, lw=1.0, label=label)
+                tail.append(log[len(log) // 20 :, c[name]])
+            if robust:
+                _robust_limits(ax, np.concatenate(tail))
+            mark(ax)
+            return _finish(fig, ax)
+
+        jobs.append((fname, build))
 
     lab = style(key)[0]
     one("fig12_x.png", RIG_FIGURES[0][1], "x [m]", [("xd", "k--", "x_d"), ("x", "b-", f"x ({lab})")])
@@ -184,4 +198,4 @@ def write_rig_figures(run, out_dir, spec) -> list[str]:
     if "y_hat" in c:
         one("fig_velocity.png", RIG_FIGURES[4][1], "velocity [m/s]", [("y_hat", "c-", "y_hat (differentiator)"),
                                                                     ("y", "b-", "true y")], robust=True)  # fmt: skip
-    return out
+    return _write(out_dir, jobs)

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass, fields
 
 from ..errors import SpecError
-from ..util.tables import Table, check_number
+from ..util.toml_table import Table, check_number
 
 #: the frequency the analysis uses when the spec names none (rad/s)
 DEFAULT_FREQUENCY = 1.0

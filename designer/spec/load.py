@@ -20,7 +20,7 @@ from ..errors import SpecError
 from ..laws import LAWS
 from ..plants import parse_pneumatic
 from ..symbolic.names import C_HEADERS, C_KEYWORDS
-from ..util.tables import Table, check_number
+from ..util.toml_table import Table, check_number
 from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
 from .expressions import parse_expression
 from .names import check_param_name

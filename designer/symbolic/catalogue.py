@@ -26,6 +26,7 @@ Float32 error rules (:mod:`designer.numeric.errbound`):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import sympy as sp
@@ -38,7 +39,7 @@ class Function:
     """One elementary function of the catalogue (module docstring)."""
 
     name: str  # the spec's spelling; also C99's double name, Python's math name, sympy's class name
-    sympy: object  # the sympy constructor
+    sympy: Callable[..., sp.Expr]  # the sympy constructor
     arity: int
     numpy: str  # numpy's ufunc of the same function: the reference's IEEE fallback
     casadi: str  # casadi's operation

@@ -38,6 +38,7 @@ class CController:
         self.reset()
 
     def reset(self):
+        """The initial state (``<name>_init``) at the current parameters."""
         self._init(ctypes.byref(self.state), ctypes.byref(self.params))
 
     def retune(self):
@@ -47,12 +48,14 @@ class CController:
         fn(ctypes.byref(self.state), ctypes.byref(self.params))
 
     def step_row(self, row):
+        """One ``<name>_step`` on a row ``(x, y, xd, xd_dot, xd_ddot, ude_enable)``; the outputs in order."""
         for n, v in zip(self.input_names, row):
             setattr(self.inp, n, int(v) if n == "ude_enable" else float(v))
         self._step(ctypes.byref(self.state), ctypes.byref(self.params), ctypes.byref(self.inp), ctypes.byref(self.out))
         return [getattr(self.out, o) for o in self.outputs]
 
     def run(self, inputs):
+        """The rows from the initial state; one row of outputs per input row."""
         self.reset()
         return np.array([self.step_row(r) for r in inputs])
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import re
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,12 +40,14 @@ class Generated:
     model: Model
     ir: StepIR
     files: dict = field(default_factory=dict)  # name -> verified bytes
-    _reference: object = field(default=None, repr=False)
+    _reference: types.ModuleType | None = field(default=None, repr=False)
 
     def has(self, name: str) -> bool:
+        """Whether the design has the file ``name``."""
         return name in self.files
 
     def text(self, name: str) -> str:
+        """The verified text of ``name``."""
         return self.files[name].decode("utf-8")
 
     @property

@@ -17,11 +17,13 @@ def load_reference(text: str, name: str):
 
 
 def run_python(ref, inputs):
+    """The reference stepped over ``inputs`` from its initial state; one row of outputs per sample."""
     ctrl = ref.Controller()
     return np.array([list(ctrl.step(*r[:5], ude_enable=int(r[5]))) for r in inputs])
 
 
 def run_python_with_states(ref, inputs, state_names):
+    """As :func:`run_python`, with the state before each step and after the last one."""
     ctrl = ref.Controller()
     outs, states = [], []
     for r in inputs:

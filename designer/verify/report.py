@@ -66,6 +66,7 @@ class VerifyReport:
         return c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
 
     def as_dict(self):
+        """The report as ``designer verify --json`` prints it."""
         return {
             "name": self.name,
             "target": self.target,
@@ -93,6 +94,7 @@ class VerifyReport:
         }
 
     def format(self) -> str:
+        """The report as ``designer verify`` prints it."""
         lines = [
             f"verify {self.name} ({self.target}, {self.compiler}, {self.precision}): "
             f"{len(self.sequences)} sequences ({', '.join(self.sequences)}), {self.samples} samples",

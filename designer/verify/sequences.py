@@ -55,6 +55,7 @@ def closed_loop_inputs(model: Model, ref, duration=2.0):
 
 
 def random_inputs(n=3000, seed=20261213):
+    """``n`` seeded random input rows over nine decades, with e1 = 0 and e2 = 0 exactly mixed in."""
     rng = np.random.default_rng(seed)
 
     def spread(size):  # magnitudes over nine decades, random signs, some exact zeros
@@ -84,6 +85,8 @@ def fault_inputs(n=600, seed=7):
 
 
 def edge_inputs():
+    """Edge cases of e2 (0, -0, +-1e-300, subnormals, ...) on and off the surface, the estimator on
+    and off."""
     rows = []
     for ude in (1, 0):
         for e1 in EDGE_E1:

@@ -19,13 +19,16 @@ __all__ = ["BACKEND", "CBackend", "CPrinter", "generate", "generate_isr", "gener
 
 
 class CBackend:
+    """The C99 backend (module docstring)."""
     name = "c"
     templates = "c"
 
     def printer(self, names, dtype="double"):
+        """A C printer for a symbol -> spelling map, in ``dtype`` (``double`` or ``float``)."""
         return CPrinter(names, "", dtype)
 
     def artefacts(self, target: Target) -> dict[str, str]:
+        """``<name>.h`` and ``<name>.c``, and with [io] ``<name>_isr.h``/``.c``."""
         files = generate(target.ir, target.meta)
         if target.io is not None:
             files.update(generate_isr(target.ir, target.meta, target.io))

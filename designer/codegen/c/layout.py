@@ -11,6 +11,7 @@ __all__ = ["struct_types", "real_ctype"]
 
 
 def real_ctype(ir: StepIR):
+    """The ctypes type of the controller's reals (``float`` for a float32 build)."""
     return ctypes.c_float if ir.dtype == "float" else ctypes.c_double
 
 

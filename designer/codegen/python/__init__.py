@@ -16,13 +16,16 @@ __all__ = ["BACKEND", "PythonBackend", "PyPrinter", "generate", "generate_sim"]
 
 
 class PythonBackend:
+    """The Python reference backend (module docstring)."""
     name = "python"
     templates = "python"
 
     def printer(self, names, dtype="double"):
+        """A Python printer for a symbol -> spelling map."""
         return PyPrinter(names, "_")
 
     def artefacts(self, target: Target) -> dict[str, str]:
+        """``<name>_ref.py``."""
         return generate(target.ir, target.meta)
 
 
