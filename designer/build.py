@@ -14,6 +14,8 @@ from ._version import __version__
 from .checks import CheckResult, run_checks, worst
 from .codegen import BACKENDS, Target, artefacts
 from .ir import StepIR, build_io, lower
+from .measured import Battery
+from .measured.robustness import start as start_measurement
 from .model import Model, build_model, discrete_system
 from .spec import Spec
 from .util.files import sha256
@@ -32,6 +34,8 @@ class Build:
     checks: list[CheckResult]
     ir: StepIR | None
     files: dict = field(default_factory=dict)  # file name -> text (empty when a check found an error)
+    #: the measured battery the checks ran (its runs are remembered: a claim asks again for free)
+    battery: Battery | None = None
 
     @property
     def ok(self) -> bool:
@@ -51,12 +55,14 @@ def build(spec: Spec, backends=tuple(BACKENDS), run_check: bool = True) -> Build
     """Build ``spec`` for ``backends`` (default: every one); no files when a check finds an error."""
     model = build_model(spec)
     ir = lower(model)  # the measured checks run this very step: lowered once
-    results = run_checks(model, ir) if run_check else []
+    pending = start_measurement(spec, model, ir) if run_check else None
+    results = run_checks(model, ir, pending=pending) if run_check else []
+    battery = pending.battery if pending is not None else None
     if worst(results) == "error":
-        return Build(spec, model, results, None, {})
+        return Build(spec, model, results, None, {}, battery)
     files = artefacts(target_of(spec, ir), backends)
     files[MANIFEST] = manifest(spec, model, results, files)
-    return Build(spec, model, results, ir, files)
+    return Build(spec, model, results, ir, files, battery)
 
 
 def artefact_names(spec: Spec, backends=tuple(BACKENDS)) -> set[str]:
@@ -71,7 +77,8 @@ def artefact_names(spec: Spec, backends=tuple(BACKENDS)) -> set[str]:
 
 def manifest(spec: Spec, model: Model, results, files) -> str:
     """``manifest.json``'s text: the spec and its hash, the generator version, every file's hash, the
-    generated interface, the check results."""
+    generated interface, the check results (``None``: the design was not checked -- a comparison
+    law of ``designer run`` -- and ``checks`` is null)."""
     ds = discrete_system(model)
     doc = {
         "generator": "designer",
@@ -87,7 +94,7 @@ def manifest(spec: Spec, model: Model, results, files) -> str:
             "inputs": [i.name for i in model.inputs],
             "outputs": [o for o, _, _ in ds.outputs],
         },
-        "checks": [{k: v for k, v in r.as_dict().items() if k != "data"} for r in results],
+        "checks": None if results is None else [{k: v for k, v in r.as_dict().items() if k != "data"} for r in results],
         "spec_source": spec.source,
     }
     return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"

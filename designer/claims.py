@@ -33,13 +33,13 @@ import tempfile
 import control as ct
 import numpy as np
 
-from .analysis.core import analysis_settings_for, applies_to
+from .analysis.core import applies_to
 from .analysis.margins import freqresp
 from .analysis.requirements import sigma0_for
 from .analysis.transfer import error_tf
 from .checks import run_checks
 from .engine import Loop
-from .measured import Battery
+from .measured import Battery, worker_pool
 from .model import build_model, law_model
 from .sim import simulate
 from .spec import Spec
@@ -100,7 +100,7 @@ def claims(spec: Spec, checks=None, sim=None, battery=None) -> dict:
     out = [
         reaching(spec, by_id),
         stability(spec, by_id),
-        eq22(spec, battery),
+        eq22(spec, battery, by_id.get("est")),
         *comparison_claims(spec, sim),
         T_tradeoff(spec, battery),
         k_tradeoff(spec, battery),
@@ -143,15 +143,17 @@ def stability(spec, by_id):
 
 
 # --------------------------------------------------------------------------- measured
-def eq22(spec, battery):
+def eq22(spec, battery, est=None):
+    """(22)/(25) against battery (b): from check (est)'s runs when given, else run here."""
     if not _is_paper_law(spec) and not (spec.law == "ntsm_ude"):
         return _claim("eq22", "not_checkable", f"(22)/(25) are the proposed law's; this spec's law is {spec.law}")
     m = law_model(spec)
-    freqs, amps = analysis_settings_for(spec)
+    freqs, amps = spec.analysis.test_signals()
     E = abs(freqresp(ct.ss(error_tf(m)), freqs))
+    done = {(s["omega"], s["amplitude"]): s for s in (est.data or {}).get("sinusoids", [])} if est is not None else {}
     parts, ok = [], True
     for w, a, e in zip(freqs, amps, E):
-        s = battery.sinusoid(w, a)
+        s = done.get((w, a)) or battery.sinusoid(w, a)
         meas = s.get("measured_gain", math.inf)
         ratio = meas / e if e > 0 else math.inf
         good = abs(ratio - 1.0) <= EQ22_TOLERANCE
@@ -186,14 +188,17 @@ def comparison_claims(spec, sim):
 
 
 def _trade(battery, params_list, sigma0):
-    freqs, amps = analysis_settings_for(battery.spec)
-    rows = []
-    for params in params_list:
-        runs = [j() for j in battery.initial_error_jobs(params=params)]
-        holds = battery.holds(runs)
-        err = max(battery.sinusoid(w, a, params).get("measured_gain", math.inf) for w, a in zip(freqs, amps))
-        pk = battery.un_peak(sigma0, params)
-        rows.append({"params": params, "holds": holds, "error_measured": err, "un_peak_measured": pk["peak"]})
+    """Battery (a), (b) and the u_n transient at each of ``params_list``, every run in parallel."""
+    freqs, amps = battery.spec.analysis.test_signals()
+    with worker_pool() as pool:
+        futs = [([pool.submit(j) for j in battery.initial_error_jobs(params=params)],
+                 [pool.submit(battery.sinusoid, w, a, params) for w, a in zip(freqs, amps)],
+                 pool.submit(battery.un_peak, sigma0, params)) for params in params_list]  # fmt: skip
+        rows = []
+        for params, (runs, sins, pk) in zip(params_list, futs):
+            rows.append({"params": params, "holds": battery.holds([f.result() for f in runs]),
+                         "error_measured": max(f.result().get("measured_gain", math.inf) for f in sins),
+                         "un_peak_measured": pk.result()["peak"]})  # fmt: skip
     return rows
 
 
@@ -233,7 +238,7 @@ def filter24_vs_21(spec, battery):
     """(24) at the spec's design against (21) with T retuned to the same measured error."""
     if not _is_paper_law(spec):
         return _claim("filter24_vs_21", "not_checkable", "the claim is about the proposed law's filters")
-    freqs, amps = analysis_settings_for(spec)
+    freqs, amps = spec.analysis.test_signals()
     sigma0 = _sigma0(spec)
     g = spec.gains
     other = 1 if g["order"] == 2 else 2
@@ -262,10 +267,13 @@ def filter24_vs_21(spec, battery):
         if hi - lo < 1e-3:
             break
     T2 = math.exp(0.5 * (lo + hi))
-    p_mine = mine.un_peak(sigma0)["peak"]
-    p_theirs = theirs.un_peak(sigma0, {"T": T2})["peak"]
-    hold_mine = mine.holds([j() for j in mine.initial_error_jobs()])
-    hold_theirs = theirs.holds([j() for j in theirs.initial_error_jobs(params={"T": T2})])
+    with worker_pool() as pool:
+        pk_mine, pk_theirs = pool.submit(mine.un_peak, sigma0), pool.submit(theirs.un_peak, sigma0, {"T": T2})
+        runs_mine = [pool.submit(j) for j in mine.initial_error_jobs()]
+        runs_theirs = [pool.submit(j) for j in theirs.initial_error_jobs(params={"T": T2})]
+        p_mine, p_theirs = pk_mine.result()["peak"], pk_theirs.result()["peak"]
+        hold_mine = mine.holds([f.result() for f in runs_mine])
+        hold_theirs = theirs.holds([f.result() for f in runs_theirs])
     p24, p21 = (p_mine, p_theirs) if g["order"] == 2 else (p_theirs, p_mine)
     h24, h21 = (hold_mine, hold_theirs) if g["order"] == 2 else (hold_theirs, hold_mine)
     ok = h24 and (p24 < p21 or not h21)
@@ -294,7 +302,7 @@ def estimator_off_error(spec, battery):
         settle = sim.settle_time
     else:
         loop = battery.loop
-        _, amps = analysis_settings_for(spec)
+        _, amps = spec.analysis.test_signals()
         world = {"ref_scale": 0.0, "dist_scale": 0.0, "test_step": amps[0], "noise": 0.0}
         where = f"the nominal plant under a constant w = {_f(amps[0])}"
         duration = 2.0 * spec.check.duration

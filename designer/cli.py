@@ -3,6 +3,11 @@
 Exit codes: 0 success; 1 a check found an error, verification failed, or the tool could not do
 its job (missing compiler, unwritable directory); 2 an invalid spec or command line.  Every
 failure is one line on stderr; set ``DESIGNER_DEBUG=1`` to see a traceback of an internal error.
+
+Each command imports its own stage of the pipeline when it runs (the only function-level imports
+in the package, for start-up time, not to dodge a cycle): ``designer check`` builds the design and
+starts the measured battery -- C, in background threads -- before python-control is loaded, so
+the import and the battery overlap.
 """
 
 from __future__ import annotations
@@ -13,19 +18,17 @@ import os
 import sys
 from pathlib import Path
 
-from ._version import __version__
-from .analysis import analyze, applies_to, jsonable, write_plots
-from .analysis.summary import format_summary
-from .app import run, summary_table
-from .build import build
-from .checks import format_results, run_checks, worst
-from .claims import claims, format_claims
-from .errors import DesignerError, SpecError
-from .model import build_model
-from .sim import simulate
-from .spec import load_spec
-from .util.files import write_files
-from .verify import verify
+# The tool's matrices are a few states wide: a BLAS thread pool never speeds them up, and its idle
+# threads spin on the core the measured battery runs on.  Set before numpy loads; an explicit
+# setting of the user's wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from ._version import __version__  # noqa: E402 -- after the thread settings above
+from .errors import DesignerError, SpecError  # noqa: E402
+from .measured.robustness import start as start_measurement  # noqa: E402
+from .model import build_model  # noqa: E402
+from .spec import load_spec  # noqa: E402
 
 
 def _paths():
@@ -43,7 +46,10 @@ def default_spec() -> Path:
 def cmd_check(args) -> int:
     spec = load_spec(args.spec)
     model = build_model(spec)
-    results = run_checks(model)
+    pending = start_measurement(spec, model)
+    from .checks import format_results, run_checks, worst  # python-control loads while the battery runs
+
+    results = run_checks(model, pending=pending)
     if args.json:
         print(json.dumps({"name": spec.name, "checks": [r.as_dict() for r in results]}, indent=2, default=float))
     else:
@@ -52,6 +58,10 @@ def cmd_check(args) -> int:
 
 
 def cmd_generate(args) -> int:
+    from .build import build
+    from .checks import format_results
+    from .util.files import write_files
+
     spec = load_spec(args.spec)
     b = build(spec)
     if not b.ok:
@@ -66,6 +76,8 @@ def cmd_generate(args) -> int:
 
 
 def cmd_verify(args) -> int:
+    from .verify import verify
+
     report = verify(args.dir, target=args.target)
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
@@ -75,6 +87,9 @@ def cmd_verify(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    from .app import summary_table
+    from .sim import simulate
+
     spec = load_spec(args.spec)
     doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json)
     if args.json:
@@ -86,6 +101,9 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
+    from .analysis import analyze, applies_to, jsonable, write_plots
+    from .analysis.summary import format_summary
+
     spec = load_spec(args.spec)
     if not applies_to(spec):
         raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
@@ -100,6 +118,8 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_claims(args) -> int:
+    from .claims import claims, format_claims
+
     doc = claims(load_spec(args.spec))
     if args.json:
         print(json.dumps(doc, indent=2, allow_nan=False))
@@ -109,6 +129,8 @@ def cmd_claims(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .app import run
+
     return run(args.spec or default_spec(), args.out)
 
 

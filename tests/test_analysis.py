@@ -260,6 +260,7 @@ def test_routh_counts_right_half_plane_roots():
         assert describing.routh_rhp(coeffs) == sum(np.real(roots) > 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "changes,amp,freq_hz",
     [
@@ -293,6 +294,7 @@ def test_harmonic_balance_finds_the_threshold_cycle():
     assert kinds[0][1] < kinds[1][1]
 
 
+@pytest.mark.slow
 def test_describing_function_misses_the_near_relay_cycle():
     """A known limit of the method, kept honest: at p/q = 37/19, sig(e2)^(1/19) in u_eq is nearly
     a relay, the loop cycles (5.4e-3 at 1.6 Hz, measured) and harmonic balance predicts nothing;
@@ -319,6 +321,7 @@ def test_pareto_front():
     assert tk_map.pareto(pts, "error_paper") == [1, 0, 4]  # sorted by transient; 2 dominated, 3 unstable
 
 
+@pytest.mark.slow
 def test_claim_T_fails_where_T_w_exceeds_one():
     """At w = 300 rad/s, T w = 3: |E| of (24) is past its peak, so a smaller T no longer shrinks
     the error -- the paper's claim is local to T w << 1 (analyze's linear claims)."""
@@ -388,6 +391,7 @@ def test_bad_analysis_tables(changes, key, write_spec, capsys):
     assert f"invalid spec: {key}:" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_requirements_pass_and_fail(write_spec, capsys):
     """Each requirement is judged on the worst of the linear and the measured figures."""
     ok = make_spec(**{"requirements": {"max_estimation_error_ratio": 0.25, "max_un_peak": 25.0,
@@ -421,6 +425,7 @@ ISSUE_KEYS = ("bandwidth_rad_s", "estimation_error_gain", "un_transient_peak", "
               "closed_loop_stable")  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_sim", "pneumatic_rig"])
 def test_analyze_examples(name, tmp_path, capsys):
     out = tmp_path / "an"
@@ -444,6 +449,7 @@ def test_analyze_invalid_spec_writes_nothing(tmp_path, write_spec, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_write_plots_out_is_a_file(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")

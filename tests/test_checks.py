@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from conftest import EXAMPLES, make_spec, to_toml
-from designer.checks import run_checks, worst
+from designer.checks import CheckResult, run_checks, worst
 from designer.checks.ntsm_ude import euler_bound_gf
 from designer.cli import main
 from designer.symbolic.filters import lowpass, realize, s, transfer
@@ -29,6 +29,7 @@ def results_for(doc):
     return {r.id: r for r in run_checks(build_model(spec))}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
 def test_examples_pass_every_check(path):
     spec = load_spec(path)
@@ -57,6 +58,7 @@ def test_linear_case_p_equals_q():
     assert any(sp.simplify(c - (4 * k**2 + 2 * k * T * rho - 1)) == 0 for c in conds)
 
 
+@pytest.mark.slow
 def test_linear_case_unstable_is_error(write_spec, tmp_path, capsys):
     # 4k^2 + 2kT rho = 0.36 + 0.012 < 1: the loop with the estimator is provably unstable
     doc = make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 2.0,
@@ -69,6 +71,7 @@ def test_linear_case_unstable_is_error(write_spec, tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_paper_text_gains_limit_cycle():
     # the measurement: rho = 2, T = 0.01, k = 0.5, p/q = 5/3 does not converge: an error
     doc = make_spec(**{"controller.rho": 2.0, "controller.filter.T": 0.01, "controller.filter.k": 0.5,
@@ -86,6 +89,7 @@ def test_paper_text_gains_limit_cycle():
     assert amps and all(1e-3 < a < 1e-2 for a in amps)
 
 
+@pytest.mark.slow
 def test_ts_above_euler_bound_is_error(write_spec, capsys):
     doc = make_spec(**{"controller.filter.T": 1e-4, "controller.filter.k": 0.5})  # 2kT = 1e-4 = Ts
     r = results_for(doc)
@@ -115,6 +119,7 @@ def test_pendulum_compensation():
     assert r["a"].severity == "pass" and r["g0"].severity == "pass"
 
 
+@pytest.mark.slow
 def test_near_two_warns():
     doc = make_spec(**{"controller.p": 19, "controller.q": 11})  # 2 - p/q = 3/11 > 1/5: still fine
     assert results_for(doc)["j"].severity == "pass"
@@ -161,8 +166,10 @@ def test_realization_transfer(order):
     assert list(C) == [1] + [0] * (order - 1)  # first state is the filter output, w_hat
 
 
-def test_severity_ordering():
-    res = run_checks(build_model(load_spec(EXAMPLES / "pneumatic_rig.toml")))
-    assert worst(res) == "pass"
-    assert worst([r for r in res if r.id != "l.sim"] + [type(res[0])("x", "t", "warning", "m", status="measured")]) == "warning"
-    assert worst(res[:1] + [type(res[0])("x", "t", "error", "m", status="violated")]) == "error"
+@pytest.mark.parametrize("severities, expected", [
+    ((), "pass"), (("pass", "pass"), "pass"), (("pass", "warning"), "warning"), (("warning", "pass"), "warning"),
+    (("pass", "error", "warning"), "error"), (("error",), "error"), (("warning", "warning"), "warning"),
+])  # fmt: skip
+def test_severity_ordering(severities, expected):
+    status = {"pass": "proven", "warning": "measured", "error": "violated"}
+    assert worst([CheckResult(f"x{i}", "t", s, "m", status=status[s]) for i, s in enumerate(severities)]) == expected

@@ -12,6 +12,7 @@ from conftest import EXAMPLES, make_spec, need_tool, run_cli
 from designer.cli import main
 
 
+@pytest.mark.slow
 def test_check_examples_exit0(capsys):
     for ex in ("paper_sim", "pneumatic_rig"):
         assert main(["check", str(EXAMPLES / f"{ex}.toml")]) == 0
@@ -19,12 +20,14 @@ def test_check_examples_exit0(capsys):
         assert "0 error" in out and "(l.sim)" in out
 
 
+@pytest.mark.slow
 def test_check_json(capsys):
     assert main(["check", str(EXAMPLES / "paper_sim.toml"), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert [c["id"] for c in doc["checks"]][:2] == ["a", "g0"]
 
 
+@pytest.mark.slow
 def test_generate_then_verify(tmp_path, capsys):
     need_tool("gcc")
     out = tmp_path / "gen"
@@ -44,6 +47,7 @@ def test_generate_then_verify(tmp_path, capsys):
     assert "PASS" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_generate_out_is_a_file(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
@@ -67,6 +71,7 @@ def test_bad_command_line():
     assert exc.value.code == 2
 
 
+@pytest.mark.slow
 def test_run_without_arguments_from_any_directory(tmp_path):
     """The README's main job, in a fresh directory, as a subprocess (the installed entry point)."""
     need_tool("gcc")

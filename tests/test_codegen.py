@@ -81,12 +81,14 @@ def test_preamble_every_file(generated):
         assert "DO NOT EDIT" in head and spec.sha256 in head and "templates/" in head
 
 
+@pytest.mark.slow
 def test_same_spec_same_bytes(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     a, b = build(spec).files, build(load_spec(EXAMPLES / "paper_sim.toml")).files
     assert a == b
 
 
+@pytest.mark.slow
 def test_two_instances_independent(tmp_path):
     """No hidden shared state: two C instances with different gains match two Python instances."""
     need_tool("gcc")
@@ -105,6 +107,7 @@ def test_two_instances_independent(tmp_path):
     assert c1.step_row((0.1, 0, 0, 0, 0, 1)) != c2.step_row((0.1, 0, 0, 0, 0, 1))
 
 
+@pytest.mark.slow
 def test_timing_contract(tmp_path):
     """Outputs at k use the state at k; the state then advances by one forward-Euler step."""
     spec = load_spec(EXAMPLES / "paper_sim.toml")
@@ -130,6 +133,7 @@ def test_timing_contract(tmp_path):
     assert ctl.state.zf0 == 0.0 and ctl.state.zf1 == 0.0
 
 
+@pytest.mark.slow
 def test_estimator_switch(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
@@ -142,6 +146,7 @@ def test_estimator_switch(tmp_path):
     assert off.u_n == 0.0 and off.w_hat != 0.0  # the filter keeps estimating from rho*sigma
 
 
+@pytest.mark.slow
 def test_python_reference_api(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")
@@ -153,6 +158,7 @@ def test_python_reference_api(tmp_path):
     assert (o.u, o.sigma, o.w_hat) == (0.0, 0.0, 0.0)
 
 
+@pytest.mark.slow
 def test_saturation(tmp_path):
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec).files, tmp_path / "g")

@@ -36,6 +36,7 @@ def controllers(tmp_path_factory):
     return spec, load_reference(out), open_controller(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("e1", E1)
 @pytest.mark.parametrize("e2", E2)
 def test_edge_values(controllers, e1, e2):

@@ -28,6 +28,7 @@ def _state(ctl):
     return tuple(getattr(ctl.state, n) for n in ctl.state.__slots__)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field", range(5))
 @pytest.mark.parametrize("bad", [NAN, INF, -INF])
 def test_nonfinite_input_holds_u_and_state(both, field, bad):
@@ -52,6 +53,7 @@ def test_nonfinite_input_holds_u_and_state(both, field, bad):
     assert rec.fault == 0 and math.isfinite(rec.u)
 
 
+@pytest.mark.slow
 def test_numeric_fault_and_recovery(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "paper_sim.toml")
@@ -101,6 +103,7 @@ def _overshoot(law, gains, aw, tmp_path, ude=True, umax=0.5, seconds=15.0):
     return peak - 1.0, saturated * ts
 
 
+@pytest.mark.slow
 def test_anti_windup_paper_estimator(tmp_path):
     g = LAWS["ntsm_ude"].defaults
     with_aw, sat = _overshoot("ntsm_ude", g, True, tmp_path)

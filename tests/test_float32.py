@@ -30,6 +30,7 @@ def f32_dir(tmp_path):
     return gen
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["paper_sim", "pendulum"])
 def test_float_code_is_float(f32_dir, example, tmp_path):
     need_tool("gcc")
@@ -44,6 +45,7 @@ def test_float_code_is_float(f32_dir, example, tmp_path):
     assert res.returncode == 0, res.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["paper_sim", "pendulum"])
 def test_float32_within_derived_bound(f32_dir, example):
     need_tool("gcc")
@@ -55,6 +57,7 @@ def test_float32_within_derived_bound(f32_dir, example):
     assert "derived bound" in rep.format()
 
 
+@pytest.mark.slow
 def test_float32_wrong_constant_is_caught(f32_dir, monkeypatch):
     need_tool("gcc")
     orig = CPrinter.literal

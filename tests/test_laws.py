@@ -23,16 +23,22 @@ def law_spec(law, **gains):
     return parse_spec(to_toml(doc).encode())
 
 
-@pytest.mark.parametrize("law", ["fosm", "ntsmc", "pid", "ftsmc", "cftc"])
+#: the law's own identities each Section V law must prove (not assume): the sliding-mode
+#: derivations of the four surface laws, the closed-loop Hurwitz proof of PID
+OWN_PROOFS = {"fosm": ("sm.a", "sm.b", "sm.c"), "ntsmc": ("sm.a", "sm.b", "sm.c"), "pid": ("l",),
+              "ftsmc": ("sm.a", "sm.b"), "cftc": ("sm.a", "sm.b")}  # fmt: skip
+
+
+@pytest.mark.parametrize("law", sorted(OWN_PROOFS))
 def test_section_v_gains_pass_proofs(law):
     res = {r.id: r for r in run_checks(build_model(law_spec(law)))}
     assert res["a"].severity == "pass"
     assert not [r for r in res.values() if r.severity == "error"], [(r.id, r.message) for r in res.values()]
-    for r in res.values():  # the law's own identities are proven, not assumed
-        if r.id == "sm.a":
-            assert r.severity == "pass", r.message
+    for cid in OWN_PROOFS[law]:
+        assert res[cid].status == "proven" and res[cid].severity == "pass", (cid, res[cid].message)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["fosm", "ntsmc", "pid", "ftsmc", "cftc"])
 def test_generate_and_verify_each_law(law, tmp_path):
     need_tool("gcc")

@@ -40,9 +40,13 @@ def _modules():
 
 
 def test_no_function_local_imports():
-    """Imports sit at the top of their modules: none is hidden in a function to dodge a cycle."""
+    """Imports sit at the top of their modules: none is hidden in a function to dodge a cycle.
+    The command line is the one exception: each command loads its stage when it runs (start-up
+    time), and import-linter still sees those imports."""
     found = []
     for path in PACKAGE.rglob("*.py"):
+        if path.relative_to(PACKAGE) == Path("cli.py"):
+            continue
         tree = ast.parse(path.read_text())
         for fn in ast.walk(tree):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):

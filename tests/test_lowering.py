@@ -29,6 +29,7 @@ def test_python_cube_root_within_3_ulp(tmp_path):
     assert math.isnan(ref._cbrt(math.nan))
 
 
+@pytest.mark.slow
 def test_c_cube_root_is_the_python_one(tmp_path):
     """The C helper, operation for operation the Python one: bit-identical (through the step)."""
     need_tool("gcc")

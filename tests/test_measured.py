@@ -126,6 +126,7 @@ def test_scenario_estimation_error_matches_an_independent_loop(k1_analysis):
     assert max(e["gain"] for e in doc["estimation_error_gain"]) < 0.05
 
 
+@pytest.mark.slow
 def test_measured_margins_and_map_keys(k1_analysis):
     doc, _ = k1_analysis
     for key in ("gain_margin_measured_lower", "gain_margin_measured_upper", "delay_margin_measured_s",
@@ -174,6 +175,7 @@ def example_checks():
     return {p.stem: run_checks(build_model(load_spec(p))) for p in sorted(EXAMPLES.glob("*.toml"))}
 
 
+@pytest.mark.slow
 def test_no_shipped_check_passes_unproven(example_checks):
     for name, results in example_checks.items():
         for r in results:
@@ -186,6 +188,7 @@ def test_no_shipped_check_passes_unproven(example_checks):
         assert by_id["l.sim"].status == "measured"
 
 
+@pytest.mark.slow
 def test_check_json_has_a_status_per_entry(capsys):
     assert main(["check", str(EXAMPLES / "paper_sim.toml"), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
@@ -201,6 +204,7 @@ CYCLING = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gains,amplitude", CYCLING)
 def test_generate_refuses_a_measured_limit_cycle(tmp_path, capsys, gains, amplitude):
     spec = tmp_path / "cyc.toml"
@@ -216,6 +220,7 @@ def test_generate_refuses_a_measured_limit_cycle(tmp_path, capsys, gains, amplit
         assert amps and max(amps) == pytest.approx(amplitude, rel=0.1)
 
 
+@pytest.mark.slow
 def test_a_stated_cycle_amplitude_accepts_a_bounded_cycle(tmp_path):
     text = paper_sim(rho=50.0, T=0.01, k=0.5)
     ok = {r.id: r for r in run_checks(build_model(parse_spec(
@@ -227,6 +232,7 @@ def test_a_stated_cycle_amplitude_accepts_a_bounded_cycle(tmp_path):
     assert tight["l.sim"].severity == "error" and tight["req.max_limit_cycle_amplitude"].severity == "error"
 
 
+@pytest.mark.slow
 def test_examples_still_generate(tmp_path):
     for p in sorted(EXAMPLES.glob("*.toml")):
         assert main(["generate", str(p), "--out", str(tmp_path / p.stem)]) == 0, p
@@ -278,6 +284,7 @@ def test_claims_l2_best_agrees_with_simulate(tmp_path, capsys):
     assert f"proposed {six['ntsm_ude']:.4g}" in l2["evidence"]
 
 
+@pytest.mark.slow
 def test_claim_stability_refuted_on_a_cycling_design():
     from designer.claims import stability
 
@@ -307,6 +314,7 @@ def test_loop_knobs_against_the_python_twin(tmp_path):
     assert np.allclose(c_log[:, col["xd"]], 0.5 * np.sin(t), rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_battery_runs_every_law():
     for law in ("fosm", "ntsmc", "pid", "ftsmc", "cftc"):
         from designer.laws import LAWS

@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import assume, HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from conftest import make_spec, need_tool, to_toml
@@ -97,6 +97,7 @@ def valid_spec(draw):
     return to_toml(doc)
 
 
+@pytest.mark.slow
 @COMPILE
 @given(text=valid_spec())
 def test_random_valid_spec_generates_and_verifies(text, tmp_path_factory):
@@ -165,6 +166,7 @@ def _verify_text(text, tmp_path):
     return verify(write_files(build(spec, run_check=False).files, tmp_path / spec.name))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("finding", sorted(FINDINGS))
 def test_former_finding_verifies(finding, tmp_path):
     rep = _verify_text(FINDINGS[finding], tmp_path)
@@ -249,11 +251,12 @@ KEYS = ["name", "sample_time", "precision", "plant", "plant.f", "plant.g", "plan
         "simulation.duration", "simulation.compare", "extra"]  # fmt: skip
 
 
+@pytest.mark.slow
 @FAST
 @given(changes=st.dictionaries(st.sampled_from(KEYS), st.none() | TOML_VALUE, max_size=4))
 def test_random_toml_documents(changes):
     try:
         doc = make_spec(**changes)
     except (AttributeError, TypeError):  # a change below a key another change made a scalar
-        return
+        assume(False)  # counted by hypothesis as a filtered example, not a silent pass
     _only_spec_error(to_toml(doc).encode("utf-8", "surrogatepass"))

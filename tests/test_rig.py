@@ -48,6 +48,7 @@ def test_choked_flow_closed_form():
     assert back == pytest.approx(-expected, rel=1e-12)  # the sign of p_u - p_d
 
 
+@pytest.mark.slow
 def test_isr_generated_and_strict(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
@@ -85,6 +86,7 @@ int main(void) {
 """
 
 
+@pytest.mark.slow
 def test_isr_scaling_timing_and_overruns(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
@@ -133,6 +135,7 @@ def test_python_loop_matches_c_loop_with_noise_and_adc(tmp_path):
     assert np.max(np.abs(c_log - py_log)) <= 1e-9 * max(1.0, np.max(np.abs(py_log)))
 
 
+@pytest.mark.slow
 def test_experiment_json_keys(tmp_path):
     need_tool("gcc")
     doc = simulate(rig_spec(), out_dir=tmp_path, python_check=False, progress=False)
@@ -142,6 +145,7 @@ def test_experiment_json_keys(tmp_path):
         assert (tmp_path / f).is_file() and f in doc["figures"]
 
 
+@pytest.mark.slow
 def test_verify_covers_the_differentiator(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")

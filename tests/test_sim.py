@@ -103,6 +103,7 @@ def test_settling_time_closed_form():
     assert m["settling_time"] == pytest.approx(math.log(100), abs=ts)
 
 
+@pytest.mark.slow
 def test_simulate_outputs(tmp_path):
     need_tool("gcc")
     doc = simulate(short_spec(), compare_all=True, out_dir=tmp_path, progress=False)
@@ -118,6 +119,7 @@ def test_simulate_outputs(tmp_path):
     assert doc["laws"]["fosm"]["tv_u_per_s"] > 100 * doc["laws"]["ntsm_ude"]["tv_u_per_s"]
 
 
+@pytest.mark.slow
 def test_simulate_cli(tmp_path, write_spec, capsys):
     need_tool("gcc")
     doc = make_spec(**{"name": "c", "simulation": dict(SHORT)})
@@ -156,8 +158,7 @@ def test_simulate_without_section(tmp_path, write_spec, capsys):
 def test_bad_simulation_section(changes, key):
     from designer.errors import SpecError
 
-    doc = make_spec(**{"simulation": dict(SHORT)})
-    doc = make_spec(**{"simulation": dict(SHORT), **changes}) if True else doc
+    doc = make_spec(**{"simulation": dict(SHORT), **changes})
     with pytest.raises(SpecError) as exc:
         parse_spec(to_toml(doc).encode())
     assert exc.value.key == key, exc.value

@@ -274,6 +274,7 @@ def test_table_size():
     assert len(BAD) >= 150
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "changes, check",
     [

@@ -52,6 +52,7 @@ def _run(cmd, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300, **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
 @pytest.mark.parametrize("key", KEYS)
 def test_warnings_every_file(corpus, key, compiler, tmp_path):
@@ -113,6 +114,7 @@ def _eva(entry):
     return int(m.group(1)), out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS)
 def test_frama_c_eva_alarms(corpus, key):
     alarms, out = _eva(corpus(key))

@@ -49,6 +49,7 @@ def _check(rep, key, target):
         assert max(r.cpy_rel_norm for r in rep.rows) <= 1e-15, rep.format()  # ulps of the signal's scale
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target", ["ppc", "armhf"])
 @pytest.mark.parametrize("key", KEYS)
 def test_pil_agrees(corpus, key, target):
@@ -61,6 +62,7 @@ def test_pil_agrees(corpus, key, target):
         assert rep.max_cpy_rel == 0.0, rep.format()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS)
 def test_sanitizers_over_verify_sequences(corpus, key):
     """ASan + UBSan over the verify sequences: any finding aborts the harness and raises."""
@@ -87,6 +89,7 @@ def test_sanitizer_finding_fails(corpus, monkeypatch):
         verify(e.dir, target="sanitize")
 
 
+@pytest.mark.slow
 def test_pil_catches_a_c_printer_bug(tmp_path, monkeypatch):
     """A wrong constant in the C only: the emulated target disagrees with the Python reference."""
     _need("ppc")
@@ -97,6 +100,7 @@ def test_pil_catches_a_c_printer_bug(tmp_path, monkeypatch):
     assert rep.max_cpy_rel > REL_BOUND and not rep.ok
 
 
+@pytest.mark.slow
 def test_cli_target_json(capsys):
     _need("armhf")
     from conftest import ROOT
@@ -132,6 +136,7 @@ def test_harness_protocol(corpus, tmp_path):
     assert lines[3].split()[-1] == "1"  # a non-finite input: fault 1
 
 
+@pytest.mark.slow
 def test_ppc_fused_multiply_add_is_caught(monkeypatch):
     """Why -ffp-contract=off: with contraction PowerPC gcc fuses a*b + c into fmadd (one
     rounding instead of two) and the C no longer performs the Python reference's operations:

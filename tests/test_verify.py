@@ -24,6 +24,7 @@ def gen_dir(tmp_path):
     return _gen
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["paper_sim", "pneumatic_rig"])
 def test_verify_examples(gen_dir, example):
     rep = verify(gen_dir(example))
@@ -34,6 +35,7 @@ def test_verify_examples(gen_dir, example):
     assert {r.output for r in rep.rows} >= {"u", "sigma", "w_hat"}
 
 
+@pytest.mark.slow
 def test_shared_printer_bug_caught_by_model(gen_dir, monkeypatch):
     """A bug in the structure both printers share makes C and Python agree -- the model catches it."""
     orig = printer.StepPrinter._print_Rational
@@ -47,6 +49,7 @@ def test_shared_printer_bug_caught_by_model(gen_dir, monkeypatch):
     assert rep.max_cmodel_rel > REL_BOUND and not rep.ok
 
 
+@pytest.mark.slow
 def test_c_printer_bug_caught_by_python(gen_dir, monkeypatch):
     orig = CPrinter.literal
     monkeypatch.setattr(CPrinter, "literal", lambda self, v: orig(self, v * (1 + 1e-10) if v == 3.0 else v))
@@ -54,6 +57,7 @@ def test_c_printer_bug_caught_by_python(gen_dir, monkeypatch):
     assert rep.max_cpy_rel > REL_BOUND and not rep.ok
 
 
+@pytest.mark.slow
 def test_edited_file_is_refused(gen_dir, capsys):
     d = gen_dir()
     c = d / "paper_sim.c"
@@ -62,6 +66,7 @@ def test_edited_file_is_refused(gen_dir, capsys):
     assert "hash mismatch" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_verify_cli_json(gen_dir, capsys):
     d = gen_dir()
     assert main(["verify", str(d), "--json"]) == 0

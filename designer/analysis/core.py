@@ -101,17 +101,9 @@ def applies_to(spec: Spec) -> bool:
     return spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper"
 
 
-def analysis_settings_for(spec: Spec):
-    """``(frequencies, amplitudes)`` of the spec's [analysis], with the documented defaults."""
-    a = spec.analysis
-    freqs = list(a.disturbance_frequencies)
-    amps = list(a.disturbance_amplitudes) if a.disturbance_amplitudes else [1.0] * len(freqs)
-    return freqs, amps
-
-
 def analysis_settings(model):
     """``(frequencies, amplitudes, sigma0)`` of the spec, with the documented defaults."""
-    freqs, amps = analysis_settings_for(model.spec)
+    freqs, amps = model.spec.analysis.test_signals()
     a = model.spec.analysis
     sigma0 = a.sigma0 if a.sigma0 is not None else sigma0_default(model)
     return freqs, amps, sigma0

@@ -99,7 +99,7 @@ class QuasiLinear:
             raise ValueError(f"quasi-linear loop still depends on {sorted(map(str, leftover))}")
         self._J = sp.lambdify(gains, J, modules="numpy")
         s = sp.Symbol("s")
-        poly = sp.Poly((s * sp.eye(len(X)) - J).det(), s)
+        poly = J.charpoly(s)  # Berkowitz: division-free, no simplification of the entries
         self.char_poly = poly.as_expr()
         self._coeffs = [sp.lambdify(gains, c, modules="mpmath") for c in poly.all_coeffs()]
         self.a = model.parts.info["p"] / model.parts.info["q"]

@@ -29,7 +29,7 @@ import math
 import control as ct
 import numpy as np
 
-from ..util.figures import colormap, render_all, subplots
+from ..util.figures import colormap, render_all, start_render, subplots
 from ..util.files import write_files
 from . import discrete
 from .core import jsonable
@@ -353,15 +353,35 @@ def render(result) -> dict:
     return dict(zip(names, render_all([(FIGURES[n], (result,)) for n in names])))
 
 
+class PendingPlots:
+    """The figures of an analysis being drawn in the background (:func:`start_plots`)."""
+
+    def __init__(self, result, out_dir, json_name="analysis.json"):
+        self.result, self.out_dir, self.json_name = result, out_dir, json_name
+        self._names = list(FIGURES)
+        self._rendering = start_render([(FIGURES[n], (result,)) for n in self._names])
+
+    def write(self) -> list:
+        """Wait for the figures and write them (with the JSON) as :func:`write_plots` does."""
+        files = dict(zip(self._names, self._rendering.result()))
+        self.result["plots"] = sorted(files)
+        if self.json_name:
+            text = json.dumps(jsonable(self.result), indent=2, allow_nan=False) + "\n"
+            files[self.json_name] = text.encode("utf-8")
+        out = write_files(files, self.out_dir, last=self.json_name)
+        return [out / name for name in sorted(files)]
+
+
+def start_plots(result, out_dir, json_name="analysis.json") -> PendingPlots:
+    """Start drawing the figures of ``result`` in forked processes; :meth:`PendingPlots.write`
+    writes them into ``out_dir`` when they are done (the caller works meanwhile)."""
+    return PendingPlots(result, out_dir, json_name)
+
+
 def write_plots(result, out_dir, json_name="analysis.json") -> list:
     """Render the figures (and ``json_name`` unless None) and move them into ``out_dir``.
 
     Files are staged in a temporary directory next to ``out_dir`` and moved into place, so a
     failure leaves nothing half-written; ``result["plots"]`` lists the figure names.
     """
-    files = render(result)
-    result["plots"] = sorted(files)
-    if json_name:
-        files[json_name] = (json.dumps(jsonable(result), indent=2, allow_nan=False) + "\n").encode("utf-8")
-    out = write_files(files, out_dir, last=json_name)
-    return [out / name for name in sorted(files)]
+    return start_plots(result, out_dir, json_name).write()

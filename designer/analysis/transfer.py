@@ -106,13 +106,13 @@ def estimator_matrices(model: Model):
     D = sp.Matrix([[sp.diff(un, sig)]])
     # the estimator is linear in (sigma, z): the Jacobians above are the whole of it
     lin = sp.Matrix(rates) - A * sp.Matrix(z) - B * sig
-    assert all(sp.simplify(x) == 0 for x in lin), "estimator is not linear in sigma and its states"
+    assert all(sp.expand(x) == 0 for x in lin), "estimator is not linear in sigma and its states"
     return A, B, C, D
 
 
 def estimator_expr(model: Model):
     """``u_n/sigma`` of the realised estimator as a rational function of s, eq. (14)/(23)/(26)."""
-    return sp.factor(sp.simplify(transfer(*estimator_matrices(model))))
+    return sp.factor(transfer(*estimator_matrices(model)))
 
 
 def estimator_tf(model: Model, values=None) -> ct.TransferFunction:
@@ -271,7 +271,7 @@ class SymbolicLoop:
         self.exact = info["p"] == info["q"]
         X, Xdot = error_loop(model)
         e1, e2 = model.e1, model.e2
-        if X[:2] != [e1, e2] or sp.simplify(Xdot[0] - e2) != 0:
+        if X[:2] != [e1, e2] or sp.expand(Xdot[0] - e2) != 0:
             raise ValueError("the error loop is not e1' = e2, e2' = tau + w")
         keep = {e1, e2}
         ude = model.sym("ude_enable")

@@ -5,19 +5,28 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..analysis import analyze, applies_to, write_plots
+from ..analysis import analyze, applies_to
+from ..analysis.plots import start_plots
 from ..build import build
 from ..checks import format_results
 from ..claims import claims as judge
 from ..laws import style
-from ..model import build_model
 from ..sim import simulate
 from ..spec import load_spec
 from ..util.files import write_files
 from ..verify import verify
 from .report import write_report
 
-__all__ = ["run", "summary_table"]
+__all__ = ["run", "summary_table", "LINEAR_NOTE"]
+
+#: what the report says above the linear analysis of ``designer run``
+LINEAR_NOTE = (
+    "These are the figures of the loop linearised at one operating point: orientation, not verdicts "
+    "(on the paper example they differ from the measured loop by factors of 2 to 24). The verdicts "
+    "measured on the nonlinear sampled loop are the checks above with status 'measured' -- (l.sim), "
+    "(est), (m), (df) -- and the claims; `designer analyze SPEC --out DIR` adds the measured margins "
+    "(by bisection) and the measured (T, k) map. "
+)
 
 
 def summary_table(sim) -> str:
@@ -64,22 +73,27 @@ def run(spec_path, out_root) -> int:
     if spec.simulation is not None:
         compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
         print(f"[4/{steps}] simulate  {'all laws' if compare else spec.law}, {spec.simulation.duration:g} s")
-        sim = simulate(spec, compare_all=compare, out_dir=out / "simulation")
+        # the spec's own law was checked above; the comparison laws are simulated, not checked, and
+        # the RK4 reference is the spec's law's (simulate --compare all checks and references all)
+        sim = simulate(spec, compare_all=compare, out_dir=out / "simulation", main_checks=b.checks, checks=False,
+                       reference="main")
         print(f"[5/{steps}] report    {out / 'report.html'}")
     extra = []
     if applies_to(spec):
-        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles")
-        result = analyze(build_model(spec))
-        paths = write_plots(result, out / "analysis")
+        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
+        result = analyze(b.model, simulate=False)
+        plots = start_plots(result, out / "analysis")  # drawn while the claims are measured
+    print("[+] claims    the paper's claims on this design")
+    six = sim is not None and len(sim["laws"]) >= 6
+    claims = judge(spec, checks=b.checks, sim=sim if six else None, battery=b.battery)
+    if applies_to(spec):
+        paths = plots.write()
         extra.append({
-            "title": "Frequency response, margins and the (T, k) trade-off (designer analyze)",
-            "text": _analysis_text(result),
+            "title": "Frequency response, margins and the (T, k) trade-off of the linearised loop",
+            "text": LINEAR_NOTE + _analysis_text(result),
             "dir": "analysis",
             "figures": [p.name for p in paths if str(p).endswith(".png")],
         })  # fmt: skip
-    print("[+] claims    the paper's claims on this design")
-    six = sim is not None and len(sim["laws"]) >= 6
-    claims = judge(spec, checks=b.checks, sim=sim if six else None)
     path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
     n_warn = sum(r.severity == "warning" for r in b.checks)
     print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "

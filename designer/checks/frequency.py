@@ -28,7 +28,7 @@ import math
 
 from ..analysis import core, describing
 from ..analysis.requirements import requirement_figures
-from .measured import margin_points, measured_robustness
+from ..measured.robustness import margin_points, measured_robustness
 from .results import CheckResult
 
 EULER_DEPARTURE_WARN = 0.10
@@ -99,7 +99,7 @@ def _linear_margins_text(res):
 
 def stability_margins(model, res, battery, points=None) -> CheckResult:
     """(m): p = q: the linear loop's margins, proven; otherwise robustness measured at points
-    (``points``: :func:`~designer.checks.measured.measured_robustness`'s, when measured already)."""
+    (``points``: :func:`~designer.measured.robustness.measured_robustness`'s, when measured already)."""
     title = "stability margins"
     req = model.spec.requirements
     if battery is not None:

@@ -20,15 +20,9 @@ from __future__ import annotations
 
 import math
 
-from ..measured import worker_pool
 from .results import CheckResult
 
-__all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check", "margin_points", "MARGIN_POINTS"]
-
-#: the gain factors and extra delay (samples) at which (m) measures robustness when
-#: [requirements] states no margin: 6 dB either way and the one-sample computation delay
-MARGIN_POINTS = {"gains": (0.5, 2.0), "delay_samples": 1}
-
+__all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check"]
 
 def _f(x):
     if x is None:
@@ -138,32 +132,3 @@ def estimation_check(battery, measured, linear=None) -> CheckResult:
         return CheckResult("est", "disturbance response, measured", "error", "DIVERGES under a disturbance: " + msg,
                            data, status="violated")  # fmt: skip
     return CheckResult("est", "disturbance response, measured", "pass", msg, data, status="measured")
-
-
-def margin_points(battery, requirements=None):
-    """The robustness points (m) measures: ``(gains, delay_samples)``: the requirement's margins
-    when stated, else :data:`MARGIN_POINTS`."""
-    gains, delay = MARGIN_POINTS["gains"], MARGIN_POINTS["delay_samples"]
-    req = requirements
-    if req is not None and req.min_gain_margin_db is not None:
-        f = 10.0 ** (req.min_gain_margin_db / 20.0)
-        gains = (1.0 / f, f)
-    if req is not None and req.min_delay_margin_s is not None:
-        delay = max(1, math.ceil(req.min_delay_margin_s / battery.ts - 1e-9))
-    return gains, delay
-
-
-def robustness_jobs(battery, gains, delay):
-    """``[(label, [jobs])]``: battery (a) with the actuator limits at each gain factor and with
-    ``delay`` extra samples."""
-    cases = [(f"gain x{g:g}", {"input_gain": g}) for g in gains] + [(f"+{delay} sample delay", {"delay_samples": delay})]
-    return [(label, battery.initial_error_jobs(world=w)) for label, w in cases]
-
-
-def measured_robustness(battery, gains, delay, pool=None):
-    """``{label: holds}`` of :func:`robustness_jobs`, run in parallel (in ``pool`` when given)."""
-    if pool is None:
-        with worker_pool() as own:
-            return measured_robustness(battery, gains, delay, own)
-    futs = [(label, [pool.submit(j) for j in jobs]) for label, jobs in robustness_jobs(battery, gains, delay)]
-    return {label: battery.holds([f.result() for f in fs]) for label, fs in futs}

@@ -24,6 +24,7 @@ from ..symbolic.lti import euler_step_bound, euler_step_bound_numeric, hurwitz_c
 from ..symbolic.proof import along as _along
 from ..symbolic.proof import branches as _branches
 from ..symbolic.proof import same as _same
+from ..symbolic.serial import dumps, loads
 from ..util.cache import json_cached
 from .results import CheckResult, by_proof
 
@@ -78,12 +79,13 @@ def ntsm_ude_checks(model, verdict=None):
     c = _ctx(model)
 
     def structural():
-        return [r.as_dict() for r in (sigma_dot_is_6(c), sigma_dot_is_9(c), reaching_17(c), e2_zero_not_attractor(c),
-                                      finite_time_20(c), estimator_14(c), estimation_error_22_25(c), filter_gf(c),
-                                      pq_boundaries(c))]  # fmt: skip
+        proofs = (sigma_dot_is_6(c), sigma_dot_is_9(c), reaching_17(c), e2_zero_not_attractor(c), finite_time_20(c),
+                  estimator_14(c), estimation_error_22_25(c), filter_gf(c), pq_boundaries(c))  # fmt: skip
+        return {"proofs": [r.as_dict() for r in proofs], "k": _euler_structure(c), "l": _loop_structure(c)}
 
-    proofs = [CheckResult.from_dict(d) for d in json_cached("ntsm_ude", model.structure(), structural)]
-    return proofs + [euler_estimator(c), closed_loop_with_estimator(c, verdict)]
+    cached = json_cached("ntsm_ude", model.structure(), structural)
+    proofs = [CheckResult.from_dict(d) for d in cached["proofs"]]
+    return proofs + [euler_estimator(c, cached["k"]), closed_loop_with_estimator(c, verdict, cached["l"])]
 
 
 # --------------------------------------------------------------------------- (b)-(f)
@@ -341,29 +343,39 @@ def euler_bound_gf(filt):
     return {"k<=1": under, "k>1": sp.simplify(fast.subs(r, sp.sqrt(k**2 - 1)))}
 
 
-def euler_estimator(c):
-    """(k): forward-Euler stability of the estimator filter at Ts (and of the realised estimator)."""
-    m = c.model
-    ts = m.spec.sample_time
+def _euler_structure(c) -> dict:
+    """The symbolic part of (k), for every case of k: the derived bound and whether it is the
+    closed form; the realised estimator's state matrix."""
     bounds = euler_bound_gf(c.filt)
     T, k = c.filt.T, c.filt.k
-    if c.filt.order == 1:
-        derived, closed = bounds["any"], 2 * T
-        case = ""
-    elif c.values[k] <= 1:
-        derived, closed = bounds["k<=1"], 2 * k * T
-        case = " (k <= 1)"
-    else:
-        derived, closed = bounds["k>1"], 2 * T / (k + sp.sqrt(k**2 - 1))
-        case = " (k > 1)"
-    agrees = sp.simplify(derived - closed) == 0
-    bound = float(derived.subs(c.values))
+    closed = {"any": 2 * T} if c.filt.order == 1 else {"k<=1": 2 * k * T, "k>1": 2 * T / (k + sp.sqrt(k**2 - 1))}
     # the realised estimator with u_n = -w_hat fed back (estimator on); the classical UDE has no
     # such inner loop, its states are Gf's own
-    if m.parts.info["estimator"] == "classical":
+    if c.model.parts.info["estimator"] == "classical":
         *_, A_est = _classical_estimator(c)
     else:
         _, A_est = _realised_estimator(c)
+    return {
+        "cases": {case: {"derived": dumps(bounds[case]), "closed": str(closed[case]),
+                         "agrees": bool(sp.simplify(bounds[case] - closed[case]) == 0)} for case in bounds},
+        "A_est": dumps(sp.ImmutableMatrix(A_est)),
+    }  # fmt: skip
+
+
+def euler_estimator(c, structure=None):
+    """(k): forward-Euler stability of the estimator filter at Ts (and of the realised estimator).
+    ``structure`` is :func:`_euler_structure`'s (from the proof cache), else derived here."""
+    m = c.model
+    ts = m.spec.sample_time
+    st = structure if structure is not None else _euler_structure(c)
+    if c.filt.order == 1:
+        case, label = "any", ""
+    else:
+        case = "k<=1" if c.values[c.filt.k] <= 1 else "k>1"
+        label = f" ({case.replace('<=', ' <= ').replace('>', ' > ')})"
+    derived, closed, agrees = loads(st["cases"][case]["derived"]), st["cases"][case]["closed"], st["cases"][case]["agrees"]
+    bound = float(derived.subs(c.values))
+    A_est = loads(st["A_est"])
     est_poles = [complex(p) for p in np.linalg.eigvals(np.array(A_est.subs(c.values), dtype=float))]
     est_bound = euler_step_bound_numeric(est_poles)
     # and the generated discrete filter itself: spectral radius of I + Ts*A of the realisation
@@ -373,7 +385,7 @@ def euler_estimator(c):
     est = f"Ts < {_fmt(est_bound)} s" if math.isfinite(est_bound) else "any Ts (integrator)"
     inner = "with u_n = -w_hat fed back" if m.parts.info["estimator"] == "paper" else "(Gf's poles, no inner loop)"
     msg = (
-        f"Gf{case}: Ts < {closed} = {_fmt(bound)} s; realised estimator {inner} (poles "
+        f"Gf{label}: Ts < {closed} = {_fmt(bound)} s; realised estimator {inner} (poles "
         f"{', '.join(_fmt(p.real) for p in est_poles)}): {est}; Ts = {ts:g} s, |eig(I + Ts A)| = {rad:.6f}"
     )
     if not agrees:
@@ -397,8 +409,9 @@ def _pq_counterpart(model):
     return build_model(dataclasses.replace(spec, gains=gains))
 
 
-def closed_loop_with_estimator(c, verdict=None):
-    """(l): closed-loop stability with the estimator in the loop -- analytic for p = q, measured otherwise."""
+def _loop_structure(c) -> dict:
+    """The symbolic part of (l): the (p = q counterpart's) linear loop, its characteristic
+    polynomial and Routh-Hurwitz conditions, and which of them hold for every positive gain."""
     m = c.model
     lin_model = m if c.p == c.q else _pq_counterpart(m)
     X, J = linear_loop(lin_model)
@@ -406,10 +419,20 @@ def closed_loop_with_estimator(c, verdict=None):
     conds = []
     for factor, _ in sp.factor_list(char, s)[1]:  # Hurwitz iff every factor is
         conds += [x for x in hurwitz_conditions(factor, s) if x not in conds]
+    return {"J": dumps(sp.ImmutableMatrix(J)), "char": str(char),
+            "conds": [[dumps(x), x.is_positive is True] for x in conds]}  # fmt: skip
+
+
+def closed_loop_with_estimator(c, verdict=None, structure=None):
+    """(l): closed-loop stability with the estimator in the loop -- analytic for p = q, measured
+    otherwise.  ``structure`` is :func:`_loop_structure`'s (from the proof cache)."""
+    m = c.model
+    st = structure if structure is not None else _loop_structure(c)
+    J, char = loads(st["J"]), st["char"]
     vals = c.values
-    evaluated = [(cond, float(cond.subs(vals))) for cond in conds]
-    nontrivial = [(cond, v) for cond, v in evaluated if cond.is_positive is not True]
-    stable_ct = all(v > 0 for _, v in evaluated)
+    evaluated = [(loads(cond), float(loads(cond).subs(vals)), trivial) for cond, trivial in st["conds"]]
+    nontrivial = [(cond, v) for cond, v, trivial in evaluated if not trivial]
+    stable_ct = all(v > 0 for _, v, _ in evaluated)
     Jn = np.array(J.subs(vals), dtype=float)
     ts = m.spec.sample_time
     eig = np.linalg.eigvals(Jn)
@@ -419,7 +442,7 @@ def closed_loop_with_estimator(c, verdict=None):
     cond_txt = "; ".join(f"{cond} > 0: {_fmt(v)}" for cond, v in nontrivial) or "all coefficients positive"
     data = {
         "characteristic_polynomial": str(char),
-        "hurwitz_conditions": [str(x) for x, _ in evaluated],
+        "hurwitz_conditions": [str(x) for x, _, _ in evaluated],
         "euler_max_Ts_loop": ts_max,
         "euler_spectral_radius": rad,
         "closed_loop_stable_linear": bool(stable_ct and stable_dt),

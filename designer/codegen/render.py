@@ -1,4 +1,9 @@
-"""The Jinja2 environment shared by the backends (StrictUndefined: a missing value is an error)."""
+"""The Jinja2 environment shared by the backends (StrictUndefined: a missing value is an error).
+
+Compiled templates are kept in Jinja2's bytecode cache under the user cache directory (as
+Python keeps its own ``__pycache__``; the compiled loops live there too): compiling the three C
+templates costs a tenth of a second that every ``designer check`` would otherwise pay again.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,8 @@ from functools import lru_cache
 from pathlib import Path
 
 import jinja2
+
+from ..util.cc import cache_dir
 
 
 def templates_dir() -> Path:
@@ -17,10 +24,21 @@ def templates_dir() -> Path:
     raise FileNotFoundError("designer: templates/ not found next to the package")
 
 
+def _bytecode_cache() -> jinja2.BytecodeCache | None:
+    path = cache_dir() / "templates"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:  # an unwritable cache is no cache
+        return None
+    return jinja2.FileSystemBytecodeCache(str(path))
+
+
 @lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
+    """The environment of the generated sources (no escaping, blocks trimmed)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir())),
+        bytecode_cache=_bytecode_cache(),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -38,6 +56,7 @@ def html_environment() -> jinja2.Environment:
     """For the report: HTML-escaped (messages are full of '<' and '&')."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir())),
+        bytecode_cache=_bytecode_cache(),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,

@@ -212,10 +212,10 @@ def _power_families(body_exprs):
     for base, exps in sigs.items():
         for a in sorted(exps, key=sp.default_sort_key):
             # the partner 2 - a as it is spelled in the expressions, so that xreplace finds it
-            b = next((x for x in exps if sp.simplify(x - (2 - a)) == 0), None)
+            b = next((x for x in exps if sp.cancel(x - (2 - a)) == 0), None)
             if a == 1 or b is None:
                 continue
-            d = sp.simplify(a - 1)
+            d = sp.cancel(a - 1)
             if d.is_negative or (d.is_positive is None and d.could_extract_minus_sign()):
                 continue  # take the pair from its other member, whose d is the positive one
             name = base.name if base.is_Symbol else f"v{len(new)}"

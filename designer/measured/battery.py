@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -47,15 +48,24 @@ GROWTH_FACTOR = 5.0
 
 
 def fundamental(t, v, omega) -> float:
-    """Amplitude of the component of ``v`` at ``omega`` (least squares on sin, cos and a bias)."""
-    A = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
-    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
+    """Amplitude of the component of ``v`` at ``omega`` (least squares on sin, cos and a bias).
+
+    Solved through its 3 x 3 normal equations: over the whole periods the battery uses the
+    three columns are nearly orthogonal, so the Gram matrix is well conditioned, and six dot
+    products replace a QR of an n x 3 matrix."""
+    sn, cs = np.sin(omega * t), np.cos(omega * t)
+    cols = (sn, cs)
+    n = float(len(t))
+    gram = np.array([[sn @ sn, sn @ cs, sn.sum()], [sn @ cs, cs @ cs, cs.sum()], [sn.sum(), cs.sum(), n]])
+    rhs = np.array([c @ v for c in cols] + [v.sum()])
+    coef = np.linalg.solve(gram, rhs)
     return float(math.hypot(coef[0], coef[1]))
 
 
-def worker_pool():
-    """The thread pool the measured runs share the cores with (ctypes releases the GIL)."""
-    return ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
+def worker_pool(workers: int | None = None):
+    """The thread pool the measured runs share the cores with (ctypes releases the GIL): ``workers``
+    threads, by default one per core (at most 4)."""
+    return ThreadPoolExecutor(max_workers=workers or max(1, min(4, os.cpu_count() or 1)))
 
 
 def filter_time_constant(model) -> float:
@@ -92,6 +102,23 @@ class Battery:
         self.tau_f = filter_time_constant(self.model)
         req = self.spec.requirements
         self.cycle_accept = getattr(req, "max_limit_cycle_amplitude", None)
+        self._memo, self._memo_lock = {}, threading.Lock()
+
+    def _remembered(self, what, params, world, compute, *args):
+        """``compute()`` once per run: the loop is deterministic, so a run asked for again (a
+        claim at the design's own numbers, after the check ran them) is read back.  Parameters
+        and world values equal to the loop's defaults do not distinguish runs."""
+        pd, wd = self.loop.param_defaults, self.loop.world_defaults
+        key = (what, args,
+               tuple(sorted((k, float(v)) for k, v in (params or {}).items() if float(v) != pd.get(k))),
+               tuple(sorted((k, float(v)) for k, v in (world or {}).items() if float(v) != wd.get(k))))  # fmt: skip
+        with self._memo_lock:
+            if key in self._memo:
+                return self._memo[key]
+        value = compute()
+        with self._memo_lock:
+            self._memo[key] = value
+        return value
 
     # ------------------------------------------------------------------ (a)
     def initial_error_jobs(self, params=None, world=None, limits=True, noise=False, duration=None):
@@ -118,6 +145,11 @@ class Battery:
             return [f.result() for f in [pool.submit(j) for j in self.initial_error_jobs(**kw)]]
 
     def _classified(self, n, params, world, e0n, tol, label) -> Run:
+        """:meth:`_classify_run`, remembered."""
+        return self._remembered("a", params, world, lambda: self._classify_run(n, params, world, e0n, tol, label),
+                                n, e0n, tol, label)
+
+    def _classify_run(self, n, params, world, e0n, tol, label) -> Run:
         """The verdict on one run; a run that ends above tolerance without diverging is run again
         :data:`CONFIRM_FACTOR` times as long, and its verdict is the longer run's: it decays if
         its error at the end halves, or shrinks while the longer run still decays window by
@@ -173,6 +205,9 @@ class Battery:
 
     def sinusoid(self, omega, amp, params=None):
         """Measured gains at ``omega``: |w - w_hat|_1 / A (laws with an estimate) and |e1|_1 / A."""
+        return dict(self._remembered("b", params, None, lambda: self._sinusoid(omega, amp, params), omega, amp))
+
+    def _sinusoid(self, omega, amp, params):
         transient, window = self.sinusoid_durations(omega)
         n = self.loop.samples(transient + window)
         world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_amp": amp, "test_omega": omega,
@@ -209,6 +244,10 @@ class Battery:
 
     def un_peak(self, sigma0, params=None, duration=None):
         """Peak |u_n| from e(0) = (sigma0, 0), w = 0 (the u_n transient of Section IV.A)."""
+        out = self._remembered("un", params, None, lambda: self._un_peak(sigma0, params, duration), sigma0, duration)
+        return dict(out) if out is not None else None
+
+    def _un_peak(self, sigma0, params, duration):
         if not self.has_un:
             return None
         duration = duration or min(self.spec.check.duration, 10.0)

@@ -81,6 +81,16 @@ class Run:
         return f"limit cycle, amplitude {self.amplitude:.2g} at {self.frequency_hz:.2g} Hz"
 
 
+def _trend(v):
+    """The least-squares straight line through ``v`` against 0, 1, ..., n-1 (closed form: the
+    sums of k and k^2 are known, so two passes over v instead of a Vandermonde solve)."""
+    n = len(v)
+    k = np.arange(n, dtype=float)
+    k_mean = (n - 1) / 2.0
+    slope = (float(np.dot(k, v)) - k_mean * float(np.sum(v))) / (n * (n * n - 1) / 12.0)
+    return (float(np.mean(v)) - slope * k_mean) + slope * k
+
+
 def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | None = None, label="") -> Run:
     """The verdict on one run of e1 (module docstring); ``tolerance`` is absolute."""
     e1 = np.asarray(e1, dtype=float)
@@ -98,15 +108,14 @@ def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | N
     last = float(env[-1])
     growth = ratio(rms[-1], rms[-2])
     trend = ratio(rms[-1], rms[-3])
+    if last <= tolerance:  # no oscillation to measure: the common case, kept cheap
+        return Run("converged", last, growth, 0.0, tolerance, duration, label)
     # oscillation: crossings of the tail about its straight-line trend (a creep is no oscillation)
     tail = win[-3:].ravel()
-    k = np.arange(len(tail), dtype=float)
-    tail = tail - np.polyval(np.polyfit(k, tail, 1), k)
+    tail = tail - _trend(tail)
     crossings = int(np.count_nonzero(np.signbit(tail[1:]) != np.signbit(tail[:-1])))
     freq = crossings / (2.0 * len(tail) * ts)
-    if last <= tolerance:
-        kind = "converged"
-    elif growth > 1.1 and trend > 1.2:
+    if growth > 1.1 and trend > 1.2:
         kind = "growing"
     elif crossings >= 4 and growth >= 0.9:
         kind = "chattering" if freq >= 0.25 / ts else "limit cycle"

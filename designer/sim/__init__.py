@@ -23,12 +23,17 @@ from ..checks import run_checks
 from ..engine import Loop
 from ..errors import DesignerError
 from ..laws import LAWS, VARIANTS, variant_key
+from ..measured.robustness import start as start_measurement
 from ..spec import Spec
 from ..util.progress import Progress
 from . import figures, metrics
 from .reference import reference_run
 
-__all__ = ["simulate", "variants", "switch_off_metrics"]
+__all__ = ["simulate", "variants", "switch_off_metrics", "PYTHON_CHECK_SAMPLES"]
+
+#: samples of the main loop run again around the Python reference (the loop's world and
+#: controller printed in Python), compared column by column with the C engine's run
+PYTHON_CHECK_SAMPLES = 20_000
 
 
 def variants(spec: Spec, compare_all: bool):
@@ -53,10 +58,16 @@ def variants(spec: Spec, compare_all: bool):
 
 
 def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
-             figures_on=True, checks=True):
+             figures_on=True, checks=True, main_checks=None):
     """The [simulation] scenario in closed loop: the spec's law, or with ``compare_all`` every
     variant; metrics, the RK4 reference, the Python cross-check, Figures 1-10 and
-    ``metrics.json`` in ``out_dir``.  Returns the metrics document."""
+    ``metrics.json`` in ``out_dir``.  Returns the metrics document.
+
+    ``checks``: run every variant's checks (their batteries all start at once and run while the
+    proofs are made); ``main_checks``: the spec's own law's results when the caller has them.
+    ``reference``: the RK4 reference of every loop (True), of the spec's own law only
+    (``"main"``), or none.  The Python cross-check covers the first
+    :data:`PYTHON_CHECK_SAMPLES` samples."""
     with_checks = checks
     if spec.simulation is None:
         raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
@@ -66,15 +77,22 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
     n = int(round(spec.simulation.duration / spec.sample_time))
     off = spec.simulation.estimator_off_at
     off = math.inf if off is None else off
-    bar = Progress(len(todo) * (3 if reference else 2) + (1 if python_check else 0) + 1, "simulate") if progress else None
+    n_ref = {True: len(todo), "main": 1}.get(reference, 0)
+    bar = Progress(len(todo) * 2 + n_ref + (1 if python_check else 0) + 1, "simulate") if progress else None
     tick = (lambda what: bar.step(what)) if bar else (lambda what: None)
 
     loops = [Loop(sp_, compile=False) for _, sp_ in todo]
     with ThreadPoolExecutor(max_workers=2) as pool:  # the compilers run in parallel
         list(pool.map(Loop.compile, loops))
     checks = {}
+    if main_checks is not None:
+        checks[todo[0][0]] = list(main_checks)
+    # every battery at once: C in the background while the proofs are made
+    pending = {key: start_measurement(loop.spec, loop.model, loop.ir)
+               for (key, _), loop in zip(todo, loops) if with_checks and key not in checks}  # fmt: skip
     for (key, sp_), loop in zip(todo, loops):
-        checks[key] = run_checks(loop.model, loop.ir) if with_checks else []
+        if key not in checks:  # None: not checked in this run (the manifest and metrics say so)
+            checks[key] = run_checks(loop.model, loop.ir, pending=pending[key]) if with_checks else None
         code = loop.write(out / "code" / key)
         (code / "manifest.json").write_text(manifest(sp_, loop.model, checks[key],
                                                      {k: v for k, v in loop.print_sources().items() if "_sim" not in k}))
@@ -93,13 +111,18 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
         band = metrics.settling_band(spec, log[:, col["e1"]], log[:, col["xd"]])
         m = metrics.compute(log, lp.columns, spec.sample_time, band, has_est)
         m["law"] = lp.model.parts.title
-        m["checks"] = {r.id: r.severity for r in checks[key]}
+        m["checks"] = {r.id: r.severity for r in checks[key]} if checks[key] is not None else None
         m["diverged_at_sample"] = None if len(log) == n else len(log)
         laws[key] = m
         runs.append((key, lp.columns, log, m, has_sigma, has_est))
         tick(f"metrics {key}")
+    # the figures are drawn in forked processes while the reference and the cross-check run
+    fig_jobs = figures.figure_jobs(runs) if figures_on else []
+    if spec.io is not None and figures_on:
+        fig_jobs += figures.rig_figure_jobs(runs[0], spec)
+    drawing = figures.start(fig_jobs) if fig_jobs else None
     if reference:
-        for (key, _), lp, (log, _) in zip(todo, loops, results):
+        for (key, _), lp, (log, _) in list(zip(todo, loops, results))[:n_ref]:
             t, xr, yr, ur = reference_run(lp, len(log), off)
             m = len(xr)
             col = lp.col
@@ -115,7 +138,7 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
     if python_check:
         key, lp, (log, _) = todo[0][0], loops[0], results[0]
         t0 = time.perf_counter()
-        py = lp.run_python(len(log), off)
+        py = lp.run_python(min(len(log), PYTHON_CHECK_SAMPLES), off)
         py_seconds = time.perf_counter() - t0
         m = min(len(py), len(log))
         diff = np.abs(py[:m] - log[:m])
@@ -128,12 +151,10 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
             "python_steps_per_s": m / py_seconds,
         }
         tick("Python loop cross-check")
-    files = figures.write_figures(runs, out) if figures_on else []
+    files = drawing.write(out) if drawing is not None else []
     experiment = None
     if spec.simulation.estimator_off_at is not None:
         experiment = switch_off_metrics(spec, loops[0].columns, results[0][0])
-    if spec.io is not None and figures_on:
-        files += figures.write_rig_figures(runs[0], out, spec)
     tick("figures")
     doc = {
         "laws": laws,

@@ -7,10 +7,12 @@ smooth curve and hide exactly what the comparison is about.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..laws import style
-from ..util.figures import render_all, subplots
+from ..util.figures import start_render, subplots
 
 MAX_POINTS = 4000
 
@@ -75,16 +77,38 @@ def _finish(fig, ax, legend=True):
     return fig
 
 
+class PendingFigures:
+    """Figures being drawn in the background (:func:`start`); :meth:`write` writes the PNGs."""
+
+    def __init__(self, jobs):
+        self.names = [n for n, _ in jobs]
+        self._rendering = start_render([(build, ()) for _, build in jobs])
+
+    def write(self, out_dir) -> list[str]:
+        """Wait for the figures, write them into ``out_dir``; returns the file names."""
+        for name, data in zip(self.names, self._rendering.result()):
+            (Path(out_dir) / name).write_bytes(data)
+        return self.names
+
+
+def start(jobs) -> PendingFigures:
+    """Start drawing ``[(file name, figure builder)]`` in forked processes."""
+    return PendingFigures(jobs)
+
+
 def _write(out_dir, jobs) -> list[str]:
     """Draw ``[(file name, figure builder)]`` in parallel and write the PNGs; returns the names."""
-    names = [n for n, _ in jobs]
-    for name, data in zip(names, render_all([(build, ()) for _, build in jobs])):
-        (out_dir / name).write_bytes(data)
-    return names
+    return start(jobs).write(out_dir)
 
 
 def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
-    """runs: list of (key, columns, log, metrics, has_sigma, has_estimate); returns file names."""
+    """Figures 1-10 of ``runs`` (see :func:`figure_jobs`) into ``out_dir``; returns file names."""
+    return _write(out_dir, figure_jobs(runs, unit_x, unit_u))
+
+
+def figure_jobs(runs, unit_x="m", unit_u="") -> list:
+    """``[(file name, builder)]`` of Figures 1-10; runs: list of (key, columns, log, metrics,
+    has_sigma, has_estimate)."""
     first_cols, first_log = runs[0][1], runs[0][2]
     c0 = {c: i for i, c in enumerate(first_cols)}
     t0 = first_log[:, c0["t"]]
@@ -149,7 +173,7 @@ def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
            robust=True)  # fmt: skip
     jobs.append(("fig09_energy.png", energy))
     jobs.append(("fig10_l2.png", l2))
-    return _write(out_dir, jobs)
+    return jobs
 
 
 RIG_FIGURES = (
@@ -162,7 +186,13 @@ RIG_FIGURES = (
 
 
 def write_rig_figures(run, out_dir, spec) -> list[str]:
-    """The experiment's figures (paper Figs. 12, 13, 16, 17) and the differentiator's velocity."""
+    """The experiment's figures (see :func:`rig_figure_jobs`) into ``out_dir``; returns file names."""
+    return _write(out_dir, rig_figure_jobs(run, spec))
+
+
+def rig_figure_jobs(run, spec) -> list:
+    """``[(file name, builder)]`` of the experiment's figures (paper Figs. 12, 13, 16, 17) and the
+    differentiator's velocity."""
     key, cols, log, _m, _s, _e = run
     c = {cc: i for i, cc in enumerate(cols)}
     t = log[:, c["t"]]
@@ -198,4 +228,4 @@ def write_rig_figures(run, out_dir, spec) -> list[str]:
     if "y_hat" in c:
         one("fig_velocity.png", RIG_FIGURES[4][1], "velocity [m/s]", [("y_hat", "c-", "y_hat (differentiator)"),
                                                                     ("y", "b-", "true y")], robust=True)  # fmt: skip
-    return _write(out_dir, jobs)
+    return jobs

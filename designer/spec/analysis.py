@@ -51,6 +51,13 @@ class AnalysisSpec:
     grid_k: tuple | None = None  # None: [min(0.2, k/2), max(5, 2k)]
     grid_points: int = 9
 
+    def test_signals(self) -> tuple[list, list]:
+        """``(frequencies, amplitudes)`` of the disturbance test signals; amplitude 1 (gains per
+        unit w) where none is stated."""
+        freqs = list(self.disturbance_frequencies)
+        amps = list(self.disturbance_amplitudes) if self.disturbance_amplitudes else [1.0] * len(freqs)
+        return freqs, amps
+
 
 @dataclass(frozen=True)
 class RequirementsSpec:

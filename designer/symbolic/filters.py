@@ -53,12 +53,13 @@ def realize(tf: sp.Expr):
     if np_.degree() > n:
         raise ValueError("improper transfer function")
     lead = dp.LC()
-    a = [sp.simplify(c / lead) for c in reversed(dp.all_coeffs())]  # a0..an (an = 1)
-    b_full = [sp.simplify(c / lead) for c in reversed(np_.all_coeffs())] + [0] * (n + 1)
+    # cancel: the coefficients are rational in the gains, and cancel is their canonical form
+    a = [sp.cancel(c / lead) for c in reversed(dp.all_coeffs())]  # a0..an (an = 1)
+    b_full = [sp.cancel(c / lead) for c in reversed(np_.all_coeffs())] + [0] * (n + 1)
     b = b_full[: n + 1]
     D = b[n]
     # strictly proper part numerator coefficients: b_i - D*a_i
-    bs = [sp.simplify(b[i] - D * a[i]) for i in range(n)]
+    bs = [sp.cancel(b[i] - D * a[i]) for i in range(n)]
     A = sp.zeros(n, n)
     for i in range(n - 1):
         A[i, i + 1] = 1
@@ -108,6 +109,6 @@ def realize_miso(tfs):
 
 
 def transfer(A, B, C, D):
-    """``C (sI - A)^-1 B + D`` as a simplified rational function of s (used to verify realize)."""
+    """``C (sI - A)^-1 B + D`` as a rational function of s in lowest terms (used to verify realize)."""
     n = A.shape[0]
-    return sp.simplify((C * (s * sp.eye(n) - A).inv() * B + D)[0, 0])
+    return sp.cancel((C * (s * sp.eye(n) - A).adjugate() * B)[0, 0] / (s * sp.eye(n) - A).det() + D[0, 0])

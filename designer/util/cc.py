@@ -87,6 +87,8 @@ def _run(cmd, what):
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except subprocess.TimeoutExpired:
         raise DesignerError(f"compiling {what} did not finish in 600 s") from None
+    except OSError as exc:  # CC names no runnable program
+        raise DesignerError(f"cannot run the C compiler {cmd[0]!r} ({exc.strerror}); set CC or install gcc") from None
     if res.returncode != 0:
         raise failure(what, res.stderr)
 

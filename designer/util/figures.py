@@ -12,7 +12,7 @@ import multiprocessing
 import matplotlib
 from matplotlib.figure import Figure
 
-__all__ = ["subplots", "png", "colormap", "render_all", "DPI"]
+__all__ = ["subplots", "png", "colormap", "render_all", "start_render", "Rendering", "DPI"]
 
 DPI = 110
 
@@ -35,7 +35,7 @@ def colormap(name: str):
     return matplotlib.colormaps[name]
 
 
-#: the figure jobs of the running :func:`render_all` (read by the forked workers)
+#: the figure jobs of the pool being forked (the workers read their copy)
 _JOBS: list = []
 
 
@@ -44,19 +44,40 @@ def _render(i: int) -> bytes:
     return png(fn(*args))
 
 
-def render_all(jobs, workers: int = 2) -> list[bytes]:
-    """PNG bytes of ``fn(*args)`` for each ``(fn, args)`` of ``jobs``, in order.
+class Rendering:
+    """Figures being drawn in forked processes while the caller goes on (:func:`start_render`)."""
 
-    The figures are independent and matplotlib is single-threaded, so they are drawn in
-    ``workers`` forked processes (only an index and the bytes cross the process boundary); where
-    fork is unavailable, one after the other."""
-    global _JOBS
-    jobs = list(jobs)
-    if workers <= 1 or len(jobs) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return [png(fn(*args)) for fn, args in jobs]
-    _JOBS = jobs
-    try:
-        with multiprocessing.get_context("fork").Pool(min(workers, len(jobs))) as pool:
-            return pool.map(_render, range(len(jobs)))
-    finally:
-        _JOBS = []
+    def __init__(self, jobs, workers: int = 2):
+        global _JOBS
+        self._jobs = list(jobs)
+        self._pool = self._async = None
+        if workers > 1 and len(self._jobs) > 1 and "fork" in multiprocessing.get_all_start_methods():
+            _JOBS = self._jobs
+            try:  # the workers are forked here, each with its copy of the jobs
+                self._pool = multiprocessing.get_context("fork").Pool(min(workers, len(self._jobs)))
+            finally:
+                _JOBS = []
+            self._async = self._pool.map_async(_render, range(len(self._jobs)))
+
+    def result(self) -> list[bytes]:
+        """PNG bytes of each job, in order (drawn here, one after the other, without fork)."""
+        if self._pool is None:
+            return [png(fn(*args)) for fn, args in self._jobs]
+        try:
+            return self._async.get()
+        finally:
+            self._pool.close()
+            self._pool.join()
+
+
+def start_render(jobs, workers: int = 2) -> Rendering:
+    """Start drawing ``fn(*args)`` for each ``(fn, args)`` of ``jobs`` in ``workers`` forked
+    processes (matplotlib is single-threaded; only an index and the bytes cross the process
+    boundary) and return at once; :meth:`Rendering.result` collects the PNG bytes."""
+    return Rendering(jobs, workers)
+
+
+def render_all(jobs, workers: int = 2) -> list[bytes]:
+    """PNG bytes of ``fn(*args)`` for each ``(fn, args)`` of ``jobs``, in order
+    (:func:`start_render`, waited for)."""
+    return start_render(jobs, workers).result()
