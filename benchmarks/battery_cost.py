@@ -30,16 +30,15 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         os.environ["DESIGNER_CACHE_DIR"] = cache
-        from designer.analysis.core import analysis_settings_for
         from designer.checks import run_checks
-        from designer.checks.measured import margin_points, measured_robustness
+        from designer.measured.robustness import margin_points, measured_robustness
         from designer.measured.battery import Battery
         from designer.model import build_model
         from designer.spec import load_spec
 
         spec = load_spec(args.spec)
         model = build_model(spec)
-        freqs, amps = analysis_settings_for(spec)
+        freqs, amps = spec.analysis.test_signals()
 
         t0 = time.perf_counter()
         b = Battery(spec, model)

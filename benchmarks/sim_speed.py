@@ -19,9 +19,7 @@ engine.  Prints steps/s for both and a last line ``ratio: N`` (engine / python-c
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
-import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -29,18 +27,17 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from designer.sim import engine, variants
+from designer.engine import Loop
+from designer.sim import variants
 from designer.spec import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def python_control_loop(lb, n):
-    spec = lb.spec
+def python_control_loop(loop, n):
+    spec = loop.spec
     ts = spec.sample_time
-    mod = importlib.util.spec_from_file_location("bench_ref", lb.dir / f"{spec.name}_ref.py")
-    ref = importlib.util.module_from_spec(mod)
-    mod.loader.exec_module(ref)
+    ref, _ = loop.python_modules()  # the generated Python reference, executed from its printed text
     ctrl = ref.Controller()
     names = ref.STATES
 
@@ -68,13 +65,13 @@ def main():
     args = ap.parse_args()
     spec = load_spec(ROOT / "examples" / "paper_sim.toml")
     assert spec.simulation.reference_text == "sin(t)" and "0.3*sin(5*t)" in spec.simulation.disturbance_text
-    with tempfile.TemporaryDirectory() as work:
-        builds = [engine.prepare(k, s, Path(work), checks=False) for k, s in variants(spec, True)]
-        main_lb = builds[0]
+    if spec.simulation is not None:
+        loops = [Loop(s) for _, s in variants(spec, True)]  # compiled once each (from the cache if built)
+        main_loop = loops[0]
         n = int(round(args.seconds / spec.sample_time))
-        states, pc_seconds = python_control_loop(main_lb, n)
-        log, _ = engine.run_c(main_lb, n)
-        col = {c: i for i, c in enumerate(main_lb.columns)}
+        states, pc_seconds = python_control_loop(main_loop, n)
+        log = main_loop.run(n, cols=None)
+        col = main_loop.col
         # python-control reports the state at each sample; the engine logs the state at sample k
         dx = float(np.max(np.abs(states[0] - log[:, col["x"]])))
         dy = float(np.max(np.abs(states[1] - log[:, col["y"]])))
@@ -84,17 +81,16 @@ def main():
         print(f"python-control input_output_response (discrete nlsys): {n} steps in {pc_seconds:.2f} s "
               f"= {pc_rate:.3g} steps/s")  # fmt: skip
 
-        full = engine.samples(spec)
+        full = main_loop.samples(spec.simulation.duration)
         best = math.inf
         for _ in range(5):
-            loops = [engine.CLoop(b, full) for b in builds]
             t0 = time.perf_counter()
             with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(lambda lp: lp.run(), loops))
+                list(pool.map(lambda lp: lp.run(full, cols=None), loops))
             best = min(best, time.perf_counter() - t0)
-        steps = full * len(builds)
+        steps = full * len(loops)
         rate = steps / best
-        print(f"designer engine, six-law comparison ({len(builds)} loops x {full} steps): {steps} steps in "
+        print(f"designer engine, six-law comparison ({len(loops)} loops x {full} steps): {steps} steps in "
               f"{best:.3f} s = {rate:.3g} steps/s (best of 5, 2 threads)")  # fmt: skip
         print(f"ratio: {rate / pc_rate:.0f}")
 

@@ -34,13 +34,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from designer._version import __version__  # noqa: E402
 from designer.codegen import c as cgen  # noqa: E402
-from designer.build import build  # noqa: E402
-from designer.engine import BASE_COLUMNS  # noqa: E402
-from designer.ir import build_scenario  # noqa: E402
+from designer.engine import Loop  # noqa: E402
 from designer.spec import load_spec, parse_spec  # noqa: E402
-from designer.verify import compiler, output_names  # noqa: E402
+from designer.util.cc import STRICT, compiler  # noqa: E402
 
 DEFAULT_SCENARIO = """
 [simulation]
@@ -50,25 +47,20 @@ y0 = 0.0
 reference = "0.08*sin(0.2*t)"
 disturbance = "0.5 + 0.3*sin(2*t) + 0.2*sin(7*t)"
 """
-CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 
 def soak(spec_path: Path, steps: int, window: int, work: Path) -> dict:
     spec = load_spec(spec_path)
     if spec.simulation is None:
         spec = parse_spec((spec.source + DEFAULT_SCENARIO).encode(), origin=str(spec_path))
-    b = build(spec, run_check=False)
-    meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-    scenario = build_scenario(spec)
-    columns = BASE_COLUMNS + tuple(output_names(b.model))
-    files = {k: v for k, v in b.files.items() if k.endswith((".c", ".h"))}
-    files.update(cgen.generate_sim(scenario, b.ir, columns, meta))
-    files.update(cgen.generate_soak(scenario, b.ir, meta, columns))
+    loop = Loop(spec, compile=False)  # the loop simulate runs, printed with the spec's numbers
+    files = loop.print_sources()
+    files.update(cgen.generate_soak(loop.scenario, loop.ir, loop.meta, loop.columns))
     for name, text in files.items():
         (work / name).write_text(text, encoding="utf-8")
     exe = work / f"{spec.name}_soak"
     extra = [str(work / f"{spec.name}_isr.c")] if spec.io is not None else []
-    cmd = [compiler(), *CFLAGS, f"-I{work}", "-o", str(exe), str(work / f"{spec.name}_soak.c"),
+    cmd = [compiler(), *STRICT, f"-I{work}", "-o", str(exe), str(work / f"{spec.name}_soak.c"),
            str(work / f"{spec.name}.c"), *extra, "-lm"]  # fmt: skip
     subprocess.run(cmd, check=True)
     t0 = time.perf_counter()

@@ -39,10 +39,13 @@ from designer.numeric import to_casadi
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
-from designer.verify import closed_loop_inputs, edge_inputs, load_reference, random_inputs, run_python
+from designer.util.cc import flags
+from designer.verify.host import load_reference
+from designer.verify.reference import run_python
+from designer.verify.sequences import closed_loop_inputs, edge_inputs, random_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
-CFLAGS = ["-O2", "-ffp-contract=off", "-std=c99"]
+CFLAGS = list(flags("opt", "exact", "std"))  # the project's flags (designer/util/cc.py), without -Werror
 CPI_603E = 1.5  # assumed cycles per instruction of a PowerPC 603e on this FP-heavy straight-line code
 CLOCK_603E = 250e6
 
@@ -296,7 +299,7 @@ def main():
             rows[name] = (ir, ns, rel)
         su = work / "su"
         su.mkdir()
-        subprocess.run(["gcc", "-O2", "-ffp-contract=off", "-fstack-usage", "-c", str(gen / f"{spec.name}.c"), "-o",
+        subprocess.run(["gcc", *CFLAGS, "-fstack-usage", "-c", str(gen / f"{spec.name}.c"), "-o",
                         str(su / "o.o")], check=True, cwd=su)  # fmt: skip
         stack = "\n".join(f.read_text() for f in su.glob("*.su"))
         sizes = work / "sizes.c"
