@@ -10,9 +10,10 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
 from designer.verify import CController, load_reference, open_controller
+from designer.util.cc import flags
 
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-Wconversion", "-Wdouble-promotion",
-          "-Wstrict-prototypes", "-Wmissing-prototypes", "-ffp-contract=off"]  # fmt: skip
+#: the project's flags (designer/util/cc.py) with the static-analysis warnings; -O comes per test
+STRICT = list(flags("std", "warnings", "warnings_extra", "exact"))
 
 SPECS = {
     "paper_sim": lambda: load_spec(EXAMPLES / "paper_sim.toml"),
@@ -62,7 +63,7 @@ def test_no_globals_no_heap(generated, tmp_path):
     nm = need_tool("nm")
     spec, out = generated
     obj = tmp_path / "x.o"
-    subprocess.run([gcc, "-std=c99", "-O2", "-c", str(out / f"{spec.name}.c"), "-o", str(obj)], check=True)
+    subprocess.run([gcc, *flags("std", "opt"), "-c", str(out / f"{spec.name}.c"), "-o", str(obj)], check=True)
     lines = subprocess.run([nm, str(obj)], capture_output=True, text=True, check=True).stdout.splitlines()
     defined = {f[2]: f[1] for f in (ln.split() for ln in lines) if len(f) == 3}
     undefined = {f[1] for f in (ln.split() for ln in lines) if len(f) == 2 and f[0] == "U"}

@@ -10,9 +10,10 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.spec import parse_spec
 from designer.verify import verify
+from designer.util.cc import flags
 
-FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion", "-Wdouble-promotion",
-         "-Wfloat-conversion", "-ffp-contract=off"]  # fmt: skip
+#: the project's flags (designer/util/cc.py), the float-conversion warnings among them
+FLAGS = list(flags("std", "warnings", "warnings_extra", "exact"))
 
 
 def f32_spec(example="paper_sim"):

@@ -12,6 +12,7 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
 from designer.verify import load_reference, open_controller
+from designer.util.cc import flags
 
 
 def _ulps(got, want):
@@ -89,6 +90,6 @@ def test_cube_root_is_the_generated_helper_not_libm(tmp_path):
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     out = write_files(build(spec, run_check=False).files, tmp_path / "g")
-    res = subprocess.run(["gcc", "-O2", "-ffp-contract=off", "-S", "-o", "-", str(out / "paper_sim.c")],
+    res = subprocess.run(["gcc", *flags("opt", "exact"), "-S", "-o", "-", str(out / "paper_sim.c")],
                          capture_output=True, text=True, check=True)  # fmt: skip
     assert "call\tpow" not in res.stdout and "call\tcbrt" not in res.stdout  # no libm root in the step

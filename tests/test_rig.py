@@ -14,6 +14,7 @@ from designer.sim import simulate
 from designer.plants.pneumatic import PARAMETERS
 from designer.spec import load_spec, parse_spec
 from designer.verify import load_reference, verify
+from designer.util.cc import flags as cc_flags
 
 
 def rig_spec(duration=4.0, off=2.0, settle=0.5):
@@ -54,9 +55,8 @@ def test_isr_generated_and_strict(tmp_path):
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
     out = write_files(build(spec).files, tmp_path / "g")
     assert (out / "pneumatic_rig_isr.h").is_file() and (out / "pneumatic_rig_isr.c").is_file()
-    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion", "-Wdouble-promotion",
-             "-Wmissing-prototypes", "-ffp-contract=off", f"-I{out}"]  # fmt: skip
-    res = subprocess.run(["gcc", *flags, "-c", str(out / "pneumatic_rig_isr.c"), "-o", str(tmp_path / "i.o")],
+    strict = [*cc_flags("std", "warnings", "warnings_extra", "exact"), f"-I{out}"]
+    res = subprocess.run(["gcc", *strict, "-c", str(out / "pneumatic_rig_isr.c"), "-o", str(tmp_path / "i.o")],
                          capture_output=True, text=True)  # fmt: skip
     assert res.returncode == 0, res.stderr
 
