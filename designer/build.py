@@ -20,7 +20,7 @@ from .model import Model, build_model, discrete_system
 from .spec import Spec
 from .util.files import sha256
 
-__all__ = ["Build", "build", "manifest", "artefact_names", "meta_of", "MANIFEST"]
+__all__ = ["Build", "build", "manifest", "artefact_names", "artefact_family", "meta_of", "MANIFEST"]
 
 MANIFEST = "manifest.json"
 
@@ -73,6 +73,12 @@ def artefact_names(spec: Spec, backends=tuple(BACKENDS)) -> set[str]:
     if "python" in backends:
         names.add(f"{spec.name}_ref.py")
     return names | {MANIFEST}
+
+
+def artefact_family(name: str) -> set[str]:
+    """Every controller file some design named ``name`` has (the ISR's only with [io]): what a
+    regeneration removes when the new design lacks it, and what ``verify`` refuses as stale."""
+    return {f"{name}{suffix}" for suffix in (".h", ".c", "_isr.h", "_isr.c", "_ref.py")}
 
 
 def manifest(spec: Spec, model: Model, results, files) -> str:

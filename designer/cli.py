@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from pathlib import Path
 
 # The tool's matrices are a few states wide: a BLAS thread pool never speeds them up, and its idle
@@ -58,8 +59,9 @@ def cmd_check(args) -> int:
 
 
 def cmd_generate(args) -> int:
-    from .build import build
+    from .build import artefact_family, build
     from .checks import format_results
+    from .export import export_spec_fmus
     from .util.files import write_files
 
     spec = load_spec(args.spec)
@@ -70,8 +72,11 @@ def cmd_generate(args) -> int:
         return 1
     for r in (r for r in b.checks if r.severity == "warning"):
         print(f"warning ({r.id}) {r.title}: {r.message}", file=sys.stderr)
-    out = write_files(b.files, args.out)
+    # a file of an earlier design of this name that this one lacks (an ISR after [io] went) goes
+    out = write_files(b.files, args.out, remove=artefact_family(spec.name))
     print(f"wrote {', '.join(sorted(b.files))} to {out}")
+    for path in export_spec_fmus(out):  # [export] fmu
+        print(f"wrote {path}")
     return 0
 
 
@@ -128,6 +133,33 @@ def cmd_claims(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import format_sweep, public, sweep, write_sweep
+
+    spec = load_spec(args.spec)
+    doc = sweep(spec, args.samples, seed=args.seed, compare_all=args.compare == "all", grid=args.grid or (),
+                workers=args.workers, scheduler=args.scheduler, progress=not args.json)  # fmt: skip
+    out = write_sweep(doc, args.out)
+    if args.json:
+        print(json.dumps(public(doc), indent=2, allow_nan=False))
+    else:
+        print(format_sweep(doc))
+        print(f"sweep.json, the per-run table and the figures in {out}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export_fmu
+
+    suffix = ".ssp" if args.closed_loop else ".fmu"
+    if Path(args.out).suffix.lower() != suffix:
+        what = "an SSP package of both FMUs" if args.closed_loop else "an FMU"
+        print(f"designer: --out {args.out!r}: {what} is written to a FILE{suffix}", file=sys.stderr)
+        return 2
+    print(f"wrote {export_fmu(args.dir, int(args.fmi), args.out, closed_loop=args.closed_loop)}")
+    return 0
+
+
 def cmd_run(args) -> int:
     from .app import run
 
@@ -174,6 +206,29 @@ def parser() -> argparse.ArgumentParser:
     cl.add_argument("--json", action="store_true", help="the claims as JSON on stdout")
     cl.set_defaults(func=cmd_claims)
 
+    sw = sub.add_parser("sweep", help="Monte Carlo over [uncertainty] and gain grids, on Dask")
+    sw.add_argument("spec")
+    sw.add_argument("--samples", type=int, default=0, metavar="N", help="Monte Carlo draws from [uncertainty]")
+    sw.add_argument("--seed", type=int, help="seed of the draws (default: [simulation] seed)")
+    sw.add_argument("--compare", choices=("all",), help="every law of the comparison, on the same draws")
+    sw.add_argument("--grid", nargs="+", metavar="NAME=LO:HI:POINTS", help="a grid over the law's run-time gains")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="W", help="local Dask workers (default: one per core; 1: in-process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sw.add_argument("--out", required=True, metavar="DIR")
+    sw.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
+    sw.set_defaults(func=cmd_sweep)
+
+    ex = sub.add_parser("export", help="the generated controller for other tools")
+    exs = ex.add_subparsers(dest="format", required=True)
+    ef = exs.add_parser("fmu", help="a co-simulation FMU of DIR (FMI 2.0 or 3.0), or the closed loop as an SSP")
+    ef.add_argument("dir")
+    ef.add_argument("--fmi", choices=("2", "3"), required=True, help="FMI 2.0 or FMI 3.0")
+    ef.add_argument("--out", required=True, metavar="FILE", help="FILE.fmu (with --closed-loop FILE.ssp)")
+    ef.add_argument("--closed-loop", action="store_true",
+                    help="also the [simulation] plant as an FMU, both connected in an SSP package")
+    ef.set_defaults(func=cmd_export)
+
     r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, analyze, report")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
     r.add_argument("--out", default="designer-out", metavar="DIR", help="output directory (default: designer-out)")
@@ -181,10 +236,29 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _bad_argument(args) -> str | None:
+    """The one-line complaint about an argument argparse cannot see is wrong, or None: an empty
+    ``--out`` or DIR would quietly mean the current directory."""
+    for attr, flag in (("out", "--out"), ("dir", "DIR")):
+        value = getattr(args, attr, None)
+        if value is not None and not str(value).strip():
+            return f"{flag}: must name a directory, got an empty string"
+    return None
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    bad = _bad_argument(args)
+    if bad is not None:
+        print(f"designer: invalid argument: {bad}", file=sys.stderr)
+        return 2
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            # numerical warnings of numpy/scipy on an extreme design are not the user's business:
+            # the checks grade what they found (DESIGNER_DEBUG=1 shows them)
+            if not os.environ.get("DESIGNER_DEBUG"):
+                warnings.simplefilter("ignore")
+            return args.func(args)
     except SpecError as exc:
         print(f"designer: invalid spec: {exc.key}: {exc.message}", file=sys.stderr)
         return 2

@@ -29,8 +29,27 @@ def results_for(doc):
     return {r.id: r for r in run_checks(build_model(spec))}
 
 
+#: the examples whose law is written in the spec: their checks are (a), (g0), the derived sigma'
+#: (c.sigma), the Lyapunov claim where the spec states one (c.V) and the measured ones; the
+#: chattering first-order sliding mode holds a cycle (l.sim warns, as for the built-in FOSM)
+CUSTOM_EXAMPLES = {"custom_fosm": (["a", "g0", "c.sigma", "c.V", "l.sim", "est", "m"], {"l.sim"}),
+                   "custom_ntsm_ude": (["a", "g0", "c.sigma", "l.sim", "est", "m"], set()),
+                   "super_twisting": (["a", "g0", "c.sigma", "l.sim", "est", "m"], set())}  # fmt: skip
+NTSM_EXAMPLES = [p for p in sorted(EXAMPLES.glob("*.toml")) if p.stem not in CUSTOM_EXAMPLES]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("name", sorted(CUSTOM_EXAMPLES))
+def test_custom_examples_checks(name):
+    ids, warned = CUSTOM_EXAMPLES[name]
+    res = run_checks(build_model(load_spec(EXAMPLES / f"{name}.toml")))
+    assert [r.id for r in res] == ids
+    assert {r.id for r in res if r.severity == "warning"} == warned, [(r.id, r.message) for r in res]
+    assert all(r.severity == "pass" for r in res if r.id not in warned)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", NTSM_EXAMPLES, ids=lambda p: p.stem)
 def test_examples_pass_every_check(path):
     spec = load_spec(path)
     res = run_checks(build_model(spec))
@@ -105,11 +124,20 @@ def test_first_order_filter():
     assert r["k"].data["euler_max_Ts_filter"] == pytest.approx(0.02)  # Ts < 2T
 
 
-def test_g_not_provably_nonzero():
+def test_g_vanishing_in_the_operating_range_is_an_error():
+    # cos(x) = 0 at x = pi/2, inside |x| <= input_max: the step would fault there
     doc = make_spec(**{"plant.g": "cos(x)"})
     r = results_for(doc)
-    assert r["g0"].severity == "warning"
+    assert r["g0"].severity == "error" and r["g0"].status == "violated"
     assert r["a"].severity == "pass"
+
+
+def test_g_not_provably_nonzero():
+    # exp(x) - x > 0 everywhere, but the interval enclosure over |x| <= 1e3 holds 0 and the grid
+    # finds no zero: neither proven nor violated
+    doc = make_spec(**{"plant.g": "exp(x/100) - x/100"})
+    r = results_for(doc)
+    assert r["g0"].severity == "warning" and r["g0"].status == "unproven"
 
 
 def test_pendulum_compensation():

@@ -39,10 +39,18 @@ def _modules():
         yield importlib.import_module(info.name)
 
 
+def _own(node) -> bool:
+    """An import of the package itself (relative, or of ``designer``)."""
+    if isinstance(node, ast.ImportFrom):
+        return node.level > 0 or (node.module or "").split(".")[0] == "designer"
+    return any(a.name.split(".")[0] == "designer" for a in node.names)
+
+
 def test_no_function_local_imports():
-    """Imports sit at the top of their modules: none is hidden in a function to dodge a cycle.
-    The command line is the one exception: each command loads its stage when it runs (start-up
-    time), and import-linter still sees those imports."""
+    """The package's own modules are imported at the top of their modules: none is hidden in a
+    function to dodge a cycle.  The command line is the one exception (each command loads its
+    stage when it runs, for start-up time; import-linter still sees those imports); a heavy
+    third-party library needed by one path only (dask for a multi-worker sweep) may load late."""
     found = []
     for path in PACKAGE.rglob("*.py"):
         if path.relative_to(PACKAGE) == Path("cli.py"):
@@ -51,7 +59,7 @@ def test_no_function_local_imports():
         for fn in ast.walk(tree):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 found += [f"{path.relative_to(PACKAGE)}:{n.lineno}" for n in ast.walk(fn)
-                          if isinstance(n, (ast.Import, ast.ImportFrom))]  # fmt: skip
+                          if isinstance(n, (ast.Import, ast.ImportFrom)) and _own(n)]  # fmt: skip
     assert not found, found
 
 

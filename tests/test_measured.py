@@ -183,6 +183,8 @@ def test_no_shipped_check_passes_unproven(example_checks):
                 assert r.status in EARNED, (name, r.id, r.status)
         by_id = {r.id: r for r in results}
         spec = load_spec(EXAMPLES / f"{name}.toml")
+        if spec.law != "ntsm_ude":  # (l) and (l.sim) are the paper law's; a custom law has c.V
+            continue
         if spec.gains["p"] != spec.gains["q"]:
             assert by_id["l"].status == "measured", (name, by_id["l"].message)
         assert by_id["l.sim"].status == "measured"

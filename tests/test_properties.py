@@ -46,7 +46,9 @@ FAST = settings(max_examples=int(300 * SCALE), deadline=None, suppress_health_ch
 
 # --------------------------------------------------------------------------- valid specs
 def _num(lo, hi):
-    return st.floats(lo, hi, allow_nan=False, allow_infinity=False).map(lambda v: float(f"{v:.6g}"))
+    # a spec constant is 0 or 1e-300 <= |c| <= 1e300 (the documented range): subnormals are refused
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False).map(
+        lambda v: 0.0 if abs(v) < 1e-300 else float(f"{v:.6g}"))
 
 
 ATOMS = ["x", "y", "a", "b", "sin(x)", "cos(y)", "atan(x*y)", "tanh(a*y)", "exp(sin(x))", "abs(x)",
@@ -66,6 +68,12 @@ def plant(draw):
 @st.composite
 def controller(draw):
     law = draw(st.sampled_from(sorted(LAWS)))
+    if law == "custom":  # a law written in the spec: a surface, an integral state, a signed power
+        r = draw(st.sampled_from(["1/2", "2/3", "1", "3/5"]))
+        return {"law": "custom", "gains": {"lam": draw(_num(0.5, 5.0)), "rho": draw(_num(1.0, 50.0)),
+                                           "ki": draw(_num(0.1, 2.0))},
+                "states": {"z": {"rate": "sigma", "init": 0.0}},
+                "signals": {"sigma": "e2 + lam*e1", "tau": f"-lam*e2 - rho*sig(sigma, {r}) - ki*z"}}  # fmt: skip
     if law == "ntsm_ude":
         q = draw(st.sampled_from([1, 3, 5, 7, 9, 11, 17, 19]))
         p = draw(st.sampled_from([n for n in range(q, 2 * q + 1) if n % 2 == 1]))

@@ -1,6 +1,7 @@
 """Spec loading: every malformed spec is one line naming the key, exit 2, nothing written,
 nothing executed (issue 6, item 1)."""
 
+import tomllib
 import os
 import tempfile
 
@@ -36,6 +37,104 @@ def spec_bytes(row) -> bytes:
         return row.encode("utf-8")
     return to_toml(make_spec(**row)).encode("utf-8")
 
+
+def _params(**values):
+    """Changes giving [plant.params] exactly ``values`` (g stays 1 unless changed)."""
+    return {"plant.params": dict(values)}
+
+
+def _f32(**changes):
+    return {"precision": "float32", **changes}
+
+
+#: issue 13 (hardening, round two): every example of the issue and its variants, each exit 2
+ISSUE_13 = [
+    # --- 1/2: constant sub-expressions that are not finite or not bounded, evaluated before sympy builds them
+    ({"plant.f": "x/0"}, "plant.f"),
+    ({"plant.f": "x/(1-1)"}, "plant.f"),
+    ({"plant.f": "x/(pi - pi)"}, "plant.f"),
+    ({"plant.f": "x/sin(pi)"}, "plant.f"),
+    ({"plant.f": "x/(sqrt(2)**2 - 2)"}, "plant.f"),
+    ({"plant.f": "x/(1 - cos(0))"}, "plant.f"),
+    ({"plant.f": "x*0**-1"}, "plant.f"),
+    ({"plant.f": "0**0*x"}, "plant.f"),
+    ({"plant.f": "x**(1/(2-2))"}, "plant.f"),
+    ({"plant.f": "log(0)*x"}, "plant.f"),
+    ({"plant.f": "log(-1)*x"}, "plant.f"),
+    ({"plant.f": "asin(2)*x"}, "plant.f"),
+    ({"plant.f": "(-8)**(1/3)*x"}, "plant.f"),
+    ({"plant.f": "atan2(0, 0)*x"}, "plant.f"),
+    ({"plant.f": "tan(pi/2)*x"}, "plant.f"),
+    ({"plant.g": "1/(3 - 3)"}, "plant.g"),
+    ({"plant.f": "((((2**-64)**64)**64)**64)*x"}, "plant.f"),
+    ({"plant.f": "(((2**-64)**64)**64)*x"}, "plant.f"),
+    ({"plant.f": "((2**-64)**64)*x"}, "plant.f"),
+    ({"plant.f": "((((2**64)**64)**64)**64)*x"}, "plant.f"),
+    ({"plant.f": "((((x+1)**64)**64)**64)**64"}, "plant.f"),
+    ({"plant.f": "(x**64*x**64)**64"}, "plant.f"),
+    ({"plant.f": "x**64*x"}, "plant.f"),
+    ({"plant.f": "((10**15/(10**15-1))**64)**64*x"}, "plant.f"),
+    ({"plant.f": "1e300*x*1e300"}, "plant.f"),
+    ({"plant.f": "x/(1e-300*1e-300)"}, "plant.f"),
+    ({"plant.f": "1e-301*x"}, "plant.f"),
+    ({"plant.f": "exp(exp(exp(10)))*x"}, "plant.f"),
+    ({"plant.f": "exp(700)*x"}, "plant.f"),
+    ({"simulation": {"duration": 1.0, "disturbance": "sin(t)/(1 - 1)"}}, "simulation.disturbance"),
+    ({"simulation": {"duration": 1.0, "reference": "((((2**-64)**64)**64)**64)*t"}}, "simulation.reference"),
+    ({"simulation": {"duration": 1.0, "plant": {"f": "x/0", "g": "1"}}}, "simulation.plant.f"),
+    # --- 1: gains beyond the range every check can evaluate (rho = 1e300 overflowed in (k), (m))
+    ({"controller.rho": 1e300}, "controller.rho"),
+    ({"controller.rho": 1e-300}, "controller.rho"),
+    ({"controller.filter.T": 1e300}, "controller.filter.T"),
+    ({"controller.filter.T": 1e-13}, "controller.filter.T"),
+    ({"controller.filter.k": 1e13}, "controller.filter.k"),
+    ({"controller": {"law": "pid", "kp": 1e300, "ki": 1.0, "kd": 1.0}}, "controller.kp"),
+    ({"controller": {"law": "ftsmc", "mu": 10.0, "alpha": 0.5, "lam": 5.0, "h": 1e300}}, "controller.h"),
+    ({"controller": {"law": "fosm", "rho": 2.0, "beta": 1e-20}}, "controller.beta"),
+    # --- 2: runs whose length grows with duration/Ts beyond the limit; Ts below its range
+    ({"sample_time": 1e-12}, "sample_time"),
+    ({"sample_time": 1e-300}, "sample_time"),
+    ({"check": {"duration": 600.0}}, "check.duration"),
+    ({"sample_time": 1e-6, "check": {"duration": 5.0}}, "check.duration"),
+    ({"simulation": {"duration": 3600.0}}, "simulation.duration"),
+    ({"simulation": {"duration": 200.0}}, "simulation.duration"),
+    ({"sample_time": 1e-6, "check": {"duration": 1.0}, "simulation": {"duration": 2.0}}, "simulation.duration"),
+    # --- 3: f or g undefined, or g vanishing, at the spec's parameter values
+    ({"plant.g": "a", **_params(a=0.0)}, "plant.g"),
+    ({"plant.g": "a - b", **_params(a=1.5, b=1.5)}, "plant.g"),
+    ({"plant.g": "a*b - c", **_params(a=2.0, b=3.0, c=6.0)}, "plant.g"),
+    ({"plant.g": "sin(a)", **_params(a=0.0)}, "plant.g"),
+    ({"plant.g": "a*x", **_params(a=0.0)}, "plant.g"),
+    ({"plant.g": "1 + 1/a", **_params(a=0.0)}, "plant.g"),
+    ({"plant.f": "x/a", **_params(a=0.0)}, "plant.f"),
+    ({"plant.f": "log(a)*x", **_params(a=0.0)}, "plant.f"),
+    ({"plant.f": "y/(a - b)", **_params(a=2.0, b=2.0)}, "plant.f"),
+    ({"simulation": {"duration": 1.0, "plant": {"f": "0", "g": "m", "params": {"m": 0.0}}}}, "simulation.plant.g"),
+    # --- 7: parameter names that are C library identifiers or predefined macros; spec names that are headers
+    *[(with_param(f"{n} = 1.0"), f"plant.params.{n}") for n in (
+        "NULL", "NAN", "INFINITY", "HUGE_VAL", "FP_NAN", "EOF", "errno", "INT_MAX", "DBL_MAX", "FLT_EPSILON",
+        "linux", "unix", "i386", "powerpc", "PPC", "M_PI", "M_E", "I", "complex", "bool", "true", "stdin",
+        "BUFSIZ", "SIGINT", "EINVAL", "RAND_MAX", "CHAR_BIT", "LC_ALL", "printf", "memcpy", "offsetof", "MAXFLOAT",
+        "vector", "pixel")],
+    *[({"name": n}, "name") for n in ("features", "unistd", "endian", "malloc", "alloca", "pthread", "memory",
+                                       "errno", "values", "sched", "poll")],
+    # --- 8: float32 specs: every number the float code is printed with is a normal float
+    (_f32(actuator={"u_min": -1e39, "u_max": 1e39}), "actuator.u_min"),
+    (_f32(actuator={"u_min": -1.0, "u_max": 1e39}), "actuator.u_max"),
+    (_f32(limits={"state_max": 1e39}), "limits.state_max"),
+    (_f32(limits={"input_max": 1e39}), "limits.input_max"),
+    (_f32(limits={"state_max": 1e-40}), "limits.state_max"),
+    (_f32(**{"plant.params": {"m": 1e39}}), "plant.params.m"),
+    (_f32(**{"plant.params": {"m": 1e-50}}), "plant.params.m"),
+    (_f32(**{"plant.f": "1e39*x"}), "plant.f"),
+    (_f32(**{"plant.g": "1 + 1e-40*x"}), "plant.g"),
+    # --- 12: a key or table given twice names the key
+    (b"name = 'a'\nsample_time = 1e-4\nsample_time = 2e-4\n", "sample_time"),
+    (Raw(_BASE_TOML.replace("[plant]\n", "[plant]\nf = 'x'\n", 1)), "plant.f"),
+    (Raw(_BASE_TOML.replace("[plant.params]\n", "[plant.params]\nm = 1.0\nm = 2.0\n", 1)), "plant.params.m"),
+    (Raw(_BASE_TOML + "\n[plant]\ng = '2'\n"), "plant"),
+    (Raw(_BASE_TOML + "\n[controller.filter]\nT = 0.02\n"), "controller.filter"),
+]
 
 # (changes to the base spec, key the message must name)
 BAD = [
@@ -224,13 +323,14 @@ BAD = [
     (b"\x00\x01\x02", "spec"),
     (b"name = \n", "spec"),
     (b"[[[", "spec"),
-    (b"name = 'a'\nname = 'b'\n", "spec"),
+    (b"name = 'a'\nname = 'b'\n", "name"),
     (b"name = 'unterminated\n", "spec"),
     (b"\xef\xbb\xbf" + _BASE_TOML.encode(), "spec"),
     (b"# " + b"x" * MAX_SPEC_BYTES + b"\n", "spec"),
     (b"a = [" * 5000, "spec"),
     (b"", "name"),
-    (b"[plant]\nf = '0'\n[plant]\ng = '1'\n", "spec"),
+    (b"[plant]\nf = '0'\n[plant]\ng = '1'\n", "plant"),
+    *ISSUE_13,
 ]
 
 
@@ -326,7 +426,7 @@ def test_nothing_executed():
 def test_examples_load(path):
     spec = load_spec(path)
     assert spec.name == path.stem
-    assert spec.law == "ntsm_ude"
+    assert spec.law == tomllib.loads(path.read_text())["controller"]["law"]
     assert len(spec.sha256) == 64
 
 

@@ -39,6 +39,9 @@ MISRA = {
     "law_pid": {"12.1": 3, "2.5": 4, "8.7": 2},
     "law_ftsmc": {"12.1": 4, "2.5": 4, "8.7": 2},
     "law_cftc": {"12.1": 3, "2.5": 4, "8.7": 2},
+    "custom_fosm": {"12.1": 2, "2.5": 4, "8.7": 2},
+    "custom_ntsm_ude": {"12.1": 5, "2.5": 4, "21.15": 2, "8.7": 2},
+    "super_twisting": {"12.1": 4, "2.5": 4, "8.7": 2},
 }
 #: Frama-C EVA alarms left per controller (README): none, except one where the lowering takes
 #: both signed powers of e2 from one pow: |e2|/R with R = |e2|^d is bounded (by max(1, |e2|))

@@ -55,7 +55,7 @@ def _check(rep, key, target):
 def test_pil_agrees(corpus, key, target):
     _need(target)
     rep = verify(corpus(key).dir, target=target)
-    assert rep.target == target and set(rep.sequences) == {"closed_loop", "random", "edge_e2", "faults"}
+    assert rep.target == target and set(rep.sequences) == {"closed_loop", "random", "edge_e2", "faults", "states"}
     assert rep.samples > 20000
     _check(rep, key, target)
     if target == "ppc":  # the same libm algorithms as the host's: bit-identical with the Python reference
@@ -137,15 +137,16 @@ def test_harness_protocol(corpus, tmp_path):
 
 
 @pytest.mark.slow
-def test_ppc_fused_multiply_add_is_caught(monkeypatch):
-    """Why -ffp-contract=off: with contraction PowerPC gcc fuses a*b + c into fmadd (one
-    rounding instead of two) and the C no longer performs the Python reference's operations:
-    off by more than 1e-12 even of the terms' magnitude, the criterion used off the host."""
+def test_ppc_fused_multiply_add_is_refused_by_the_source(monkeypatch):
+    """With contraction PowerPC gcc fuses a*b + c into fmadd (one rounding instead of two) and
+    the C no longer performs the Python reference's operations (before issue 13 this build was
+    off by more than 1e-12 of the terms' magnitude).  The generated source now turns contraction
+    off itself (#pragma GCC optimize): built with -ffp-contract=fast it stays bit-identical."""
     _need("ppc")
     from conftest import ROOT
 
     flags = tuple("-ffp-contract=fast" if f == "-ffp-contract=off" else f for f in targets.HARNESS_CFLAGS)
+    assert "-ffp-contract=fast" in flags
     monkeypatch.setattr(targets, "HARNESS_CFLAGS", flags)
     rep = verify(ROOT / "generated" / "pneumatic_rig", target="ppc")
-    assert rep.max_cpy_rel > REL_BOUND  # not bit-identical any more
-    assert rep.max_cpy_rel_mag > REL_BOUND and not rep.ok
+    assert rep.max_cpy_rel == 0.0 and rep.ok, rep.format()

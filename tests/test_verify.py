@@ -31,7 +31,7 @@ def test_verify_examples(gen_dir, example):
     assert rep.ok, rep.format()
     assert rep.max_cpy_rel <= REL_BOUND and rep.max_cmodel_rel <= REL_BOUND
     assert not rep.nonfinite
-    assert {"closed_loop", "random", "edge_e2", "faults"} == set(rep.sequences)
+    assert {"closed_loop", "random", "edge_e2", "faults", "states"} == set(rep.sequences)
     assert {r.output for r in rep.rows} >= {"u", "sigma", "w_hat"}
 
 

@@ -3,21 +3,33 @@
 from __future__ import annotations
 
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..analysis import analyze, applies_to
 from ..analysis.plots import start_plots
-from ..build import build
+from ..build import artefact_family, build
 from ..checks import format_results
 from ..claims import claims as judge
+from ..export import export_spec_fmus
 from ..laws import style
 from ..sim import simulate
 from ..spec import load_spec
+from ..sweep import format_sweep, sweep, write_sweep
 from ..util.files import write_files
 from ..verify import verify
 from .report import write_report
 
-__all__ = ["run", "summary_table", "LINEAR_NOTE"]
+__all__ = ["run", "summary_table", "LINEAR_NOTE", "SWEEP_NOTE", "RUN_SWEEP_SAMPLES"]
+
+#: Monte Carlo draws of the sweep section of ``designer run`` (``designer sweep`` runs any number)
+RUN_SWEEP_SAMPLES = 16
+#: what the report says above that section
+SWEEP_NOTE = (
+    "Each draw is the [simulation] scenario, the estimator on throughout, with the generated controller at its "
+    "nominal gains against a plant drawn from [uncertainty]; stable = finite, no fault, |e1| settled in the band. "
+    "A small sample: `designer sweep SPEC --samples N [--compare all] [--grid ...]` runs thousands on Dask."
+)
 
 #: what the report says above the linear analysis of ``designer run``
 LINEAR_NOTE = (
@@ -65,10 +77,13 @@ def run(spec_path, out_root) -> int:
         return 1
     out = Path(out_root) / spec.name
     print(f"[2/{steps}] generate  {out}")
-    write_files(b.files, out)
+    write_files(b.files, out, remove=artefact_family(spec.name))
     print(f"[3/{steps}] verify    {out}")
     report = verify(out)
     print(report.format())
+    if report.ok:  # [export] fmu: from the directory just verified
+        for path in export_spec_fmus(out):
+            print(f"[+] export    {path}")
     sim = None
     if spec.simulation is not None:
         compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
@@ -79,6 +94,13 @@ def run(spec_path, out_root) -> int:
                        reference="main")
         print(f"[5/{steps}] report    {out / 'report.html'}")
     extra = []
+    sweeping = None
+    if spec.uncertainty.entries and spec.simulation is not None:
+        print(f"[+] sweep     {RUN_SWEEP_SAMPLES} draws from [uncertainty] (designer sweep for more)")
+        # in-process (no cluster to start) and in C: it runs beside the analysis and the claims
+        background = ThreadPoolExecutor(max_workers=1)
+        sweeping = background.submit(sweep, spec, RUN_SWEEP_SAMPLES, workers=1, progress=False)
+        background.shutdown(wait=False)
     if applies_to(spec):
         print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
         result = analyze(b.model, simulate=False)
@@ -93,6 +115,16 @@ def run(spec_path, out_root) -> int:
             "text": LINEAR_NOTE + _analysis_text(result),
             "dir": "analysis",
             "figures": [p.name for p in paths if str(p).endswith(".png")],
+        })  # fmt: skip
+    if sweeping is not None:
+        doc = sweeping.result()
+        where = write_sweep(doc, out / "sweep")
+        extra.append({
+            "title": f"Robustness over [uncertainty]: {RUN_SWEEP_SAMPLES} Monte Carlo draws",
+            "text": SWEEP_NOTE,
+            "pre": format_sweep(doc),
+            "dir": where.name,
+            "figures": [n for n in sorted(p.name for p in where.iterdir()) if n.endswith(".png")],
         })  # fmt: skip
     path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
     n_warn = sum(r.severity == "warning" for r in b.checks)

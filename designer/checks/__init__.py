@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from ..analysis import applies_to, linear_figures
 from ..analysis.describing import harmonic_balance
+from ..errors import DesignerError, SpecError
 from ..ir import StepIR
 from ..measured.robustness import Pending
 from ..measured.robustness import start as start_measurement
 from ..model import Model, law_model
 from .common import common_checks, differentiator_check
+from .custom import custom_checks
 from .frequency import analysis_checks
 from .measured import estimation_check, loop_check, loop_verdict
 from .ntsm_ude import ntsm_ude_checks
@@ -31,6 +33,7 @@ LAW_CHECKS = {
     "pid": pid_checks,
     "ftsmc": ftsmc_checks,
     "cftc": cftc_checks,
+    "custom": custom_checks,
 }
 
 
@@ -54,22 +57,48 @@ def run_checks(model: Model, ir: StepIR | None = None, pending: Pending | None =
         if "loop" not in cache:
             cache["measured"], cache["points"] = pending.result()
             battery = pending.battery
-            cache["loop"] = loop_verdict(battery, cache["measured"]) if battery is not None else None
+            ran = battery is not None and cache["measured"] is not None
+            cache["loop"] = loop_verdict(battery, cache["measured"]) if ran else None
         return cache["loop"]
 
-    results = common_checks(lm)
-    linear = linear_figures(lm, full=False) if applies_to(spec) else None
-    hb = harmonic_balance(lm) if linear is not None else None
-    results += list(LAW_CHECKS[spec.law](lm, verdict))
+    results = _attempt("a", "the compensation and g", lambda: common_checks(lm), [])
+    linear = _attempt("lin", "the linear analysis", lambda: linear_figures(lm, full=False), None, results) \
+        if applies_to(spec) else None
+    hb = _attempt("df", "the describing function", lambda: harmonic_balance(lm), None, results) \
+        if linear is not None else None
+    results += _attempt(spec.law, f"the {spec.law} law's checks", lambda: list(LAW_CHECKS[spec.law](lm, verdict)), [])
     loop = verdict()
     battery, measured, points = pending.battery, cache["measured"], cache["points"]
+    if measured is None:  # the battery was built but could not run: nothing measured to grade
+        battery = None
     if loop is None:
         results.append(CheckResult("l.sim", "closed loop, measured", "error", status="unproven",
                                    message=f"UNPROVEN: the measured battery could not run ({pending.why})"))  # fmt: skip
     else:
         results.append(loop_check(loop))
         results.append(estimation_check(battery, measured, linear))
-    results += analysis_checks(lm, results, linear, battery, measured, points, hb)
+    results += _attempt("m", "the frequency-response and requirement checks",
+                        lambda: analysis_checks(lm, results, linear, battery, measured, points, hb), [])
     if spec.differentiator is not None:
-        results.append(differentiator_check(model, battery))
+        results += _attempt("dif", "the differentiator check", lambda: [differentiator_check(model, battery)], [])
     return results
+
+
+def _attempt(cid: str, what: str, compute, default, results=None):
+    """``compute()``, or -- when it cannot be carried out on this design (an overflow, a singular
+    matrix, a sympy limitation) -- ``default``, with an ``unproven`` error result saying why
+    (appended to ``results``, or returned in the list of results when ``default`` is a list).
+    A check that cannot be made is never a traceback and never a pass."""
+    try:
+        return compute()
+    except (DesignerError, SpecError):
+        raise
+    except Exception as exc:  # noqa: BLE001 -- any failure of the mathematics, reported as such
+        why = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+        res = CheckResult(cid, f"{what}: not carried out", "error", status="unproven",
+                          message=f"UNPROVEN: {what} could not be carried out on this design ({why})")  # fmt: skip
+        if isinstance(default, list):
+            return [res]
+        if results is not None:
+            results.append(res)
+        return default

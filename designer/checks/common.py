@@ -10,16 +10,19 @@ import sympy as sp
 from ..measured import Battery
 from ..model import Model, discrete_system
 from ..numeric import model_function
+from ..numeric.operating import GRID_POINTS, enclosure, scan
 from ..util.cache import json_cached
 from .results import CheckResult, by_proof
 
 
 def common_checks(model):
-    """(a) and (g0): the compensation and g != 0, cached under the design's structure."""
+    """(a) and (g0): the compensation, cached under the design's structure, and f and g over the
+    operating range at the spec's numbers."""
     def compute():
-        return [check_compensation(model).as_dict(), check_g_nonzero(model).as_dict()]
+        return [check_compensation(model).as_dict()]
 
-    return [CheckResult.from_dict(d) for d in json_cached("common", model.structure(), compute)]
+    cached = [CheckResult.from_dict(d) for d in json_cached("common", model.structure(), compute)]
+    return cached + [check_g_nonzero(model)]
 
 
 def check_compensation(model) -> CheckResult:
@@ -45,17 +48,47 @@ def check_compensation(model) -> CheckResult:
 
 
 def check_g_nonzero(model) -> CheckResult:
-    """The compensation divides by g: prove g != 0 (params keep the sign of their spec values)."""
-    g = model.spec.plant.g
+    """(g0): the compensation u = (tau + xd'' - f)/g needs f defined and g != 0 wherever the
+    controller runs: over the operating range |x|, |y| <= ``[limits] input_max`` at the spec's
+    parameter values (a tuned value keeping its sign).
+
+    Proven by the parameters' signs (g is then non-zero for every x, y) or by an interval
+    enclosure of g over the range that excludes 0; violated by a counterexample on a grid over the
+    range (:func:`designer.numeric.operating.scan`): f or g not finite, g = 0, or g changing sign
+    between neighbours (it vanishes, or is undefined, in between); otherwise unproven (a warning).
+    """
+    spec = model.spec
+    f, g = spec.plant.f, spec.plant.g
+    x, y = spec.plant.symbols["x"], spec.plant.symbols["y"]
+    m = spec.limits.input_max
+    values = {spec.plant.symbols[n]: sp.Rational(v) for n, v in spec.plant.params.items()}
+    box = {x: (-m, m), y: (-m, m)}
+    rng = f"|x|, |y| <= {m:g} ([limits] input_max)"
+    title = "f defined and g not vanishing"
+    bad_f = scan(f.xreplace(values), [x, y], box, signs=False)
+    if bad_f is not None:
+        return CheckResult("g0", title, "error", status="violated",
+                           message=f"f = {f} is {bad_f.describe()}: within the operating range {rng} the compensation "
+                                   "(2) is undefined there and the step faults")  # fmt: skip
+    g_nom = g.xreplace(values)
     if g.is_zero is False or g.is_positive or g.is_negative:
-        return by_proof(
-            "g0", "g does not vanish", True,
-            f"g = {g} is {'positive' if g.is_positive else 'negative' if g.is_negative else 'non-zero'} "
-            "for every x, y (plant parameters keeping the sign of their spec values)",
-        )  # fmt: skip
+        sign = "positive" if g.is_positive else "negative" if g.is_negative else "non-zero"
+        return by_proof("g0", title, True, f"g = {g} is {sign} for every x, y (plant parameters keeping the sign of "
+                                           f"their spec values); f is finite on a grid over {rng}")  # fmt: skip
+    enc = enclosure(g_nom, box)
+    if enc is not None and (enc[0] > 0 or enc[1] < 0):
+        return by_proof("g0", title, True, f"g = {g} lies within [{enc[0]:.4g}, {enc[1]:.4g}] over {rng} (interval "
+                                           "arithmetic at the spec's parameter values): it does not vanish; f is finite "
+                                           "on a grid over the range")  # fmt: skip
+    bad_g = scan(g_nom, [x, y], box)
+    if bad_g is not None:
+        return CheckResult("g0", title, "error", status="violated",
+                           message=f"g = {g} is {bad_g.describe()}: within the operating range {rng}, u = (tau + xd'' "
+                                   "- f)/g is undefined there and the step faults (hold u, frozen state)")  # fmt: skip
     return CheckResult(
-        "g0", "g does not vanish", "warning", status="unproven",
-        message=f"UNPROVEN: cannot prove g = {g} != 0 for every x, y; u = (tau + xd'' - f)/g is undefined where g = 0",
+        "g0", title, "warning", status="unproven",
+        message=f"UNPROVEN: cannot prove g = {g} != 0 over {rng}: no zero, sign change or non-finite value on a "
+                f"{GRID_POINTS} x {GRID_POINTS} grid, but u = (tau + xd'' - f)/g is undefined wherever g = 0",
     )  # fmt: skip
 
 

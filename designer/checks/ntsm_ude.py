@@ -213,8 +213,11 @@ def _classical_estimator(c):
     e2 = c.e2
     tau_a = sp.Symbol("tau_a", real=True)
     f, g = m.plant_fg()
-    # express the applied u through the virtual control the plant received: u = (tau_a + xd'' - f)/g
+    # express the applied u through the virtual control the plant received: u = (tau_a + xd'' - f)/g;
+    # without [actuator] u is never saturated, tau_a is tau itself and the law reads tau directly
     u_of_tau = {m.sym("u"): (tau_a + m.sym("xd_ddot") - f) / g}
+    if m.spec.actuator is None:
+        u_of_tau[m.sym("tau")] = tau_a
     z = [st.symbol for st in m.states]
     rates = [sp.simplify(st.rate.xreplace(u_of_tau)) for st in m.states]
     wh = m.expand(m.sym("w_hat"), keep={e2})

@@ -16,13 +16,15 @@ import sympy as sp
 from sympy.printing.codeprinter import CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..symbolic import Finite, Positive, catalogue
+from ..symbolic import Bounded, Finite, Positive, catalogue
 
 __all__ = ["StepPrinter", "C_FUNCS", "zero_sum"]
 
 #: name the printer calls -> C name (double; float variants append 'f'): the catalogue's
 #: functions and the three the lowering itself uses
 C_FUNCS = {f.c: f.c for f in catalogue.FUNCTIONS} | {"pow": "pow", "fabs": "fabs", "cbrt": "cbrt"}
+#: the largest integer every double up to it represents exactly
+_EXACT_INT = 2**53
 
 
 class StepPrinter(CodePrinter):
@@ -67,6 +69,10 @@ class StepPrinter(CodePrinter):
         """The test that every printed value is finite (no NaN, no infinity)."""
         raise NotImplementedError
 
+    def conjunction(self, tests: list) -> str:
+        """The printed tests all hold (short-circuit and)."""
+        raise NotImplementedError
+
     def helper(self, name: str, *args: str) -> str:
         """A call of one of the generated file's own helpers (sig, sign, clamp, cbrt), recorded so the
         template emits it."""
@@ -91,8 +97,11 @@ class StepPrinter(CodePrinter):
         return self.literal(float(expr))
 
     def _print_Rational(self, expr):
-        # an exact quotient of two integers: the same correctly rounded division in C and Python
-        return f"({self.literal(float(expr.p))}/{self.literal(float(expr.q))})"
+        # an exact quotient of two integers: the same correctly rounded division in C and Python;
+        # beyond 2**53 the integers would round first, so the quotient is printed rounded instead
+        if abs(expr.p) <= _EXACT_INT and expr.q <= _EXACT_INT:
+            return f"({self.literal(float(expr.p))}/{self.literal(float(expr.q))})"
+        return self.literal(float(expr))
 
     _print_Half = _print_Rational
 
@@ -182,6 +191,9 @@ class StepPrinter(CodePrinter):
         """A boolean test: Finite and Positive print as tests, anything else as "non-zero"."""
         if isinstance(c, Finite):
             return self.all_finite([self._print(a) for a in c.args])
+        if isinstance(c, Bounded):  # a NaN compares false: outside any bound
+            m, *args = (self._print(a) for a in c.args)
+            return "(" + self.conjunction([f"({self.call('fabs', a)} <= {m})" for a in args]) + ")"
         if isinstance(c, Positive):
             return f"({self._print(c.args[0])} > {self.literal(0.0)})"
         return self.flag(self._print(c))
@@ -190,6 +202,7 @@ class StepPrinter(CodePrinter):
         return "(" + self.cond(self.condition(expr), self.literal(1.0), self.literal(0.0)) + ")"
 
     _print_Positive = _print_Finite
+    _print_Bounded = _print_Finite
 
 
 def zero_sum(args, zero):

@@ -12,11 +12,8 @@ this class; the Python twin ``<name>_sim.py`` (around the Python reference) cros
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import math
-import threading
-import time
 import types
 from pathlib import Path
 
@@ -29,17 +26,16 @@ from ..errors import DesignerError
 from ..ir import Scenario, StepIR, build_scenario, lower
 from ..model import Model, build_model, discrete_system
 from ..spec import Spec
-from ..util.cc import compile_shared
+from ..symbolic.names import LOG_COLUMNS
+from .compiled import CompiledLoop
 
 __all__ = ["Loop", "BASE_COLUMNS"]
 
 #: the world's columns of a log, before the controller's outputs
-BASE_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable", "x_meas", "u_plant", "w_ext")
-_LOADED: dict = {}
-_LOCK = threading.Lock()
+BASE_COLUMNS = LOG_COLUMNS
 
 
-class Loop:
+class Loop(CompiledLoop):
     """The compiled closed loop of ``spec`` (its ``[simulation]`` is the world).
 
     Parameters
@@ -59,19 +55,23 @@ class Loop:
         self.scenario: Scenario = build_scenario(spec)
         ds = discrete_system(self.model)
         self.columns = BASE_COLUMNS + tuple(o for o, _, _ in ds.outputs)
-        self.col = {c: i for i, c in enumerate(self.columns)}
         self.meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
         # compiled from a print without the numbers (every run passes its parameters), so one library
         # serves every retune of a structure -- the cache key is the structure
-        self.sources = self.print_sources(structural=True)
-        self.lib_path = None
+        super().__init__(
+            name=spec.name, sources=self.print_sources(structural=True), real=self.ir.dtype,
+            param_defaults={n: float(v) for n, v, _ in self.ir.params},
+            world_defaults={n: float(v) for n, v, _ in self.scenario.world_params},
+            columns=self.columns, sample_time=spec.sample_time, seed=int(self.scenario.seed), valve=self.scenario.valve,
+        )  # fmt: skip
         if compile:
             self.compile()
-        self.param_names = [n for n, _, _ in self.ir.params]
-        self.param_defaults = {n: float(v) for n, v, _ in self.ir.params}
-        self.world_names = [n for n, _, _ in self.scenario.world_params]
-        self.world_defaults = {n: float(v) for n, v, _ in self.scenario.world_params}
-        self._fns = {}
+
+    def portable(self) -> CompiledLoop:
+        """The library and the run-time interface alone (no sympy objects): what a sweep ships
+        to its workers."""
+        return CompiledLoop(self.name, self.sources, self.real, self.param_defaults, self.world_defaults, self.columns,
+                            self.sample_time, self.seed, self.valve, self.lib_path)  # fmt: skip
 
     def print_sources(self, structural: bool = False) -> dict[str, str]:
         """The loop's C: as ``designer generate`` prints it, or (``structural``) with every parameter
@@ -87,89 +87,6 @@ class Loop:
         if sc.valve:
             files.update(cgen.generate_isr(ir, meta, sc.io))
         return files
-
-    def compile(self) -> "Loop":
-        """Build (or take from the cache) the shared library; the compiler runs outside the GIL, so
-        several loops compile at once from a thread pool."""
-        if self.lib_path is None:
-            self.lib_path = compile_shared(self.sources, f"the closed loop of {self.spec.name}",
-                                           libname=f"lib{self.spec.name}_loop")  # fmt: skip
-        return self
-
-    # ---- the library, loaded once per process and path
-    def _function(self, entry="sim_run_cols"):
-        fn = self._fns.get(entry)
-        if fn is None:
-            with _LOCK:
-                lib = _LOADED.get(str(self.lib_path))
-                if lib is None:
-                    lib = _LOADED[str(self.lib_path)] = ctypes.CDLL(str(self.lib_path))
-            fn = getattr(lib, f"{self.spec.name}_{entry}")
-            fn.restype = ctypes.c_long
-            args = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_ulonglong]
-            fn.argtypes = args + ([ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p] if entry == "sim_run_cols"
-                                  else [ctypes.c_void_p])  # fmt: skip
-            self._fns[entry] = fn
-        return fn
-
-    def __getstate__(self):  # a Loop travels to a worker as its sources; the library is rebuilt there
-        state = dict(self.__dict__)
-        state["_fns"] = {}
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        if self.lib_path is not None and not self.lib_path.is_file():
-            self.lib_path = None
-            self.compile()
-
-    def samples(self, duration: float) -> int:
-        """The number of samples of a run of ``duration`` seconds at the spec's Ts."""
-        return max(1, int(round(duration / self.spec.sample_time)))
-
-    def _structs(self, params, world):
-        real = cgen.real_ctype(self.ir)
-        P = (real * len(self.param_names))()
-        for i, n in enumerate(self.param_names):
-            P[i] = self.param_defaults[n]
-        for k, v in (params or {}).items():
-            P[self.param_names.index(k)] = float(v)
-        W = (ctypes.c_double * len(self.world_names))()
-        for i, n in enumerate(self.world_names):
-            W[i] = self.world_defaults[n]
-        for k, v in (world or {}).items():
-            W[self.world_names.index(k)] = float(v)
-        return P, W
-
-    def run(self, n: int, cols=("t", "e1"), params=None, world=None, ude_off_at=math.inf, seed=None,
-            timed=False):  # fmt: skip
-        """``n`` samples; returns the log of the columns ``cols`` (all columns for ``None``), one row
-        per sample (fewer when the run stopped: a non-finite plant state or ``|e1|`` above the
-        ``abort_e1`` knob); with ``timed`` also the seconds spent in the C loop.
-
-        ``params`` overrides controller parameters (gains, limits, plant parameters of the
-        compensation), ``world`` the world's (plant parameters, knobs, initial state)."""
-        P, W = self._structs(params, world)
-        cols = self.columns if cols is None else tuple(cols)
-        idx = np.array([self.col[c] for c in cols], dtype=np.int64)
-        log = np.zeros((n, len(cols)))  # zeroed now: the pages are faulted in outside the timed loop
-        seed = int(self.scenario.seed if seed is None else seed)
-        t0 = time.perf_counter()
-        rows = self._function()(ctypes.addressof(P), ctypes.addressof(W), n, float(ude_off_at), seed, len(cols),
-                                idx.ctypes.data, log.ctypes.data)  # fmt: skip
-        dt = time.perf_counter() - t0
-        return (log[:rows], dt) if timed else log[:rows]
-
-    def run_sil(self, n: int, ude_off_at=math.inf):
-        """Software in the loop: the generated ``<name>_isr()`` against the simulated rig (every
-        column; the rig's world only)."""
-        if not self.scenario.valve:
-            raise DesignerError("software in the loop needs the rig's world (plant_model = \"pneumatic\" and [io])")
-        P, W = self._structs(None, None)
-        log = np.zeros((n, len(self.columns)))
-        rows = self._function("sil_run")(ctypes.addressof(P), ctypes.addressof(W), n, float(ude_off_at),
-                                         int(self.scenario.seed), log.ctypes.data)  # fmt: skip
-        return log[:rows]
 
     # ---- the Python twin
     def python_sources(self) -> dict[str, str]:

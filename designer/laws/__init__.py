@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from .base import Gain, Law, LawContext, LawParts, Param, Signal, State, signal
 from .cftc import LAW as _cftc
+from .custom import LAW as _custom
 from .fosm import LAW as _fosm
 from .ftsmc import LAW as _ftsmc
 from .ntsm_ude import LAW as _ntsm_ude
@@ -21,7 +22,7 @@ from .pid import LAW as _pid
 __all__ = ["LAWS", "VARIANTS", "BY_VARIANT", "Variant", "variant_key", "style", "Law", "LawContext", "LawParts",
            "Param", "Signal", "State", "Gain", "signal"]  # fmt: skip
 
-LAWS = {law.key: law for law in (_ntsm_ude, _fosm, _ntsmc, _pid, _ftsmc, _cftc)}
+LAWS = {law.key: law for law in (_ntsm_ude, _fosm, _ntsmc, _pid, _ftsmc, _cftc, _custom)}
 
 
 @dataclass(frozen=True)
@@ -60,4 +61,6 @@ def variant_key(law: str, gains: dict) -> str:
 def style(key: str):
     """``(label, colour, line style)`` of a variant (a key outside the registry: black, solid)."""
     v = BY_VARIANT.get(key)
-    return (v.label, v.colour, v.linestyle) if v else (key, "black", "-")
+    if v is not None:
+        return v.label, v.colour, v.linestyle
+    return ("custom law (the spec's)", "black", "-") if key == "custom" else (key, "black", "-")

@@ -23,7 +23,12 @@ import sympy as sp
 from ..errors import SpecError
 from ..util.toml_table import Table
 
-__all__ = ["Gain", "Param", "Signal", "State", "LawParts", "LawContext", "Law", "signal"]
+__all__ = ["Gain", "Param", "Signal", "State", "LawParts", "LawContext", "Law", "signal", "GAIN_MIN", "GAIN_MAX"]
+
+#: every gain's magnitude lies within [GAIN_MIN, GAIN_MAX] (besides its own bounds): far beyond any
+#: design a fixed-step loop can run, and products of a few gains stay finite in double precision
+GAIN_MIN = 1e-12
+GAIN_MAX = 1e12
 
 
 @dataclass(frozen=True)
@@ -41,10 +46,17 @@ class Gain:
     why: str = ""
 
     def parse(self, table: Table) -> float:
-        """The gain's value from the ``[controller]`` table, validated against its bounds."""
+        """The gain's value from the ``[controller]`` table, validated against its bounds and
+        :data:`GAIN_MIN` <= |value| <= :data:`GAIN_MAX`."""
         lo, hi = self.lo, self.hi
-        if hi is None:
-            return table.number(self.name, gt=lo)
+        v = table.number(self.name, gt=lo) if hi is None else self._within(table)
+        if not GAIN_MIN <= abs(v) <= GAIN_MAX:
+            raise SpecError(table.key(self.name), f"must satisfy {GAIN_MIN:g} <= |{self.name}| <= {GAIN_MAX:g} (the "
+                                                  f"range of a gain), got {v!r}")  # fmt: skip
+        return v
+
+    def _within(self, table: Table) -> float:
+        lo, hi = self.lo, self.hi
         v = table.number(self.name)
         if (lo is not None and not v > lo) or (hi is not None and not v < hi):
             if lo is not None and hi is not None:
@@ -182,7 +194,7 @@ class Law:
 
     def parse_compare(self, table: Table) -> dict:
         """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
-        merged = Table(copy.deepcopy({**self.defaults, **table.data}), table.path)
+        merged = Table(copy.deepcopy({**self.defaults, **table.data}), table.path, table.span)
         gains = self.parse(merged)
         merged.finish()
         table.used |= set(table.data)

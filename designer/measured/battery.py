@@ -32,12 +32,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine import Loop
+from ..errors import DesignerError
 from ..ir import StepIR
 from ..model import Model, nominal_world
 from ..spec import Spec
 from .classify import CHATTER, FAILED, SETTLED, Run, classify
 
-__all__ = ["Battery", "fundamental", "filter_time_constant", "worker_pool", "UNLIMITED"]
+__all__ = ["Battery", "fundamental", "filter_time_constant", "worker_pool", "UNLIMITED", "MAX_RUN_SAMPLES",
+           "RunTooLong"]  # fmt: skip
 
 UNLIMITED = 1e300  # an actuator limit that never acts
 #: a run that ends above tolerance is re-run this many times as long before it is judged
@@ -45,6 +47,13 @@ CONFIRM_FACTOR = 3
 #: ... and grows only if its error at the end of the longer run is this many times larger (an
 #: unstable loop grows without bound; a quantised or chaotic cycle wanders by a few levels)
 GROWTH_FACTOR = 5.0
+#: samples of any one run of the battery (a re-run included): the memory of its log (at most
+#: 4 columns of doubles, 128 MB) and its time (about 0.2 s of C) are bounded for every design
+MAX_RUN_SAMPLES = 4_000_000
+
+
+class RunTooLong(DesignerError):
+    """A run the battery would need is longer than :data:`MAX_RUN_SAMPLES` samples."""
 
 
 def fundamental(t, v, omega) -> float:
@@ -76,7 +85,8 @@ def filter_time_constant(model) -> float:
         T, k = g["T"], g.get("k")
         if g["order"] == 1:
             return T
-        return T / (k - math.sqrt(k * k - 1.0)) if k >= 1.0 else T / k
+        # T/(k - sqrt(k^2 - 1)) written without the cancellation (it is 0 in floats for a large k)
+        return T * (k + math.sqrt(k * k - 1.0)) if k >= 1.0 else T / k
     if "h" in info:
         return float(model.spec.gains["h"])
     return 0.0
@@ -104,6 +114,14 @@ class Battery:
         self.cycle_accept = getattr(req, "max_limit_cycle_amplitude", None)
         self._memo, self._memo_lock = {}, threading.Lock()
 
+    def samples(self, duration: float, what: str) -> int:
+        """The samples of a run of ``duration`` s at Ts (``what``: the run, for the message)."""
+        n = duration / self.ts
+        if not n <= MAX_RUN_SAMPLES:
+            raise RunTooLong(f"battery {what}: a run of {duration:.4g} s at Ts = {self.ts:g} s would be {n:.3g} samples; "
+                             f"a run has at most {MAX_RUN_SAMPLES:.0e}")  # fmt: skip
+        return max(1, int(round(n)))
+
     def _remembered(self, what, params, world, compute, *args):
         """``compute()`` once per run: the loop is deterministic, so a run asked for again (a
         claim at the design's own numbers, after the check ran them) is read back.  Parameters
@@ -126,7 +144,7 @@ class Battery:
         (regulation, w = 0)."""
         cs = self.spec.check
         duration = duration or cs.duration
-        n = self.loop.samples(duration)
+        n = self.samples(duration, "(a)")
         params = dict(params or {})
         if not limits and self.spec.actuator is not None:
             params.update(u_min=-UNLIMITED, u_max=UNLIMITED)
@@ -159,7 +177,7 @@ class Battery:
         run = classify(log[:, 0], self.ts, e0n, tol, n * self.ts, label)
         if run.kind in ("converged", "diverges"):
             return run
-        m = n * CONFIRM_FACTOR
+        m = min(n * CONFIRM_FACTOR, MAX_RUN_SAMPLES)
         log = self.loop.run(m, cols=("e1",), params=params, world=world)
         longer = classify(log[:, 0], self.ts, e0n, tol, m * self.ts, label)
         if longer.kind in ("converged", "diverges"):
@@ -209,7 +227,7 @@ class Battery:
 
     def _sinusoid(self, omega, amp, params):
         transient, window = self.sinusoid_durations(omega)
-        n = self.loop.samples(transient + window)
+        n = self.samples(transient + window, f"(b) at {omega:g} rad/s")
         world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_amp": amp, "test_omega": omega,
                  "noise": 0.0}  # fmt: skip
         cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
@@ -228,7 +246,7 @@ class Battery:
     def step(self, amp, params=None, duration=None):
         """A step of ``amp`` in w from rest: the overshoot of w_hat and the peak |u_n|."""
         duration = duration or max(10.0 * self.tau_f, 2.0)
-        n = self.loop.samples(duration)
+        n = self.samples(duration, "(c), 10 filter time constants")
         world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_step": amp, "test_step_time": 0.0,
                  "noise": 0.0}  # fmt: skip
         cols = ("t", "e1") + (("w_hat",) if self.has_estimate else ()) + (("u_n",) if self.has_un else ())
@@ -251,7 +269,7 @@ class Battery:
         if not self.has_un:
             return None
         duration = duration or min(self.spec.check.duration, 10.0)
-        n = self.loop.samples(duration)
+        n = self.samples(duration, "(u_n peak)")
         world = {"x0": sigma0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "noise": 0.0}
         log = self.loop.run(n, cols=("u_n",), params=params, world=world)
         i = int(np.argmax(np.abs(log[:, 0])))
@@ -263,7 +281,7 @@ class Battery:
         sim = self.spec.simulation
         if sim is None:
             return None
-        n = self.loop.samples(sim.duration)
+        n = self.samples(sim.duration, "(d)")
         cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
         log = self.loop.run(n, cols=cols, params=params, world={"x0": sim.x0, "y0": sim.y0, "noise": 0.0})
         half = log[len(log) // 2 :]

@@ -102,7 +102,9 @@ class Pending:
     compiled) and run in a thread of its own.
 
     :attr:`battery` is None when the loop could not be built (no C compiler, say); :attr:`why`
-    then says why, and :meth:`result` returns ``(None, None)``."""
+    then says why, and :meth:`result` returns ``(None, None)`` -- as it does, with the reason in
+    :attr:`why`, when a run of the battery cannot be made (a run beyond
+    :data:`~designer.measured.battery.MAX_RUN_SAMPLES`)."""
 
     def __init__(self, spec: Spec, model: Model | None = None, ir: StepIR | None = None):
         self.why = ""
@@ -124,7 +126,13 @@ class Pending:
             self._built.set()
         # one core is left to the caller, which has python-control to load and proofs to make:
         # a third runnable thread on two cores would slow both down
-        return measure_design(self._battery, max(1, (os.cpu_count() or 1) - 1))
+        try:
+            return measure_design(self._battery, max(1, (os.cpu_count() or 1) - 1))
+        except (DesignerError, ArithmeticError, ValueError, MemoryError) as exc:
+            # a run the battery cannot make (longer than its limit, say): every measured claim is
+            # then unproven, with the reason -- never a traceback
+            self.why = " ".join(str(exc).split())[:400] or type(exc).__name__
+            return None, None
 
     @property
     def battery(self) -> Battery | None:

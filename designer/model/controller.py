@@ -172,6 +172,8 @@ def build_model(spec: Spec) -> Model:
         params.append(Param(pname, spec.plant.symbols[pname], val, "nominal plant parameter"))
     params.append(Param("state_max", sp.Symbol("state_max", positive=True), spec.limits.state_max,
                         "every state is kept within [-state_max, state_max]"))  # fmt: skip
+    params.append(Param("input_max", sp.Symbol("input_max", positive=True), spec.limits.input_max,
+                        "an input beyond [-input_max, input_max] is a fault (1), as a NaN is"))  # fmt: skip
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
     if dif_states:
         outputs.append("y_hat")

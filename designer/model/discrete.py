@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..laws.base import State, signal
-from ..symbolic import Clamp, Finite, Select, Sig
+from ..symbolic import Bounded, Clamp, Finite, Select, Sig
 from ..symbolic.names import FAULT_INPUT, FAULT_NUMERIC
 from .controller import Model
 
@@ -26,7 +26,8 @@ class DiscreteSystem:
     On top of the model's signals: forward Euler for every state with a rate (the step Ts
     distributed over the rate's terms, so that parameter-only coefficients such as Ts/T^2 can be
     computed once); every state clamped to [-state_max, state_max]; and the fault guard.  When an
-    input or anything computed from it is not finite, ``fault`` is 1 (input) or 2
+    input is not finite or beyond ``input_max``, or anything computed from it is not finite,
+    ``fault`` is 1 (input) or 2
     (intermediate), ``u`` holds the last valid command (0 before the first), every other real
     output is 0, and no state changes -- so a NaN never reaches u or the state, and the next
     sample with finite inputs recovers by itself.
@@ -134,11 +135,14 @@ def discrete_system(model: Model) -> DiscreteSystem:
                if not _provably_finite(model.expand(model.sym(o), keep=finite), finite)]  # fmt: skip
     covered = _covered(model, checked)
     checked = [c for c in checked if c not in covered]
+    # an input beyond input_max is garbage as a NaN is (a spike of 1e6 in xd_ddot would pin the
+    # estimator at its clamp): one comparison per real input, false for NaN and infinity alike
     fault = signal(
         "fault",
-        Select(Finite(*reals), Select(Finite(*checked, *raw_next), 0, FAULT_NUMERIC), FAULT_INPUT),
-        "0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)",
-    )
+        Select(Bounded(model.sym("input_max"), *reals), Select(Finite(*checked, *raw_next), 0, FAULT_NUMERIC),
+               FAULT_INPUT),
+        "0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen)",
+    )  # fmt: skip
     signals.append(fault)
     u_last = sp.Symbol("u_last", real=True)
     states = []

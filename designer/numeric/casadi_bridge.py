@@ -11,7 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..symbolic import Clamp, Finite, Positive, Select, Sig
+from ..symbolic import Bounded, Clamp, Finite, Positive, Select, Sig
 from ..symbolic.catalogue import BY_SYMPY
 
 #: sympy class -> casadi operation, from the function catalogue
@@ -64,6 +64,12 @@ def to_casadi(expr, env: dict):
             flag = ca.DM(1.0)
             for a in e.args:  # |a| < inf is false for NaN and +-inf
                 flag = flag * ca.if_else(ca.fabs(conv(a)) < ca.inf, 1.0, 0.0)
+            return flag
+        if isinstance(e, Bounded):
+            m, *args = (conv(a) for a in e.args)
+            flag = ca.DM(1.0)
+            for a in args:  # false for NaN (and for +-inf below a finite bound)
+                flag = flag * ca.if_else(ca.fabs(a) <= m, 1.0, 0.0)
             return flag
         if isinstance(e, Positive):
             return ca.if_else(conv(e.args[0]) > 0, 1.0, 0.0)

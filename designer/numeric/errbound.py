@@ -39,7 +39,7 @@ import math
 
 import sympy as sp
 
-from ..symbolic import Cbrt, Clamp, Finite, Positive, Select, Sig
+from ..symbolic import Bounded, Cbrt, Clamp, Finite, Positive, Select, Sig
 from ..symbolic.catalogue import BY_SYMPY
 
 __all__ = ["ErrorBound", "U", "LIBM"]
@@ -61,6 +61,13 @@ def _image(f, v, e):
     except (ValueError, OverflowError, ZeroDivisionError):
         return math.nan, math.inf
     return fv, max(abs(hi - fv), abs(fv - lo))
+
+
+def _either(chosen, other):
+    """``(value, bound)`` of ``chosen`` that also covers ``other``: where float may take either."""
+    (a, ea), (b, eb) = chosen, other
+    jump = abs(a - b) if math.isfinite(a) and math.isfinite(b) else math.inf
+    return a, max(ea, eb) + jump
 
 
 def _spow(v, a):
@@ -93,6 +100,11 @@ class ErrorBound:
         for name, v in values.items():
             self.state[syms[name]] = (float(v), _round(abs(float(v))))
 
+    def state_bound(self, name: str) -> float:
+        """The bound on the state ``name`` after the last step, never below its own rounding."""
+        v, err = self.state[next(s for s in self.ir.kinds if s.name == name)]
+        return max(err, _round(abs(v))) if math.isfinite(v) else err
+
     def step(self, inputs: dict):
         """One step from ``inputs`` (name -> value): ``{output: (double value, bound on |float - double|)}``."""
         env = dict(self.params)
@@ -105,15 +117,21 @@ class ErrorBound:
         for a in self.ir.body:
             env[a.symbol] = self._ev(a.expr, env)
         outs = {name: env[sym] for name, sym, _ in self.ir.outputs}
+        updates = {syms[name]: env[sym] for name, sym in self.ir.updates}
         if self.ir.guard is not None:
             fsym, hold = self.ir.guard
-            if env[fsym][0] != 0.0:  # a fault: held outputs, the state unchanged
-                for name, e in hold.items():
-                    outs[name] = self._ev(sp.sympify(e), env)
-                return outs
-        for name, sym in self.ir.updates:
-            self.state[syms[name]] = env[sym]
-        return outs
+            held = {name: self._ev(sp.sympify(e), env) for name, e in hold.items()}
+            fault, certain = env[fsym][0] != 0.0, env[fsym][1] == 0.0
+            if not certain:  # float may take the other branch of the guard: either may come out
+                pick = (lambda a, b: _either(b, a)) if fault else _either  # the double's branch first
+                outs = {n: pick(v, held[n]) if n in held else v for n, v in outs.items()}
+                updates = {s: pick(v, self.state[s]) for s, v in updates.items()}
+            elif fault:  # a fault: held outputs, the state unchanged
+                outs.update(held)
+                updates = {}
+        self.state.update(updates)
+        # no bound is below the rounding of the value itself to float: the C holds a float
+        return {n: (v, max(err, _round(abs(v)) if math.isfinite(v) else err)) for n, (v, err) in outs.items()}
 
     # ------------------------------------------------------------------ one node
     def _ev(self, e, env):
@@ -167,7 +185,7 @@ class ErrorBound:
             if certain:
                 return chosen
             return chosen[0], max(ea, eb) + abs(a - b)
-        if isinstance(e, (Finite, Positive)):
+        if isinstance(e, (Finite, Bounded, Positive)):
             flag, certain = self._decide(e, env)
             return float(flag), (0.0 if certain else 1.0)
         if isinstance(e, Cbrt):  # cbrtf in single precision
@@ -200,7 +218,10 @@ class ErrorBound:
             fv, img = _image(impl, v, ev)
         elif f.bound == "even":  # decreasing, then increasing about 0: the magnitudes' image
             lo = 0.0 if abs(v) <= ev else abs(v) - ev
-            fv = impl(v)
+            try:
+                fv = impl(v)
+            except OverflowError:  # cosh beyond ~710: the double is inf, and so is the bound
+                return math.inf, math.inf
             try:
                 img = max(abs(impl(abs(v) + ev) - fv), abs(fv - impl(lo)))
             except OverflowError:
@@ -217,8 +238,13 @@ class ErrorBound:
     def _decide(self, c, env):
         """(flag, certain): the double decision, and whether float32 must take the same one."""
         if isinstance(c, Finite):
+            # the double decides on its values; an unbounded error means float may decide otherwise
             vals = [self._ev(a, env) for a in c.args]
-            return all(math.isfinite(v) and math.isfinite(err) for v, err in vals), True
+            return all(math.isfinite(v) for v, _ in vals), all(math.isfinite(err) for _, err in vals)
+        if isinstance(c, Bounded):
+            (m, em), *vals = [self._ev(a, env) for a in c.args]
+            flag = all(abs(v) <= m for v, _ in vals)
+            return flag, all(abs(abs(v) - m) > err + em for v, err in vals)
         if isinstance(c, Positive):
             v, ev = self._ev(c.args[0], env)
             return v > 0, abs(v) > ev or ev == 0.0

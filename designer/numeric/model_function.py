@@ -95,8 +95,12 @@ def model_per_step(fn, states, inputs):
     z = states[:n].T if states.shape[1] else np.zeros((1, n))
     znext, outs, mnext, mouts, dec, mdec = fn.map(n)(z, inputs.T)
     dec, mdec = np.asarray(dec).T, np.asarray(mdec).T
-    # a sample is at a decision boundary when a decision's argument is within 1e-12 of its terms
-    ambiguous = np.any(np.abs(dec) <= DECISION_REL * mdec, axis=1) & np.any(mdec > 0, axis=1)
+    # a sample is at a decision boundary when a decision's argument is within 1e-12 of its terms;
+    # an argument whose terms are all exactly 0 (sign(ude_enable) at 0, e2 = 0 as given) carries
+    # no rounding and decides the same everywhere, and an infinite magnitude -- a state set to inf
+    # by the states sequence -- decides nothing here
+    near = (np.abs(dec) <= DECISION_REL * mdec) & np.isfinite(mdec) & (mdec > 0)
+    ambiguous = np.any(near, axis=1)
     return np.asarray(outs).T, np.asarray(znext).T, np.asarray(mouts).T, np.asarray(mnext).T, ambiguous
 
 

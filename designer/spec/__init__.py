@@ -1,6 +1,6 @@
 """The only TOML reader: a design spec, validated completely before anything else runs.
 
-Sections, expressions over the function catalogue, the [analysis] and [requirements] settings and
+Sections, expressions over the function catalogue, the [analysis], [requirements] and [uncertainty] tables and
 the reserved names; every failure is a :class:`~designer.errors.SpecError` naming the key.
 """
 
@@ -19,7 +19,8 @@ from .load import (
     load_spec,
     parse_spec,
 )
+from .uncertainty import UncertaintySpec
 
 __all__ = ["load_spec", "parse_spec", "parse_expression", "Spec", "PlantSpec", "ActuatorSpec", "LimitsSpec",
            "CheckSpec", "DifferentiatorSpec", "IoSpec", "SimulationSpec", "AnalysisSpec", "RequirementsSpec",
-           "MAX_SPEC_BYTES"]  # fmt: skip
+           "UncertaintySpec", "MAX_SPEC_BYTES"]  # fmt: skip

@@ -7,16 +7,20 @@ before anything is built, so attribute access, subscripts, lambdas, comprehensio
 arguments and calls to anything but the plain math functions below cannot get through.
 
 Accepted
-    numbers (finite ``int`` / ``float`` literals), the names ``x``, ``y``, ``pi`` and the
+    numbers (finite ``int`` / ``float`` literals; a float literal is the exact rational of its
+    decimal spelling, so identities over the reals hold in the proofs), the names ``x``, ``y``, ``pi`` and the
     declared plant parameters, ``+ - * / **`` (``^`` is refused: it would bind looser than +),
     unary ``+``/``-``, parentheses, and calls of the function catalogue
     (:mod:`designer.symbolic.catalogue`) with positional arguments.
 
 Size limit (:data:`MAX_CHARS`, :data:`MAX_NODES`, :data:`MAX_DEPTH`)
-    at most 1000 characters, 200 syntax-tree nodes and 100 levels of nesting.  A constant
-    exponent must not exceed :data:`MAX_CONST_EXPONENT` in magnitude, and every constant
-    sub-expression must evaluate to a finite real number, so that no input can make sympy build
-    a huge integer or an infinity.
+    at most 1000 characters, 200 syntax-tree nodes and 100 levels of nesting.  A numeric
+    exponent must not exceed :data:`MAX_CONST_EXPONENT` in magnitude -- also where sympy combines
+    powers, ``(x**8)**16`` being ``x**128`` -- and every constant sub-expression is evaluated
+    *before* sympy builds it (mpmath, whose exponent range is unbounded): it must be a real
+    number, 0 or of magnitude within [:data:`MIN_CONST_MAGNITUDE`, :data:`MAX_CONST_MAGNITUDE`],
+    and an exact one must fit in :data:`MAX_EXACT_BITS` bits.  So no input can make sympy build a
+    huge integer, an infinity or a division by zero, and parsing costs a bounded time.
 """
 
 from __future__ import annotations
@@ -24,15 +28,27 @@ from __future__ import annotations
 import ast
 import math
 
+import mpmath
 import sympy as sp
 
 from ..errors import SpecError
 from ..symbolic import catalogue
 
+__all__ = ["parse_expression", "MAX_CHARS", "MAX_NODES", "MAX_DEPTH", "MAX_CONST_EXPONENT", "MAX_CONST_MAGNITUDE",
+           "MIN_CONST_MAGNITUDE", "MAX_EXACT_BITS"]  # fmt: skip
+
 MAX_CHARS = 1000
 MAX_NODES = 200
 MAX_DEPTH = 100
 MAX_CONST_EXPONENT = 64
+#: every constant (literal, constant sub-expression, coefficient sympy folds) is 0 or within
+#: these magnitudes: a double's range with room for a few products
+MAX_CONST_MAGNITUDE = 1e300
+MIN_CONST_MAGNITUDE = 1e-300
+#: bits of an exact rational constant (numerator and denominator together)
+MAX_EXACT_BITS = 4096
+#: digits of the mpmath evaluation of constants (a bound, not the value: sympy keeps the exact one)
+_DPS = 30
 
 #: name -> (sympy constructor, number of arguments): the function catalogue's
 FUNCTIONS = {f.name: (f.sympy, f.arity) for f in catalogue.FUNCTIONS}
@@ -45,9 +61,12 @@ _BINOPS = {
     ast.Div: lambda a, b: sp.Mul(a, sp.Pow(b, -1)),
     ast.Pow: None,  # handled separately: exponent bound
 }
+_MP_BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
+              ast.Div: lambda a, b: a / b}  # fmt: skip
+_SPELLING = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 
 
-def parse_expression(text, key: str, names: dict[str, sp.Symbol]) -> sp.Expr:
+def parse_expression(text, key: str, names: dict[str, sp.Symbol], functions: dict | None = None) -> sp.Expr:
     """Parse one spec expression.
 
     Parameters
@@ -58,6 +77,10 @@ def parse_expression(text, key: str, names: dict[str, sp.Symbol]) -> sp.Expr:
         Dotted spec key, used in every error message.
     names : dict
         Allowed free names and the sympy symbols they stand for.
+    functions : dict, optional
+        More callable names, ``name -> (arity, build)``: ``build(args, fail)`` returns the node for
+        the built arguments (``fail(message)`` refuses them); the controller tables' ``sig`` and
+        ``sat``.
 
     Returns
     -------
@@ -85,18 +108,32 @@ def parse_expression(text, key: str, names: dict[str, sp.Symbol]) -> sp.Expr:
     count = sum(1 for _ in ast.walk(tree))
     if count > MAX_NODES:
         raise SpecError(key, f"expression has {count} syntax nodes; the limit is {MAX_NODES}")
-    return _Builder(key, names).build(tree.body, 0)
+    return _Builder(key, names, functions or {}).build(tree.body, 0)
 
 
 class _Builder:
-    def __init__(self, key, names):
+    """Builds the sympy expression node by node.  A constant sub-expression (no free name) is
+    evaluated first, in mpmath at :data:`_DPS` digits -- whose exponent range is unbounded, so no
+    value overflows while it is bounded -- and sympy builds it only when it is a real number within
+    :data:`MAX_CONST_MAGNITUDE` (and, exact, of at most :data:`MAX_EXACT_BITS` bits).  What sympy
+    folds on its own (``1e300*x*1e300``, ``(x**64)**64``, ``x/(sqrt(2)**2 - 2)``) is checked on
+    every node it returns."""
+
+    def __init__(self, key, names, functions=None):
         self.key = key
         self.names = names
+        self.extra = functions or {}
 
     def fail(self, msg):
         raise SpecError(self.key, msg)
 
     def build(self, node, depth):
+        """The sympy expression of ``node``."""
+        with mpmath.workdps(_DPS):
+            return self._build(node, depth)[0]
+
+    def _build(self, node, depth):
+        """``(expr, value)``: the sympy expression and, for a constant, its mpmath value (else None)."""
         if depth > MAX_DEPTH:
             self.fail(f"expression is nested deeper than {MAX_DEPTH} levels")
         d = depth + 1
@@ -104,19 +141,19 @@ class _Builder:
             return self.constant(node.value)
         if isinstance(node, ast.Name):
             if node.id in self.names:
-                return self.names[node.id]
+                return self.names[node.id], None
             if node.id in CONSTANTS:
-                return CONSTANTS[node.id]
+                return CONSTANTS[node.id], mpmath.mpf(CONSTANTS[node.id].evalf(_DPS))
             if node.id in FUNCTIONS:
                 self.fail(f"'{node.id}' is a function and must be called, e.g. {node.id}(x)")
             allowed = ", ".join(sorted(self.names) + sorted(CONSTANTS))
             self.fail(f"unknown name '{node.id}' (allowed: {allowed})")
         if isinstance(node, ast.UnaryOp):
-            arg = self.build(node.operand, d)
+            arg, val = self._build(node.operand, d)
             if isinstance(node.op, ast.USub):
-                return self.finite(-arg)
+                return self.checked(-arg), (None if val is None else -val)
             if isinstance(node.op, ast.UAdd):
-                return arg
+                return arg, val
             self.fail(f"operator {type(node.op).__name__} is not allowed")
         if isinstance(node, ast.BinOp):
             op = type(node.op)
@@ -124,23 +161,45 @@ class _Builder:
                 self.fail("'^' is not a power here (it would bind looser than +); write ** instead")
             if op not in _BINOPS:
                 self.fail(f"operator {op.__name__} is not allowed (use + - * / **)")
-            left = self.build(node.left, d)
-            right = self.build(node.right, d)
-            if _BINOPS[op] is None:
-                return self.power(left, right)
-            return self.finite(_BINOPS[op](left, right))
+            left, lv = self._build(node.left, d)
+            right, rv = self._build(node.right, d)
+            if op is ast.Pow:
+                return self.power(left, lv, right, rv, node)
+            if op is ast.Div and rv is not None and rv == 0:
+                self.fail(f"{ast.unparse(node)} is not a finite number: a division by zero")
+            value = None
+            if lv is not None and rv is not None:
+                value = self.bounded(_MP_BINOPS[op](lv, rv), node)
+            return self.checked(_BINOPS[op](left, right)), value
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name):
                 self.fail("only plain math functions may be called (no attributes or methods)")
             fname = node.func.id
+            if fname in self.extra:
+                arity, make = self.extra[fname]
+                if node.keywords or len(node.args) != arity:
+                    self.fail(f"'{fname}' takes {arity} positional argument(s), got {len(node.args)}")
+                return self.checked(make([self._build(a, d)[0] for a in node.args], self.fail)), None
             if fname not in FUNCTIONS:
-                self.fail(f"call of '{fname}' is not allowed (allowed: {', '.join(FUNCTIONS)})")
+                self.fail(f"call of '{fname}' is not allowed (allowed: {', '.join([*FUNCTIONS, *self.extra])})")
             if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
                 self.fail(f"'{fname}' takes positional arguments only")
             func, arity = FUNCTIONS[fname]
             if len(node.args) != arity:
                 self.fail(f"'{fname}' takes {arity} argument(s), got {len(node.args)}")
-            return self.finite(func(*[self.build(a, d) for a in node.args]))
+            built = [self._build(a, d) for a in node.args]
+            args = [e for e, _ in built]
+            value = None
+            if all(v is not None for _, v in built):
+                if fname == "atan2" and all(v == 0 for _, v in built):
+                    self.fail(f"constant sub-expression {ast.unparse(node)} is undefined: atan2(0, 0) is not a "
+                              "finite number")  # fmt: skip
+                try:
+                    raw = getattr(mpmath, catalogue.BY_NAME[fname].mpmath)(*[v for _, v in built])
+                except (ValueError, ZeroDivisionError, OverflowError):
+                    self.fail(f"constant sub-expression {ast.unparse(node)} is not a finite real number")
+                value = self.bounded(raw, node)
+            return self.checked(func(*args)), value
         if isinstance(node, ast.Attribute):
             self.fail("attribute access is not allowed in an expression")
         self.fail(f"{type(node).__name__} is not allowed in an expression")
@@ -151,29 +210,65 @@ class _Builder:
         if isinstance(value, int):
             if abs(value) > 10**15:
                 self.fail(f"integer literal {value} is too large (limit 1e15)")
-            return sp.Integer(value)
+            return sp.Integer(value), mpmath.mpf(value)
         if not math.isfinite(value):
             self.fail(f"literal {value!r} is not finite")
+        if value != 0 and not MIN_CONST_MAGNITUDE <= abs(value) <= MAX_CONST_MAGNITUDE:
+            self.fail(f"literal {value!r} is outside the range of a constant, {MIN_CONST_MAGNITUDE:g} <= |c| <= "
+                      f"{MAX_CONST_MAGNITUDE:g}")  # fmt: skip
         if value.is_integer() and abs(value) <= 10**15:
-            return sp.Integer(int(value))
-        return sp.Float(value)  # 53-bit mantissa: the literal's double exactly
+            return sp.Integer(int(value)), mpmath.mpf(value)
+        # the decimal the literal stands for, exactly (its shortest round-trip spelling): proofs
+        # then hold over the reals -- 3.7*(1/3.7) is 1, where floats leave 1.0000000000000002 --
+        # and the printers give the rational's correctly rounded double, the literal's own
+        return sp.Rational(repr(value)), mpmath.mpf(value)
 
-    def power(self, base, exponent):
-        if exponent.is_number:
-            ev = complex(exponent.evalf())
-            if ev.imag != 0 or abs(ev.real) > MAX_CONST_EXPONENT:
-                self.fail(f"constant exponent {exponent} is outside [-{MAX_CONST_EXPONENT}, {MAX_CONST_EXPONENT}]")
-        return self.finite(sp.Pow(base, exponent))
+    def power(self, base, bv, exponent, ev, node):
+        text = ast.unparse(node)
+        if ev is not None and abs(ev) > MAX_CONST_EXPONENT:
+            self.fail(f"constant exponent {exponent} is outside [-{MAX_CONST_EXPONENT}, {MAX_CONST_EXPONENT}]")
+        value = None
+        if bv is not None and ev is not None:
+            if bv == 0 and ev <= 0:
+                self.fail(f"constant sub-expression {text} is not a finite number (0 to a power <= 0)")
+            value = self.bounded(mpmath.power(bv, ev), node)
+            # an exact base to an integer power: the size of the result, before it is built
+            if base.is_Rational and exponent.is_Integer:
+                bits = abs(int(exponent)) * (abs(base.p).bit_length() + abs(base.q).bit_length())
+                if bits > MAX_EXACT_BITS:
+                    self.fail(f"constant sub-expression {text} would be an exact number of {bits} bits; the limit is "
+                              f"{MAX_EXACT_BITS} (write it with a decimal point to make it a float)")  # fmt: skip
+        return self.checked(sp.Pow(base, exponent)), value
 
-    def finite(self, expr):
-        """Constant sub-expressions must be finite real numbers (no 1/0, log(0), sqrt(-1))."""
-        if expr.is_number:
-            if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
-                self.fail(f"constant sub-expression {expr} is not a finite number")
-            try:
-                val = complex(expr.evalf(20))
-            except (TypeError, ValueError, OverflowError):
-                self.fail(f"constant sub-expression {expr} cannot be evaluated")
-            if not (math.isfinite(val.real) and abs(val.imag) <= 1e-15 * max(1.0, abs(val.real))):
-                self.fail(f"constant sub-expression {expr} is not a finite real number")
+    def bounded(self, value, node):
+        """``value`` (mpmath) of the constant ``node`` when it is a finite real number within the
+        constants' range."""
+        text = ast.unparse(node)
+        if isinstance(value, mpmath.mpc):
+            if value.imag != 0:
+                self.fail(f"constant sub-expression {text} is not a finite real number")
+            value = value.real
+        if not mpmath.isfinite(value):
+            self.fail(f"constant sub-expression {text} is not a finite number")
+        if value != 0 and not MIN_CONST_MAGNITUDE <= abs(value) <= MAX_CONST_MAGNITUDE:
+            self.fail(f"constant sub-expression {text} = {mpmath.nstr(value, 3)} is outside the range of a constant, "
+                      f"{MIN_CONST_MAGNITUDE:g} <= |c| <= {MAX_CONST_MAGNITUDE:g}")  # fmt: skip
+        return value
+
+    def checked(self, expr):
+        """What sympy built: no infinity or NaN folded in, every number within the constants' range
+        and size, every numeric exponent within the bound."""
+        if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+            self.fail(f"constant sub-expression of {expr} is not a finite number (a division by zero?)")
+        for num in expr.atoms(sp.Number):
+            if num.is_Rational and abs(num.p).bit_length() + abs(num.q).bit_length() > MAX_EXACT_BITS:
+                self.fail(f"a constant of {expr} has more than {MAX_EXACT_BITS} bits")
+            mag = abs(mpmath.mpf(num.p) / num.q) if num.is_Rational else abs(mpmath.mpf(num))
+            if mag != 0 and not MIN_CONST_MAGNITUDE <= mag <= MAX_CONST_MAGNITUDE:
+                self.fail(f"constant {mpmath.nstr(mag, 3)} in {str(expr)[:60]} is outside the range of a constant, "
+                          f"{MIN_CONST_MAGNITUDE:g} <= |c| <= {MAX_CONST_MAGNITUDE:g}")  # fmt: skip
+        for pw in expr.atoms(sp.Pow):
+            if pw.exp.is_number and abs(pw.exp) > MAX_CONST_EXPONENT:
+                self.fail(f"{str(pw)[:60]} has an exponent outside [-{MAX_CONST_EXPONENT}, {MAX_CONST_EXPONENT}] "
+                          "(powers combine: (x**8)**16 is x**128)")  # fmt: skip
         return expr

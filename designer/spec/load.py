@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,14 +18,23 @@ import sympy as sp
 from ..errors import SpecError
 from ..laws import LAWS
 from ..plants import parse_pneumatic
+from ..symbolic.c_library import SYSTEM_HEADERS
 from ..symbolic.names import C_HEADERS, C_KEYWORDS
 from ..util.toml_table import Table, check_number
 from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
+from .uncertainty import UncertaintySpec, parse_uncertainty
+from .custom import parse_custom
 from .expressions import parse_expression
 from .names import check_param_name
+from .source import MAX_SPEC_BYTES, parse_toml, read_spec_bytes
 
-MAX_SPEC_BYTES = 256 * 1024
 MAX_NAME_LEN = 24
+#: the shortest sample time (1 GHz): the documented range of Ts is [MIN_SAMPLE_TIME, 1] s
+MIN_SAMPLE_TIME = 1e-9
+#: samples of a run the spec states ([check] duration, [simulation] duration) at its Ts
+MAX_RUN_SAMPLES = 1_000_000
+#: float's finite normal range: a float32 spec's numbers are 0 or within it
+FLOAT32_SPAN = (1.1754943508222875e-38, 3.4028234663852886e38)
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
 PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
@@ -121,6 +129,13 @@ class SimulationSpec:
 
 
 @dataclass(frozen=True)
+class ExportSpec:
+    """[export]: what ``generate`` and ``run`` write beside the sources."""
+
+    fmu: tuple = ()  # FMI versions (2, 3): <name>_fmi<N>.fmu of the controller in the output directory
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     sample_time: float
@@ -139,6 +154,8 @@ class Spec:
     origin: str = ""
     analysis: AnalysisSpec = field(default_factory=AnalysisSpec)  # [analysis], optional
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)  # [requirements], optional
+    export: ExportSpec = ExportSpec()  # [export], optional
+    uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)  # [uncertainty], optional
 
     @property
     def dtype(self) -> str:
@@ -146,13 +163,10 @@ class Spec:
 
 
 def load_spec(path) -> Spec:
-    """Read and validate the spec at ``path``."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise SpecError("spec", f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
-    return parse_spec(data, origin=str(p))
+    """Read and validate the spec at ``path`` (``"-"``: standard input); a regular file of at most
+    :data:`MAX_SPEC_BYTES` (:mod:`designer.spec.source`)."""
+    data = read_spec_bytes(path, MAX_SPEC_BYTES)
+    return parse_spec(data, origin="<stdin>" if str(path) == "-" else str(Path(path)))
 
 
 def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
@@ -163,19 +177,19 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SpecError("spec", f"not UTF-8 text (byte {exc.start})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError("spec", f"not valid TOML: {exc}") from None
-    except (RecursionError, ValueError) as exc:
-        raise SpecError("spec", f"not valid TOML: {type(exc).__name__}") from None
+    doc = parse_toml(text)
 
     top = Table(doc, "")
     name = _name(top.string("name"))
     ts = top.number("sample_time", gt=0.0)
     if ts > 1.0:
         raise SpecError("sample_time", f"must be at most 1 s for a real-time loop, got {ts!r}")
+    if ts < MIN_SAMPLE_TIME:
+        raise SpecError("sample_time", f"must be at least {MIN_SAMPLE_TIME:g} s, got {ts!r}")
     precision = top.string("precision", "float64", choices=("float64", "float32"))
+    if precision == "float32":  # every number the float code is printed with must be a normal float
+        top.span = FLOAT32_SPAN
+        check_number(ts, "sample_time", span=FLOAT32_SPAN)
 
     ctl = top.table("controller")
     law_key = ctl.string("law", choices=tuple(LAWS))
@@ -183,7 +197,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     laws = tuple(LAWS) if top.has("simulation") else (law_key,)
     law = LAWS[law_key]
     plant = _plant(top.table("plant"), laws)
-    gains = law.parse(ctl)
+    gains = parse_custom(ctl, plant) if law_key == "custom" else law.parse(ctl)
     ctl.finish()
 
     act = top.table("actuator", required=False)
@@ -199,7 +213,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         act.finish()
         actuator = ActuatorSpec(lo, hi, aw)
 
-    check = _check(top.table("check", required=False))
+    check = _check(top.table("check", required=False), ts)
     lt = top.table("limits", required=False)
     limits = LimitsSpec()
     if lt is not None:
@@ -214,8 +228,13 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         dt.finish()
     io = _io(top.table("io", required=False))
     simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS, io)
+    if simulation is not None:
+        _within_samples("simulation.duration", simulation.duration, ts)
     analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
     requirements = parse_requirements(top.table("requirements", required=False))
+    export = _export(top.table("export", required=False))
+    uncertainty = parse_uncertainty(top.table("uncertainty", required=False), _true_plant_params(simulation),
+                                    simulation.sensor_noise if simulation is not None else None)  # fmt: skip
     top.finish()
     return Spec(
         name=name,
@@ -233,6 +252,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         limits=limits,
         analysis=analysis,
         requirements=requirements,
+        export=export,
+        uncertainty=uncertainty,
         differentiator=differentiator,
         io=io,
     )
@@ -245,8 +266,9 @@ def _name(v: str) -> str:
         raise SpecError("name", f"must be at most {MAX_NAME_LEN} characters, got {len(v)}")
     if v in C_KEYWORDS:
         raise SpecError("name", f"{v!r} is a C/C++ keyword")
-    if v in C_HEADERS:
-        raise SpecError("name", f"{v!r} would make the generated {v}.h shadow the C library header <{v}.h>")
+    if v in C_HEADERS or v in SYSTEM_HEADERS:
+        raise SpecError("name", f"{v!r} would make the generated {v}.h shadow the system header <{v}.h> (a build "
+                                "with -I DIR finds it first)")  # fmt: skip
     return v
 
 
@@ -264,7 +286,7 @@ def _plant(t: Table, laws: tuple) -> PlantSpec:
             if len(pname) > 31:
                 raise SpecError(key, "parameter names must be at most 31 characters")
             check_param_name(pname, key, laws)
-            val = check_number(value, key)
+            val = check_number(value, key, span=t.span)
             params[pname] = val
             # the sign assumption lets the checks prove g != 0; a tuned value keeps the spec's sign
             assume = {"positive": True} if val > 0 else {"negative": True} if val < 0 else {"real": True}
@@ -276,13 +298,47 @@ def _plant(t: Table, laws: tuple) -> PlantSpec:
     g = parse_expression(g_text, t.key("g"), symbols)
     if g == 0:
         raise SpecError(t.key("g"), "g is identically zero: the plant cannot be controlled")
+    _at_values(t, f, g, params, symbols)
     t.finish()
     return PlantSpec(f=f, g=g, f_text=f_text, g_text=g_text, params=params, symbols=symbols)
 
 
-def _check(t: Table | None) -> CheckSpec:
+def _at_values(t: Table, f: sp.Expr, g: sp.Expr, params: dict, symbols: dict) -> None:
+    """f and g at the spec's parameter values: defined, g not identically 0 -- else every sample of
+    the generated step would fault (u = 0 for good); and, in a float32 spec, every constant a
+    normal float.  (Where in the operating range g vanishes is check (g0)'s question.)"""
+    exact = {symbols[n]: sp.Rational(v) for n, v in params.items()}  # the doubles' exact values
+    for key, expr in ((t.key("f"), f), (t.key("g"), g)):
+        if t.span is not None:
+            for num in expr.atoms(sp.Float, sp.Rational):
+                mag = abs(float(num))
+                if mag != 0 and not t.span[0] <= mag <= t.span[1]:
+                    raise SpecError(key, f"the constant {num} is outside float's finite normal range "
+                                         f"{t.span[0]:.8g} <= |c| <= {t.span[1]:.8g} (precision = \"float32\")")  # fmt: skip
+        nominal = expr.xreplace(exact)
+        if nominal.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+            zeros = ", ".join(f"{n} = {v:g}" for n, v in params.items() if v == 0) or "the spec's values"
+            raise SpecError(key, f"is undefined at the spec's parameter values ({zeros}): {nominal}")
+        if expr is g and sp.simplify(nominal) == 0:
+            vals = ", ".join(f"{n} = {v:g}" for n, v in params.items() if symbols[n] in g.free_symbols)
+            raise SpecError(key, f"g vanishes at the spec's parameter values ({vals}): u = (tau + xd'' - f)/g would be "
+                                 "undefined at every sample (the controller would fault forever)")  # fmt: skip
+
+
+def _within_samples(key: str, duration: float, ts: float) -> None:
+    """A stated run of ``duration`` s at Ts has at most :data:`MAX_RUN_SAMPLES` samples: the cost of
+    every run (memory of its log, time) is bounded."""
+    n = duration / ts
+    if n > MAX_RUN_SAMPLES:
+        raise SpecError(key, f"{duration:g} s at sample_time = {ts:g} s is {n:.3g} samples; a run has at most "
+                             f"{MAX_RUN_SAMPLES:.0e} (at most {MAX_RUN_SAMPLES * ts:g} s at this Ts)")  # fmt: skip
+
+
+def _check(t: Table | None, ts: float) -> CheckSpec:
+    # the default duration fits the run limit at any Ts (1 s of samples at Ts = 1e-6)
+    default = min(CheckSpec.duration, MAX_RUN_SAMPLES * ts)
     if t is None:
-        return CheckSpec()
+        return CheckSpec(duration=default)
     errs = DEFAULT_INITIAL_ERRORS
     if t.has("initial_errors"):
         arr = t.array("initial_errors")
@@ -298,7 +354,8 @@ def _check(t: Table | None) -> CheckSpec:
                 raise SpecError(k, "the zero error is the equilibrium itself; give a non-zero pair")
             out.append(e)
         errs = tuple(out)
-    duration = t.number("duration", 30.0, gt=0.0, le=600.0)
+    duration = t.number("duration", default, gt=0.0, le=600.0)
+    _within_samples(t.key("duration"), duration, ts)
     tol = t.number("tolerance", 1e-4, gt=0.0, lt=1.0)
     t.finish()
     return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol)
@@ -316,6 +373,19 @@ def _reference(t: Table, default="0"):
         if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
             raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
     return reference, ref_text
+
+
+def _export(t: Table | None) -> ExportSpec:
+    if t is None:
+        return ExportSpec()
+    raw = t.raw("fmu", [])
+    versions = raw if isinstance(raw, list) else [raw]
+    if any(isinstance(v, bool) or not isinstance(v, int) or v not in (2, 3) for v in versions):
+        raise SpecError(t.key("fmu"), f"must be 2, 3 or a list of them (FMI 2.0, 3.0), got {raw!r}")
+    if len(set(versions)) != len(versions):
+        raise SpecError(t.key("fmu"), f"names an FMI version twice: {raw!r}")
+    t.finish()
+    return ExportSpec(tuple(versions))
 
 
 def _io(t: Table | None) -> IoSpec | None:
@@ -340,6 +410,13 @@ def _io(t: Table | None) -> IoSpec | None:
         raise SpecError(t.key("valve_centre"), "must lie within [valve_volts_min, valve_volts_max]")
     t.finish()
     return IoSpec(ref, ref_text, **vals)
+
+
+def _true_plant_params(sim: SimulationSpec | None) -> dict:
+    """``{name: nominal}`` of the true plant's parameters: the rig model's, or the scenario's plant."""
+    if sim is None:
+        return {}
+    return dict(sim.pneumatic) if sim.plant_model == "pneumatic" else dict(sim.plant.params)
 
 
 def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None) -> SimulationSpec | None:
@@ -377,9 +454,11 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None
     if ct is not None:
         for key in ct.data:
             ct.used.add(key)
-            if key not in laws:
-                raise SpecError(ct.key(key), f"unknown law (one of {', '.join(laws)})")
-            compare[key] = laws[key].parse_compare(Table(ct.data[key], ct.key(key)))
+            if key not in laws or key == "custom":
+                known = ", ".join(k for k in laws if k != "custom")
+                raise SpecError(ct.key(key), f"not a law of the comparison (one of {known}; a custom law is the "
+                                             "spec's own)")  # fmt: skip
+            compare[key] = laws[key].parse_compare(Table(ct.data[key], ct.key(key), ct.span))
         ct.finish()
     t.finish()
     return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym,

@@ -14,9 +14,15 @@ from functools import lru_cache
 from ..errors import SpecError
 from ..laws import LAWS, differentiator
 from ..symbolic import catalogue
-from ..symbolic.names import BASE_OUTPUTS, C_KEYWORDS, GENERATED_PATTERN, INPUTS, PY_KEYWORDS, STEP_NAMES, WORLD_NAMES
+from ..symbolic.c_library import why_reserved
+from ..symbolic.names import (BASE_OUTPUTS, C_KEYWORDS, GENERATED_PATTERN, INPUTS, LOG_COLUMNS, PY_KEYWORDS, STEP_NAMES,
+                              WORLD_NAMES)
 
-__all__ = ["reserved", "check_param_name"]
+__all__ = ["reserved", "check_param_name", "check_custom_name", "LAW_SIGNALS"]
+
+#: names of the generated code that a custom law's signals may define (they are law signals in the
+#: built-in laws: sigma and w_hat become those outputs, tau is the virtual control)
+LAW_SIGNALS = ("tau", "sigma", "w_hat", "u_eq", "u_n", "v")
 
 
 @lru_cache(maxsize=None)
@@ -46,9 +52,24 @@ def check_param_name(name: str, key: str, laws: tuple[str, ...]) -> None:
     and what to do)."""
     if name in C_KEYWORDS or name in PY_KEYWORDS:
         raise SpecError(key, f"{name!r} is a C or Python keyword")
+    clash = why_reserved(name)
+    if clash is not None:  # a field params->NULL would be macro-expanded: the C breaks
+        raise SpecError(key, f"{name!r} is {clash}: the generated C would not compile or would change; rename "
+                             f"the parameter (e.g. {name}_p)")  # fmt: skip
     why = reserved(laws).get(name)
     if why is not None:
         raise SpecError(key, f"{name!r} is {why}; rename the parameter (e.g. {name}_p)")
     if GENERATED_PATTERN.match(name):
         raise SpecError(key, f"{name!r} has the form of a name the generated code makes up (cse0, pre0, abs_*, "
                              f"pow_*, *_next, zf0 ...); rename the parameter")  # fmt: skip
+
+
+def check_custom_name(name: str, key: str, signal: bool = False) -> None:
+    """Refuse a gain, state or signal name of a custom law that the generated interface, the
+    simulated log or the function catalogue already uses; a signal may be one of
+    :data:`LAW_SIGNALS`.  (The other laws' names are free: a custom law is built alone.)"""
+    if signal and name in LAW_SIGNALS:
+        return
+    if name in LOG_COLUMNS:
+        raise SpecError(key, f"{name!r} is a column of the simulated log; rename it")
+    check_param_name(name, key, ())

@@ -51,6 +51,11 @@ class Function:
         """The C99 double-precision name (the float one appends ``f``)."""
         return {"abs": "fabs"}.get(self.name, self.name)
 
+    @property
+    def mpmath(self) -> str:
+        """mpmath's name of the function: the bounded evaluation of a spec's constants."""
+        return {"abs": "fabs"}.get(self.name, self.name)
+
 
 FUNCTIONS = (
     Function("sin", sp.sin, 1, "sin", "sin", "lipschitz1"),

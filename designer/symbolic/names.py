@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["INPUTS", "BASE_OUTPUTS", "FAULT_INPUT", "FAULT_NUMERIC", "STEP_NAMES", "WORLD_NAMES", "TEST_SIGNALS",
+__all__ = ["INPUTS", "BASE_OUTPUTS", "LOG_COLUMNS", "FAULT_INPUT", "FAULT_NUMERIC", "STEP_NAMES", "WORLD_NAMES", "TEST_SIGNALS",
            "LOOP_KNOBS", "GENERATED_PATTERN", "C_KEYWORDS", "PY_KEYWORDS", "C_HEADERS"]  # fmt: skip
 
 #: the inputs of CONTRACT section 3, in order: (name, "real" | "int", doc)
@@ -23,12 +23,14 @@ INPUTS = (
 )
 #: output fields every controller has, in this order (CONTRACT section 3 first)
 BASE_OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw")
+#: the columns of a simulated log before the controller's outputs (the engine's and the twin's)
+LOG_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable", "x_meas", "u_plant", "w_ext")
 #: fault codes of the output field ``fault`` (0: none)
-FAULT_INPUT = 1  # a non-finite input: x, y, xd, xd_dot or xd_ddot is NaN or infinite
+FAULT_INPUT = 1  # an input is garbage: x, y, xd, xd_dot or xd_ddot is NaN, infinite or beyond input_max
 FAULT_NUMERIC = 2  # a non-finite intermediate: an output or a next state would be NaN or infinite
 
 #: names the step, its structs and its checks use besides the inputs, outputs and the law's own
-STEP_NAMES = ("Ts", "u_min", "u_max", "state_max", "tau", "u_eq", "u_n", "v", "w", "fault", "u_last", "u_out",
+STEP_NAMES = ("Ts", "u_min", "u_max", "state_max", "input_max", "tau", "u_eq", "u_n", "v", "w", "fault", "u_last", "u_out",
               "ude_on", "params", "state", "in", "out", "t", "s", "y_hat")  # fmt: skip
 
 #: run-time knobs of the simulated world's disturbance, (name, default, doc): the spec's w

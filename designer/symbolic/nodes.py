@@ -77,6 +77,17 @@ class Finite(sp.Function):
         return None
 
 
+class Bounded(sp.Function):
+    """``Bounded(m, a, b, ...)``: 1 when every |argument| <= m, else 0 -- 0 for a NaN or an infinity
+    too (a comparison with NaN is false): the input test of the fault guard, |input| <= input_max."""
+
+    @classmethod
+    def eval(cls, m, *args):
+        if m.is_Number and args and all(a.is_Number for a in args):
+            return sp.S.One if all(a.is_finite and abs(a) <= m for a in args) else sp.S.Zero
+        return None
+
+
 class Positive(sp.Function):
     """1 when v > 0, else 0 (NaN gives 0): a flag for conditional integration."""
 

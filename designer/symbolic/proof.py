@@ -10,6 +10,15 @@ from __future__ import annotations
 import sympy as sp
 
 
+def exact(expr):
+    """``expr`` with every float replaced by the rational number it stands for (a double is a
+    binary fraction): a proof then holds over the reals, where floating arithmetic leaves
+    ``3.7*(1/3.7)`` at 1.0000000000000002.  (A spec's own literals are exact rationals already,
+    :mod:`designer.spec.expressions`.)"""
+    expr = sp.sympify(expr)
+    return expr.xreplace({f: sp.Rational(f) for f in expr.atoms(sp.Float)})
+
+
 def branches(expr, v, t):
     return {"+": expr.subs(v, t), "-": expr.subs(v, -t), "0": expr.subs(v, 0)}
 

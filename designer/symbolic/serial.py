@@ -17,7 +17,7 @@ import ast
 import sympy as sp
 
 from . import catalogue
-from .nodes import Cbrt, Clamp, Finite, Positive, Select, Sig
+from .nodes import Bounded, Cbrt, Clamp, Finite, Positive, Select, Sig
 
 __all__ = ["dumps", "loads", "CONSTRUCTORS", "NAMES"]
 
@@ -32,7 +32,7 @@ NAMES = {"pi": sp.pi, "E": sp.E, "I": sp.I, "oo": sp.oo, "zoo": sp.zoo, "nan": s
 CONSTRUCTORS = {
     **{name: getattr(sp, name) for name in _ATOMS},
     **{f.sympy.__name__: f.sympy for f in catalogue.FUNCTIONS if f.printed != "sqrt"},
-    **{cls.__name__: cls for cls in (Sig, Clamp, Select, Finite, Positive, Cbrt)},
+    **{cls.__name__: cls for cls in (Sig, Clamp, Select, Finite, Bounded, Positive, Cbrt)},
 }
 CONSTRUCTORS["ExprCondPair"] = sp.functions.elementary.piecewise.ExprCondPair
 CONSTRUCTORS["List"] = lambda *items: list(items)  # the rows of a matrix: srepr spells them as lists

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -34,6 +35,9 @@ FLAGS = {
     "warnings_extra": ("-Wshadow", "-Wconversion", "-Wdouble-promotion", "-Wstrict-prototypes",
                        "-Wmissing-prototypes", "-Wfloat-conversion"),
     "shared": ("-fPIC", "-shared"),
+    # an FMU exports only the FMI functions (the headers mark them visible): two FMUs in one
+    # process cannot bind each other's <name>_step
+    "fmu": ("-fvisibility=hidden",),
     "sanitize": ("-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"),
 }
 
@@ -45,6 +49,8 @@ def flags(*names: str) -> tuple[str, ...]:
 
 #: what every build of generated C uses
 STRICT = flags("std", "opt", "warnings", "exact")
+#: the name of a cached library's folder
+_KEY = re.compile(r"[0-9a-f]{32}\Z")
 CACHE_ENTRIES = 64
 #: how many lines of a failed compilation the error message keeps
 ERROR_LINES = 40
@@ -150,7 +156,10 @@ def compile_shared(sources: dict[str, str], what: str, libname: str = "lib", cac
 
 def _prune(root: Path):
     try:
-        entries = sorted((p for p in root.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime, reverse=True)
+        # only the libraries' own folders (named by their 32-digit key): the cache root also holds
+        # the proofs and the compiled templates, which another process may be using right now
+        entries = sorted((p for p in root.iterdir() if p.is_dir() and _KEY.match(p.name)),
+                         key=lambda p: p.stat().st_mtime, reverse=True)  # fmt: skip
     except OSError:
         return
     for old in entries[CACHE_ENTRIES:]:

@@ -1,22 +1,28 @@
 """Staged, all-or-nothing writes of a set of files, and their hashes.
 
-The files are staged in a temporary directory next to the target and moved into place: a new
-target directory is renamed into existence in one step; into an existing one each file is
-replaced atomically, ``last`` (the manifest) last, so a reader that trusts the manifest never
-sees a mixed set.
+The files are staged in a temporary directory and moved into place.  Into an existing target
+directory they are staged *inside* it (so a target that is a mount point, or whose parent is
+read-only, works: every move is a rename within one file system) and each file replaces its old
+self atomically, ``last`` (the manifest) last, so a reader that trusts the manifest never sees a
+mixed set; files a previous design wrote and this one does not (``remove``) go after it.  A new
+target directory is staged beside it and renamed into existence in one step (or, when its parent
+refuses, created and filled as above).  Staging folders carry the writer's process id
+(``.designer-stage-<pid>-...``): one whose process is gone -- killed mid-write -- is removed by the
+next write.  An empty target and a symbolic link to a missing directory are refused.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import secrets
 import shutil
 import tempfile
 from pathlib import Path
 
 from ..errors import DesignerError
 
-__all__ = ["write_files", "sha256"]
+__all__ = ["write_files", "write_file", "sha256", "STAGE_PREFIX"]
 
 
 def sha256(data) -> str:
@@ -24,30 +30,117 @@ def sha256(data) -> str:
     return hashlib.sha256(data.encode("utf-8") if isinstance(data, str) else data).hexdigest()
 
 
-def write_files(files: dict, out_dir, last="manifest.json") -> Path:
-    """Stage ``files`` (name -> text or bytes) and move them into ``out_dir``, ``last`` last
-    (see the module docstring)."""
+#: the name of a staging folder begins with this and the writer's process id
+STAGE_PREFIX = ".designer-stage-"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # it exists, but is someone else's
+        return True
+    return True
+
+
+def _clean_stale(folder: Path, infix: str = "") -> None:
+    """Remove staging folders in ``folder`` left by writers that are gone (killed mid-write)."""
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return
+    for p in entries:
+        if not p.name.startswith(STAGE_PREFIX) or not p.is_dir() or p.is_symlink():
+            continue
+        pid, _, rest = p.name[len(STAGE_PREFIX):].partition("-")
+        if pid.isdigit() and rest.startswith(infix) and not _alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _stage(folder: Path, infix: str = "") -> Path:
+    return Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{os.getpid()}-{infix}", dir=folder))
+
+
+def write_files(files: dict, out_dir, last="manifest.json", remove=()) -> Path:
+    """Stage ``files`` (name -> text or bytes) and move them into ``out_dir``, ``last`` last, then
+    delete the files named in ``remove`` that ``files`` does not hold (see the module docstring)."""
+    if not str(out_dir).strip():
+        raise DesignerError("--out must name a directory (got an empty string)")
     out = Path(out_dir)
+    if out.is_symlink() and not out.exists():
+        raise DesignerError(f"--out {str(out)!r} is a symbolic link to {os.readlink(out)!r}, which does not exist")
     if out.exists() and not out.is_dir():
         raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
-    parent = out.resolve().parent
+    if not out.exists():
+        parent = out.absolute().parent
+        infix = f"{out.name}."
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            _clean_stale(parent, infix)
+            stage = _stage(parent, infix)
+        except OSError:
+            stage = None  # a parent that refuses: create the directory and fill it from inside
+        if stage is not None:
+            try:
+                _fill(stage, files)
+                os.rename(stage, out)
+                return out
+            except OSError as exc:
+                raise DesignerError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
+            finally:
+                if stage.exists():
+                    shutil.rmtree(stage, ignore_errors=True)
+        try:
+            out.mkdir(parents=True)
+        except OSError as exc:
+            raise DesignerError(f"cannot create {str(out)!r}: {exc.strerror or exc}") from None
+    _clean_stale(out)
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+        stage = _stage(out)
     except OSError as exc:
-        raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
+        raise DesignerError(f"cannot write into {str(out)!r}: {exc.strerror or exc}") from None
     try:
-        for name, data in files.items():
-            (stage / name).write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
-        if not out.exists():
-            os.rename(stage, out)
-            return out
-        order = sorted(files, key=lambda n: n == last)
-        for name in order:
+        _fill(stage, files)
+        for name in sorted(files, key=lambda n: n == last):
             os.replace(stage / name, out / name)
+        for name in sorted(set(remove) - set(files)):
+            if (out / name).is_file() or (out / name).is_symlink():
+                (out / name).unlink()
     except OSError as exc:
         raise DesignerError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
+    return out
+
+
+def _fill(stage: Path, files: dict) -> None:
+    for name, data in files.items():
+        (stage / name).write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
+
+
+def write_file(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` all or nothing: staged in a temporary file beside it, then renamed
+    over it in one step (a reader sees the old file or the new one, never a part)."""
+    out = Path(path)
+    if out.is_dir():
+        raise DesignerError(f"--out {str(out)!r} is a directory")
+    parent = out.resolve().parent
+    tmp = parent / f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}"
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        # O_EXCL and mode 0666: a fresh file with the permissions the umask gives any other output
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:
+        raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, out)
+    except OSError as exc:
+        raise DesignerError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return out

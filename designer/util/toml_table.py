@@ -20,13 +20,17 @@ def _typename(v):
 
 
 class Table:
-    """A view on one TOML table at dotted ``path``."""
+    """A view on one TOML table at dotted ``path``.
 
-    def __init__(self, data, path: str):
+    ``span``: ``(lo, hi)`` -- every number read through this table and the tables below it must be
+    0 or of magnitude within [lo, hi] (a float32 spec: float's finite normal range)."""
+
+    def __init__(self, data, path: str, span: tuple[float, float] | None = None):
         if not isinstance(data, dict):
             raise SpecError(path or "spec", f"must be a table, got {_typename(data)}")
         self.data = data
         self.path = path
+        self.span = span
         self.used: set[str] = set()
 
     def key(self, name: str) -> str:
@@ -45,7 +49,7 @@ class Table:
 
     def number(self, name, default=_MISSING, *, gt=None, ge=None, lt=None, le=None) -> float:
         v = self.raw(name, default)
-        return check_number(v, self.key(name), gt=gt, ge=ge, lt=lt, le=le)
+        return check_number(v, self.key(name), gt=gt, ge=ge, lt=lt, le=le, span=self.span)
 
     def integer(self, name, default=_MISSING, *, ge=None, le=None) -> int:
         v = self.raw(name, default)
@@ -71,7 +75,7 @@ class Table:
         if name not in self.data and not required:
             self.used.add(name)
             return None
-        return Table(self.raw(name), self.key(name))
+        return Table(self.raw(name), self.key(name), self.span)
 
     def array(self, name, default=_MISSING) -> list:
         v = self.raw(name, default)
@@ -87,8 +91,9 @@ class Table:
                 raise SpecError(self.key(name), f"unknown key (known keys here: {known})")
 
 
-def check_number(v, key, *, gt=None, ge=None, lt=None, le=None) -> float:
-    """A finite real TOML number (integer or float, not boolean) within the given bounds."""
+def check_number(v, key, *, gt=None, ge=None, lt=None, le=None, span=None) -> float:
+    """A finite real TOML number (integer or float, not boolean) within the given bounds (and, with
+    ``span = (lo, hi)``, 0 or of magnitude within [lo, hi])."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise SpecError(key, f"must be a number, got {_typename(v)} {v!r}")
     v = float(v)
@@ -102,4 +107,7 @@ def check_number(v, key, *, gt=None, ge=None, lt=None, le=None) -> float:
         raise SpecError(key, f"must be < {lt}, got {v!r}")
     if le is not None and not v <= le:
         raise SpecError(key, f"must be <= {le}, got {v!r}")
+    if span is not None and v != 0 and not span[0] <= abs(v) <= span[1]:
+        raise SpecError(key, f"must be 0 or within {span[0]:.8g} <= |v| <= {span[1]:.8g}, the finite normal range of "
+                             f"float (precision = \"float32\"), got {v!r}")  # fmt: skip
     return v

@@ -14,7 +14,7 @@ from ..errors import DesignerError
 from ..ir import StepIR
 from ..model import Model, discrete_system
 from ..numeric import ErrorBound, model_function, model_per_step
-from .reference import run_python_with_states
+from .reference import run_python_states
 from .report import Comparison, VerifyReport
 
 __all__ = ["compare"]
@@ -76,18 +76,27 @@ def compare(model: Model, ir: StepIR, ref, seqs, c_outs, target, compiler_desc, 
     snames = [st.name for st in discrete_system(model).states]
     for st in snames:
         rows[f"{st}'"] = Comparison(f"{st}'")
+    fcol = names.index("fault")
+    input_max = spec.limits.input_max
     for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
-        py_out, py_states = run_python_with_states(ref, seq.inputs, snames)
-        m_out, m_next, m_mag, m_next_mag, ambiguous = model_per_step(fn, py_states, seq.inputs)
+        py_out, py_before, py_after = run_python_states(ref, seq.inputs, snames, seq.states)
+        m_out, m_next, m_mag, m_next_mag, ambiguous = model_per_step(fn, py_before, seq.inputs)
         report.decision_samples += int(np.count_nonzero(ambiguous))
+        if seq.nominal:  # finite inputs within input_max: a working design computes a u from them
+            ins = seq.inputs[:, :5]
+            ok_in = np.all(np.isfinite(ins) & (np.abs(ins) <= input_max), axis=1)
+            faulted = ok_in & ((c_out[:, fcol] != 0) | (py_out[:, fcol] != 0))
+            if np.any(faulted):
+                report.nominal_faults.append(f"{seq.name}: {int(np.count_nonzero(faulted))} of "
+                                             f"{int(np.count_nonzero(ok_in))}")  # fmt: skip
         if f32 and cctl is not None:
             _float_bound(report, model, ir, ref, cctl, seq.inputs, names)
         for j, st in enumerate(snames):
             r = rows[f"{st}'"]
-            mab, mrel = _rel_magnitude(py_states[1:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
+            mab, mrel = _rel_magnitude(py_after[:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
             r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
             if c_states is not None and not f32:
-                ab, rel, _ = _rel_elementwise(c_states[k][1:, j], py_states[1:, j])
+                ab, rel, _ = _rel_elementwise(c_states[k][:, j], py_after[:, j])
                 r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
         for j, o in enumerate(names):
             ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
@@ -125,7 +134,7 @@ def _float_bound(report, model, ir, ref, cctl, inputs, names):
         p_out = py.step(*row[:5], ude_enable=int(row[5]))
         bounds = eb.step(dict(zip(in_names, row)))
         pairs = [(o, c_out[j], p_out[j], bounds[o][1]) for j, o in enumerate(names)]
-        pairs += [(f"{n}'", getattr(cctl.state, n), getattr(py.state, n), eb.state[eb_sym(eb, n)][1]) for n in snames]
+        pairs += [(f"{n}'", getattr(cctl.state, n), getattr(py.state, n), eb.state_bound(n)) for n in snames]
         for o, c, p, bound in pairs:
             d = abs(float(c) - float(p))
             if not math.isfinite(d):
@@ -134,6 +143,3 @@ def _float_bound(report, model, ir, ref, cctl, inputs, names):
             pd, pb, pr = report.float_bound.get(o, (0.0, 0.0, 0.0))
             report.float_bound[o] = (max(pd, d), max(pb, bound if math.isfinite(bound) else pb), max(pr, ratio))
 
-
-def eb_sym(eb, name):
-    return next(s for s in eb.ir.kinds if s.name == name)

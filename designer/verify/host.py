@@ -10,7 +10,9 @@ from ..codegen.c import struct_types
 from ..ir import StepIR
 from ..util.cc import compile_object, compile_shared, compiler_version
 from .compare import compare
+from .helpers import compare_helpers, helper_sources
 from .manifest import Generated, load_generated
+from .reference import preset
 from .report import VerifyReport
 from .sequences import verify_sequences
 
@@ -59,15 +61,25 @@ class CController:
         self.reset()
         return np.array([self.step_row(r) for r in inputs])
 
-    def run_with_states(self, inputs, state_names):
-        """Outputs, and the state before each step and after the last one (rows)."""
+    def run_with_states(self, inputs, state_names, states=None):
+        """``(outputs, after)``: the outputs and the state after each step (rows); with ``states``,
+        each of its rows set before the step (NaN: keep)."""
         self.reset()
-        outs, states = [], []
-        for r in inputs:
-            states.append([getattr(self.state, n) for n in state_names])
+        outs, after = [], []
+        for k, r in enumerate(inputs):
+            if states is not None:
+                preset(self.state, state_names, states[k])
             outs.append(self.step_row(r))
-        states.append([getattr(self.state, n) for n in state_names])
-        return np.array(outs), np.array(states)
+            after.append([getattr(self.state, n) for n in state_names])
+        return np.array(outs), np.array(after).reshape(-1, len(state_names))
+
+    def params_mismatch(self, ir: StepIR) -> list[str]:
+        """The fields of ``<name>_params_default``'s struct that differ from the spec's values
+        (the C's constants are part of what is verified)."""
+        fresh = self.P()
+        self._default(ctypes.byref(fresh))
+        real = float if self.ir.dtype == "double" else (lambda v: float(np.float32(v)))
+        return [n for n, v, _ in ir.params if getattr(fresh, n) != real(v)]
 
 
 def verify_host(gen: Generated) -> VerifyReport:
@@ -81,9 +93,16 @@ def verify_host(gen: Generated) -> VerifyReport:
         compile_object({n: gen.text(n) for n in (f"{name}.h", f"{name}_isr.h", f"{name}_isr.c")}, f"{name}_isr.c")
     cctl = CController(lib, gen.ir)
     snames = [st for st, _, _ in gen.ir.states]
-    runs = [cctl.run_with_states(seq.inputs, snames) for seq in seqs]
-    return compare(gen.model, gen.ir, gen.reference, seqs, [o for o, _ in runs], "host", compiler_version(),
-                   c_states=[st for _, st in runs], cctl=cctl)  # fmt: skip
+    runs = [cctl.run_with_states(seq.inputs, snames, seq.states) for seq in seqs]
+    report = compare(gen.model, gen.ir, gen.reference, seqs, [o for o, _ in runs], "host", compiler_version(),
+                     c_states=[st for _, st in runs], cctl=cctl)  # fmt: skip
+    report.params_mismatch = cctl.params_mismatch(gen.ir)
+    if gen.spec.precision != "float32":
+        helpers = helper_sources(gen)
+        if helpers is not None:
+            hlib = compile_shared(helpers, f"the helper test of {name}.c", libname=f"lib{name}_helpers", cache=False)
+            report.helper_mismatch = compare_helpers(hlib, gen.reference, name, helpers)
+    return report
 
 
 def open_controller(out_dir) -> CController:

@@ -16,7 +16,7 @@ import types
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..build import MANIFEST, artefact_names
+from ..build import MANIFEST, artefact_family, artefact_names
 from ..errors import DesignerError, SpecError
 from ..ir import StepIR, lower
 from ..model import Model, build_model
@@ -113,8 +113,7 @@ def load_generated(out_dir) -> Generated:
         files[name] = data
     # a file generate writes for some design of this name, but not for this one (an ISR after [io]
     # was removed): refused; any other file is ignored (nothing in DIR is compiled or imported)
-    family = {f"{spec.name}{suffix}" for suffix in (".h", ".c", "_isr.h", "_isr.c", "_ref.py")}
-    stale = sorted(n for n in family - expected if (d / n).exists())
+    stale = sorted(n for n in artefact_family(spec.name) - expected if (d / n).exists())
     if stale:
         raise DesignerError(f"{', '.join(stale)} in {str(d)!r} is not part of this design (stale from an earlier "
                             "one?): remove it or regenerate into an empty directory")  # fmt: skip

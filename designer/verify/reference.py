@@ -6,7 +6,7 @@ import types
 
 import numpy as np
 
-__all__ = ["load_reference", "run_python", "run_python_with_states"]
+__all__ = ["load_reference", "run_python", "run_python_with_states", "run_python_states", "preset"]
 
 
 def load_reference(text: str, name: str):
@@ -31,3 +31,26 @@ def run_python_with_states(ref, inputs, state_names):
         outs.append(list(ctrl.step(*r[:5], ude_enable=int(r[5]))))
     states.append([getattr(ctrl.state, n) for n in state_names])
     return np.array(outs), np.array(states)
+
+
+def preset(state, state_names, row) -> None:
+    """Set the states of ``row`` (NaN: keep) on a state object (the reference's or the C's)."""
+    for n, v in zip(state_names, row):
+        if v == v:
+            setattr(state, n, float(v))
+
+
+def run_python_states(ref, inputs, state_names, states=None):
+    """``(outputs, before, after)``: the reference stepped over ``inputs`` from its initial state,
+    with the state before and after each step -- and, when ``states`` is given, each row of it
+    set before the step (:func:`preset`)."""
+    ctrl = ref.Controller()
+    outs, before, after = [], [], []
+    for k, r in enumerate(inputs):
+        if states is not None:
+            preset(ctrl.state, state_names, states[k])
+        before.append([getattr(ctrl.state, n) for n in state_names])
+        outs.append(list(ctrl.step(*r[:5], ude_enable=int(r[5]))))
+        after.append([getattr(ctrl.state, n) for n in state_names])
+    width = len(state_names)
+    return np.array(outs), np.array(before).reshape(-1, width), np.array(after).reshape(-1, width)

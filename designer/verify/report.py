@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["VerifyReport", "Comparison", "REL_BOUND"]
+__all__ = ["VerifyReport", "Comparison", "REL_BOUND", "MAX_DECISION_FRACTION"]
 
 #: the pass bound, relative (see :mod:`designer.verify`)
 REL_BOUND = 1e-12
+#: at most this fraction of the samples may be left out of the model comparison as "at a
+#: decision boundary": more would let a wrong step through unexamined
+MAX_DECISION_FRACTION = 0.01
 
 
 @dataclass
@@ -36,6 +39,16 @@ class VerifyReport:
     float_bound: dict = field(default_factory=dict)
     #: samples left out of the model comparison: a discontinuous decision within rounding
     decision_samples: int = 0
+    #: the nominal sequences' samples with finite inputs within input_max that faulted ("seq: n of m")
+    nominal_faults: list = field(default_factory=list)
+    #: fields of the C's params_default that differ from the spec's values (host)
+    params_mismatch: list = field(default_factory=list)
+    #: helper calls where the C and the reference differ (host, :mod:`designer.verify.helpers`)
+    helper_mismatch: list = field(default_factory=list)
+
+    @property
+    def decision_fraction(self) -> float:
+        return self.decision_samples / self.samples if self.samples else 0.0
 
     @property
     def max_bound_ratio(self):
@@ -63,7 +76,9 @@ class VerifyReport:
             # another processor's libm rounds pow/sin/exp differently by an ulp: the bound is then
             # 1e-12 of the magnitude of the terms, as for the model
             c_ok = self.max_cpy_rel_mag <= REL_BOUND
-        return c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
+        return (c_ok and self.max_cmodel_rel <= REL_BOUND and not self.nonfinite and not self.mismatched_nonfinite
+                and not self.nominal_faults and not self.params_mismatch and not self.helper_mismatch
+                and self.decision_fraction <= MAX_DECISION_FRACTION)  # fmt: skip
 
     def as_dict(self):
         """The report as ``designer verify --json`` prints it."""
@@ -88,6 +103,10 @@ class VerifyReport:
             },
             "nonfinite_on_edge_cases": self.nonfinite,
             "model_samples_at_a_decision_boundary": self.decision_samples,
+            "max_decision_fraction": MAX_DECISION_FRACTION,
+            "faults_on_nominal_inputs": self.nominal_faults,
+            "params_default_mismatch": self.params_mismatch,
+            "helper_mismatch": self.helper_mismatch,
             "float32_bound": {o: {"max_abs_difference": d, "max_bound": b, "max_ratio": r}
                               for o, (d, b, r) in self.float_bound.items()},  # fmt: skip
             "ok": self.ok,
@@ -113,7 +132,15 @@ class VerifyReport:
             lines.append(f"  non-finite values differ between C and Python: {', '.join(self.mismatched_nonfinite)}")
         if self.decision_samples:
             lines.append(f"  {self.decision_samples} samples at a decision boundary within rounding (sign, saturation): "
-                         "left out of the model comparison")  # fmt: skip
+                         f"left out of the model comparison ({100 * self.decision_fraction:.2g} %, at most "
+                         f"{100 * MAX_DECISION_FRACTION:g} %)")  # fmt: skip
+        if self.nominal_faults:
+            lines.append("  FAULTS on finite inputs within input_max (the controller computes no u there): "
+                         + "; ".join(self.nominal_faults))  # fmt: skip
+        if self.params_mismatch:
+            lines.append(f"  params_default differs from the spec in: {', '.join(self.params_mismatch)}")
+        if self.helper_mismatch:
+            lines.append(f"  math helpers differ from the reference: {'; '.join(self.helper_mismatch)}")
         verdict = "PASS" if self.ok else "FAIL"
         if self.precision == "float32":
             lines.append("  float32, one step at a time from the reference's state: |C - Python| against the derived bound"

@@ -175,12 +175,15 @@ def _real(v: float) -> str:
 
 
 def encode_sequences(ir: StepIR, seqs) -> str:
-    """The harness input for ``seqs``: R before every sequence, one S line per row, Q."""
+    """The harness input for ``seqs``: R before every sequence, one S line per row (after an X
+    line setting the state, for a sequence that sets it), Q."""
     kinds = [c for _, c, _ in ir.inputs]
     lines = []
     for seq in seqs:
         lines.append("R")
-        for row in seq.inputs:
+        for i, row in enumerate(seq.inputs):
+            if seq.states is not None:
+                lines.append("X " + " ".join(_real(v) for v in seq.states[i]))
             fields = (str(int(v)) if k == "int" else _real(v) for k, v in zip(kinds, row))
             lines.append("S " + " ".join(fields))
     lines.append("Q")

@@ -8,6 +8,21 @@
 #include <math.h>
 #include <string.h>
 
+/* The step was verified with IEEE arithmetic (see pendulum.h for the build flags). */
+#if defined(__FAST_MATH__)
+#error "pendulum.c: -ffast-math / -Ofast remove the NaN guard and reorder the arithmetic; build without them"
+#endif
+#if defined(__FINITE_MATH_ONLY__)
+#if __FINITE_MATH_ONLY__
+#error "pendulum.c: -ffinite-math-only removes the NaN guard; build without it"
+#endif
+#endif
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 /* The real cube root of a >= 0 in arithmetic only: a first guess from the bit pattern (the
  * exponent divided by 3), two Halley steps and a Newton step -- within 3 ulp of the correctly
  * rounded root.  Inputs below 2^-1000 (subnormals included) and above 2^1000 are scaled by
@@ -67,6 +82,7 @@ void pendulum_params_default(pendulum_params_t *params)
     params->c = 0.1;
     params->m = 1.0;
     params->state_max = 1000000.0;
+    params->input_max = 1000.0;
 }
 
 void pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params)
@@ -113,7 +129,7 @@ void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
     const double v = cse0 + cse1 + state->pre3*u; /* estimator input rho*sigma - u_n(applied) of (11) */
     const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
     const double zf1_euler = state->zf1 + state->pre4*(v - state->zf0) + state->pre5*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */
-    const double fault = (((0.0*in->x + 0.0*in->y + 0.0*in->xd + 0.0*in->xd_dot + 0.0*in->xd_ddot) == 0.0) ? (((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen) */
+    const double fault = (((fabs(in->x) <= params->input_max) && (fabs(in->y) <= params->input_max) && (fabs(in->xd) <= params->input_max) && (fabs(in->xd_dot) <= params->input_max) && (fabs(in->xd_ddot) <= params->input_max)) ? (((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
     const double zf0_next = pendulum_clamp(zf0_euler, state->pre6, params->state_max); /* zf0 at k+1, within +-state_max */
     const double zf1_next = pendulum_clamp(zf1_euler, state->pre6, params->state_max); /* zf1 at k+1, within +-state_max */
     if (fault == 0.0) {

@@ -35,6 +35,7 @@ PARAMS_DEFAULT = {
     "c": 0.1,  # nominal plant parameter
     "m": 1.0,  # nominal plant parameter
     "state_max": 1000000.0,  # every state is kept within [-state_max, state_max]
+    "input_max": 1000.0,  # an input beyond [-input_max, input_max] is a fault (1), as a NaN is
 }
 
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
@@ -194,7 +195,7 @@ class Controller:
         v = cse0 + cse1 + st.pre3*u  # estimator input rho*sigma - u_n(applied) of (11)
         zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the clamp
         zf1_euler = st.zf1 + st.pre4*(v - st.zf0) + st.pre5*st.zf1  # zf1 at k+1 (forward Euler), before the clamp
-        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((0.0*x + 0.0*y + 0.0*xd + 0.0*xd_dot + 0.0*xd_ddot) == 0.0) else 1.0)  # 0: ok; 1: non-finite input; 2: non-finite intermediate (u held, state frozen)
+        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((abs(x) <= prm.input_max) and (abs(y) <= prm.input_max) and (abs(xd) <= prm.input_max) and (abs(xd_dot) <= prm.input_max) and (abs(xd_ddot) <= prm.input_max)) else 1.0)  # 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen)
         zf0_next = _clamp(zf0_euler, st.pre6, prm.state_max)  # zf0 at k+1, within +-state_max
         zf1_next = _clamp(zf1_euler, st.pre6, prm.state_max)  # zf1 at k+1, within +-state_max
         if fault == 0.0:

@@ -12,13 +12,17 @@ from ..render import preamble_lines, render
 from ..view import parts_context, sim_parts, step_view
 from .printer import CPrinter
 
-__all__ = ["generate", "generate_isr", "generate_harness", "generate_eva_driver", "generate_soak", "generate_sim"]
+__all__ = ["generate", "generate_isr", "generate_harness", "generate_eva_driver", "generate_soak", "generate_sim",
+           "generate_helper_test", "HELPERS"]  # fmt: skip
 
 HEADER_TEMPLATE = "c/header.h.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
 SIM_TEMPLATE = "c/sim.c.jinja"
 HARNESS_TEMPLATE = "c/harness.c.jinja"
 EVA_TEMPLATE = "c/eva_driver.c.jinja"
+HELPER_TEST_TEMPLATE = "c/helpers_test.c.jinja"
+#: the static math helpers a generated step may define
+HELPERS = ("cbrt", "sig", "sign", "clamp")
 SOAK_TEMPLATE = "c/soak.c.jinja"
 
 
@@ -76,6 +80,15 @@ def generate_harness(ir, meta) -> dict[str, str]:
     the controller's interface alone -- for the sanitizer run and the emulated targets."""
     text = render(HARNESS_TEMPLATE, preamble=preamble_lines(HARNESS_TEMPLATE, meta), **_interface(ir))
     return {f"{ir.name}_harness.c": text}
+
+
+def generate_helper_test(name: str, meta: dict, helpers, source: str) -> dict[str, str]:
+    """``<name>_helpers_test.c``: the controller's source (the file ``source``, ``<name>.c``'s text)
+    included, and an exported wrapper for each of its static ``helpers`` (a subset of
+    :data:`HELPERS`), for ``designer verify`` to test alone."""
+    text = render(HELPER_TEST_TEMPLATE, preamble=preamble_lines(HELPER_TEST_TEMPLATE, meta), name=name,
+                  helpers=set(helpers), source=source)  # fmt: skip
+    return {f"{name}_helpers_test.c": text}
 
 
 def generate_eva_driver(ir, meta) -> dict[str, str]:

@@ -39,6 +39,9 @@ class CPrinter(StepPrinter):
     def all_finite(self, args):
         return zero_sum(args, self.literal(0.0))
 
+    def conjunction(self, tests):
+        return " && ".join(tests)
+
     def cube_root(self, a):
         if self.dtype == "float":
             return f"cbrtf({a})"  # single precision: the float libm function

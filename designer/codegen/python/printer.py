@@ -29,6 +29,9 @@ class PyPrinter(StepPrinter):
     def all_finite(self, args):
         return zero_sum(args, self.literal(0.0))
 
+    def conjunction(self, tests):
+        return " and ".join(tests)
+
     def divide(self, num, den, den_expr):
         if den_expr.is_number and den_expr != 0:
             return f"{num}/{den}"

@@ -1,0 +1,83 @@
+"""``designer export fmu DIR``: the verified controller as an FMI 2.0 or 3.0 Co-Simulation FMU, and
+with ``--closed-loop`` the spec's simulated plant as a second FMU, both in an SSP package.
+
+1. DIR is read through :func:`designer.verify.load_generated`, which refuses a missing, edited or
+   stale file exactly as ``designer verify`` does; the FMU ships the verified ``<name>.c`` and
+   ``<name>.h`` byte for byte under ``sources/``.
+2. The FMI wrapper is printed from ``templates/fmu/`` (:mod:`.wrapper`): the API layer of the
+   version around the model part, with the accessors and ``modelDescription.xml`` both printed from
+   one variable table (:mod:`.variables`); every parameter of ``<name>_params_t`` is an FMI
+   parameter (``Ts`` fixed, the rest tunable through ``<name>_retune``).
+3. The binary is compiled with the project's flags (:mod:`designer.util.cc`) for the host
+   (x86_64 Linux) and zipped deterministically (:mod:`.archive`); the file is written all or
+   nothing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import DesignerError
+from ..util.files import write_file
+from ..verify import load_generated
+from .archive import fmu_bytes, fmu_entries
+from .controller import controller_model
+from .identity import FMI_VERSIONS, token
+from .plant import plant_model
+from .ssp import ssd_text, ssp_bytes
+from .variables import FmuModel, Variable
+
+__all__ = ["export_fmu", "export_spec_fmus", "spec_fmu_name", "controller_model", "plant_model", "fmu_bytes",
+           "fmu_entries", "ssp_bytes", "ssd_text", "token", "FmuModel", "Variable", "FMI_VERSIONS"]  # fmt: skip
+
+
+def _check_version(fmi) -> int:
+    if fmi not in FMI_VERSIONS:
+        raise DesignerError(f"FMI {fmi!r} is not supported: choose 2 or 3")
+    return int(fmi)
+
+
+def export_fmu(out_dir, fmi: int, out, closed_loop: bool = False) -> Path:
+    """Export the generated directory ``out_dir`` as an FMU (or an SSP package) at ``out``.
+
+    Parameters
+    ----------
+    out_dir : path
+        A directory written by ``designer generate``; refused as ``designer verify`` refuses it.
+    fmi : int
+        2 (FMI 2.0) or 3 (FMI 3.0), Co-Simulation.
+    out : path
+        The file to write (atomically): the controller's ``.fmu``, or with ``closed_loop`` the
+        ``.ssp`` package holding the controller FMU, the plant FMU and ``SystemStructure.ssd``.
+    closed_loop : bool
+        Also export the spec's ``[simulation]`` world as the plant FMU, connected in the SSP.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    fmi = _check_version(fmi)
+    gen = load_generated(out_dir)
+    ctrl = controller_model(gen)
+    if not closed_loop:
+        return write_file(out, fmu_bytes(ctrl, fmi))
+    plant = plant_model(gen)
+    return write_file(out, ssp_bytes(ctrl, plant, fmu_bytes(ctrl, fmi), fmu_bytes(plant, fmi)))
+
+
+def spec_fmu_name(name: str, fmi: int) -> str:
+    """The file name of the FMU that a spec's ``[export] fmu`` writes into its directory."""
+    return f"{name}_fmi{fmi}.fmu"
+
+
+def export_spec_fmus(out_dir) -> list[Path]:
+    """The FMUs the spec of ``out_dir`` asks for in ``[export] fmu``, written into ``out_dir`` as
+    :func:`spec_fmu_name` (none when it asks for none)."""
+    gen = load_generated(out_dir)
+    versions = gen.spec.export.fmu
+    if not versions:
+        return []
+    ctrl = controller_model(gen)
+    return [write_file(Path(out_dir) / spec_fmu_name(gen.spec.name, v), fmu_bytes(ctrl, _check_version(v)))
+            for v in versions]  # fmt: skip

@@ -1,0 +1,137 @@
+"""A spec's bytes and its TOML document: read bounded, decoded with the offending key named.
+
+A spec is read from a regular file (or standard input, ``-``), at most :data:`MAX_SPEC_BYTES`
+plus one byte: a device such as ``/dev/zero``, a FIFO (which would block until a writer comes)
+or a directory is refused before a byte is read -- the file is opened non-blocking and checked
+with ``fstat`` on the open descriptor, so nothing can be swapped in between.  TOML's own errors
+name a line and a column; a key given twice is reported by its dotted name instead.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+import sys
+import tomllib
+
+from ..errors import SpecError
+
+__all__ = ["MAX_SPEC_BYTES", "STDIN", "read_spec_bytes", "parse_toml"]
+
+MAX_SPEC_BYTES = 256 * 1024
+#: the path that means standard input
+STDIN = "-"
+
+_AT = re.compile(r"\(at line (\d+), column (\d+)\)")
+_HEADER = re.compile(r"\s*\[\[?\s*(.+?)\s*\]\]?\s*(?:#.*)?\Z")
+
+
+def _too_large(limit: int) -> SpecError:
+    return SpecError("spec", f"file is larger than {limit} bytes, the limit")
+
+
+def read_spec_bytes(path, limit: int = MAX_SPEC_BYTES) -> bytes:
+    """The bytes of the spec at ``path`` (``"-"``: standard input), at most ``limit``.
+
+    Raises
+    ------
+    SpecError
+        ``spec``: missing, unreadable, not a regular file, or larger than ``limit``.
+    """
+    if str(path) == STDIN:
+        data = sys.stdin.buffer.read(limit + 1)
+        if len(data) > limit:
+            raise _too_large(limit)
+        return data
+    name = str(path)
+    try:
+        # O_NONBLOCK: opening a FIFO without a writer returns at once instead of waiting forever
+        fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise SpecError("spec", f"cannot read {name!r}: {exc.strerror or exc}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            what = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")  # fmt: skip
+            raise SpecError("spec", f"cannot read {name!r}: it is {what}; a spec is a regular file (or - for stdin)")
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, limit + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise SpecError("spec", f"cannot read {name!r}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise _too_large(limit)
+    return b"".join(chunks)
+
+
+def _key_path(fragment: str) -> list[str] | None:
+    """The dotted key a TOML key fragment (``a."b c"``) names, parsed by TOML itself."""
+    try:
+        doc = tomllib.loads(f"{fragment} = 0")
+    except tomllib.TOMLDecodeError:
+        return None
+    path = []
+    while isinstance(doc, dict) and len(doc) == 1:
+        (k, doc), = doc.items()
+        path.append(k)
+    return path or None
+
+
+def _duplicate(text: str, message: str) -> tuple[str, int] | None:
+    """``(dotted key, line)`` of the key or table TOML refused as given twice, when it can tell."""
+    at = _AT.search(message)
+    if at is None:
+        return None
+    line_no = int(at.group(1))
+    declared = re.match(r"Cannot (?:declare|mutate immutable namespace|redefine namespace) \((.*?)\)", message)
+    if declared and message.startswith("Cannot declare"):
+        parts = [p.strip().strip("'\"") for p in declared.group(1).split(",") if p.strip()]
+        return ".".join(parts), line_no
+    lines = text.splitlines()
+    if not 1 <= line_no <= len(lines):
+        return None
+    line = lines[line_no - 1]
+    header = _HEADER.match(line)
+    if header:
+        path = _key_path(header.group(1))
+        return (".".join(path), line_no) if path else None
+    if "=" not in line:
+        return None
+    path = _key_path(line.split("=", 1)[0].strip())
+    if path is None:
+        return None
+    prefix = []
+    for previous in reversed(lines[: line_no - 1]):  # the table the key line belongs to
+        h = _HEADER.match(previous)
+        if h:
+            prefix = _key_path(h.group(1)) or []
+            break
+    return ".".join(prefix + path), line_no
+
+
+def parse_toml(text: str) -> dict:
+    """The TOML document of ``text``; a key given twice names the key, any other error is
+    ``spec: not valid TOML: ...``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        dup = _duplicate(text, msg) if msg.startswith("Cannot") else None
+        if dup is not None:
+            key, line = dup
+            if msg.startswith("Cannot mutate"):
+                raise SpecError(key, f"not valid TOML: adds to an inline table or array defined before (line {line}), "
+                                     "which TOML forbids") from None  # fmt: skip
+            raise SpecError(key, f"not valid TOML: given twice (again at line {line}); each key and table may appear "
+                                 "once") from None  # fmt: skip
+        raise SpecError("spec", f"not valid TOML: {msg}") from None
+    except (RecursionError, ValueError) as exc:
+        raise SpecError("spec", f"not valid TOML: {type(exc).__name__}") from None
