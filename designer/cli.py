@@ -30,6 +30,7 @@ from .errors import DesignerError, SpecError  # noqa: E402
 from .measured.robustness import start as start_measurement  # noqa: E402
 from .model import build_model  # noqa: E402
 from .spec import load_spec  # noqa: E402
+from .util.files import check_out_dir, make_out_dir  # noqa: E402
 
 
 def _paths():
@@ -96,6 +97,7 @@ def cmd_simulate(args) -> int:
     from .sim import simulate
 
     spec = load_spec(args.spec)
+    make_out_dir(args.out)  # before the work: a --out that cannot be a directory is refused first
     doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json)
     if args.json:
         print(json.dumps(doc, indent=2))
@@ -110,6 +112,7 @@ def cmd_analyze(args) -> int:
     from .analysis.summary import format_summary
 
     spec = load_spec(args.spec)
+    check_out_dir(args.out)
     if not applies_to(spec):
         raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
                             f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
@@ -137,6 +140,7 @@ def cmd_sweep(args) -> int:
     from .sweep import format_sweep, public, sweep, write_sweep
 
     spec = load_spec(args.spec)
+    check_out_dir(args.out)  # before the runs, not after them
     doc = sweep(spec, args.samples, seed=args.seed, compare_all=args.compare == "all", grid=args.grid or (),
                 workers=args.workers, scheduler=args.scheduler, progress=not args.json)  # fmt: skip
     out = write_sweep(doc, args.out)
@@ -163,6 +167,7 @@ def cmd_export(args) -> int:
 def cmd_run(args) -> int:
     from .app import run
 
+    check_out_dir(args.out)
     return run(args.spec or default_spec(), args.out)
 
 
@@ -264,6 +269,10 @@ def main(argv=None) -> int:
         return 2
     except DesignerError as exc:
         print(f"designer: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the file system refused (full, read-only, permissions): not a bug
+        where = f" ({exc.filename!r})" if exc.filename else ""
+        print(f"designer: error: {' '.join(str(exc.strerror or exc).split())}{where}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("designer: interrupted", file=sys.stderr)

@@ -89,7 +89,8 @@ def test_run_without_arguments_from_any_directory(tmp_path):
     assert (out / "paper_sim.c").is_file()
     html = (out / "report.html").read_text()
     figs = sorted((out / "simulation").glob("fig*.png"))
-    assert len(figs) == 10 and all(f'simulation/{f.name}' in html for f in figs)
+    # Figures 1-10 and the per-law panels of u and w_hat, each embedded in the one-file report
+    assert len(figs) == 12 and all(f"<b>{f.name}</b>" in html for f in figs)
     for label in ("NTSM+UDE (proposed)", "FOSM", "NTSMC", "PID", "FTSMC", "CFTC", "classical UDE"):
         assert label in html and label in res.stdout
     assert html.count("<tr><td>") >= 7 + 14  # seven metric rows and the fourteen checks

@@ -48,12 +48,13 @@ def _own(node) -> bool:
 
 def test_no_function_local_imports():
     """The package's own modules are imported at the top of their modules: none is hidden in a
-    function to dodge a cycle.  The command line is the one exception (each command loads its
-    stage when it runs, for start-up time; import-linter still sees those imports); a heavy
+    function to dodge a cycle.  The command line and the package's face are the exceptions (each
+    command loads its stage when it runs, and ``import designer`` loads the Python API on first
+    use of one of its names, for start-up time; import-linter still sees those imports); a heavy
     third-party library needed by one path only (dask for a multi-worker sweep) may load late."""
     found = []
     for path in PACKAGE.rglob("*.py"):
-        if path.relative_to(PACKAGE) == Path("cli.py"):
+        if path.relative_to(PACKAGE) in (Path("cli.py"), Path("__init__.py")):
             continue
         tree = ast.parse(path.read_text())
         for fn in ast.walk(tree):

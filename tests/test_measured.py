@@ -2,7 +2,7 @@
 
 References are independent of the tool's engine: a closed loop written here from the paper's
 equations (5), (7), (8), (11), (13), (24) in plain Python, synthetic signals for the classifier,
-and verdicts recomputed from raw logs by the criterion the README states.
+and verdicts recomputed from raw logs by the criterion docs/checks.md states.
 """
 
 import json
@@ -75,7 +75,10 @@ def k1_analysis(tmp_path_factory):
     """analyze --json of examples/paper_sim.toml with k = 1 (module scope: it is slow)."""
     d = tmp_path_factory.mktemp("k1")
     spec_path = d / "k1.toml"
-    spec_path.write_text(paper_sim(k=1.0) + "\n[requirements]\nmax_estimation_error_ratio = 0.05\n")
+    # at 1 rad/s, amplitude 1, the setting of issue 10's finding (the default test signal is now
+    # the scenario's own sinusoids: 2 and 5 rad/s)
+    spec_path.write_text(paper_sim(k=1.0) + "\n[requirements]\nmax_estimation_error_ratio = 0.05\n"
+                         "\n[analysis]\ndisturbance_frequencies = [1.0]\n")
     import contextlib
     import io
 

@@ -149,7 +149,7 @@ def test_simulate_without_section(tmp_path, write_spec, capsys):
         ({"simulation.compare": {"lqr": {}}}, "simulation.compare.lqr"),
         ({"simulation.compare": {"ntsmc": {"beta": 2.5}}}, "simulation.compare.ntsmc.beta"),
         ({"simulation.compare": {"pid": {"kq": 1.0}}}, "simulation.compare.pid.kq"),
-        ({"simulation.plant": {"f": "0"}}, "simulation.plant.g"),
+        ({"simulation.plant": {"g": "zz*x"}}, "simulation.plant.g"),  # zz is no parameter of either plant
         ({"simulation.plant": {"f": "0", "g": "1", "params": {"t": 1.0}}}, "simulation.plant.params.t"),
         ({"simulation.speed": 1}, "simulation.speed"),
         ({"plant.params": {"h": 1.0}}, "plant.params.h"),  # clashes with the FTSMC gain h of --compare all
@@ -162,6 +162,22 @@ def test_bad_simulation_section(changes, key):
     with pytest.raises(SpecError) as exc:
         parse_spec(to_toml(doc).encode())
     assert exc.value.key == key, exc.value
+
+
+def test_true_plant_states_only_what_differs():
+    """[simulation.plant] overrides the nominal plant: f, g and the other parameters are the
+    nominal ones unless given (the README's example, which gives only l)."""
+    doc = make_spec(**{"plant.f": "-(g0/l)*sin(x) - c*y", "plant.g": "1/(m*l**2)",
+                       "plant.params": {"g0": 9.81, "l": 0.5, "c": 0.1, "m": 1.0},
+                       "simulation": dict(SHORT, plant={"params": {"l": 1.1}})})  # fmt: skip
+    spec = parse_spec(to_toml(doc).encode())
+    true = spec.simulation.plant
+    assert true.params == {"g0": 9.81, "l": 1.1, "c": 0.1, "m": 1.0}
+    assert (true.f_text, true.g_text) == (spec.plant.f_text, spec.plant.g_text)
+    assert spec.plant.params["l"] == 0.5  # the controller's model is untouched
+    doc["simulation"]["plant"] = {"g": "2/(m*l**2)", "params": {"extra": 3.0}}
+    true = parse_spec(to_toml(doc).encode()).simulation.plant
+    assert true.g_text == "2/(m*l**2)" and true.params["extra"] == 3.0 and true.params["l"] == 0.5
 
 
 def test_examples_have_scenarios():

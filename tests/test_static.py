@@ -6,9 +6,9 @@ harness and -- where the spec has a [simulation] -- its closed-loop simulation f
 
 * gcc and clang at -O0, -O2, -O3 with the issue's flag set, as C99: no diagnostic at all;
 * cppcheck --enable=all: no finding of severity error or warning (style findings are listed in
-  the README);
+  docs/validation.md);
 * cppcheck's MISRA C:2012 addon on each controller (<name>.c with its header): per rule, no more
-  findings than the README documents (MISRA below) -- a new kind of finding, or more of one,
+  findings than docs/validation.md documents (MISRA below) -- a new kind of finding, or more of one,
   fails;
 * Frama-C EVA on <name>_step through the generated driver (inputs over +-INPUT_MAX, states over
   +-state_max, the spec's parameters): no more alarms than documented (EVA_ALARMS, all zero),
@@ -27,7 +27,7 @@ from corpus import KEYS
 WARN_FLAGS = ["-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion", "-Wdouble-promotion", "-ffp-contract=off"]
 OPTS = ["-O0", "-O2", "-O3"]
 
-#: measured MISRA C:2012 findings per controller and rule (cppcheck 2.10 misra addon); README table
+#: measured MISRA C:2012 findings per controller and rule (cppcheck 2.10 misra addon); docs/validation.md table
 MISRA = {
     "paper_sim": {"12.1": 5, "2.5": 6, "21.15": 2, "8.7": 2},
     "pendulum": {"12.1": 7, "2.5": 6, "21.15": 2, "8.7": 2},
@@ -43,7 +43,7 @@ MISRA = {
     "custom_ntsm_ude": {"12.1": 5, "2.5": 4, "21.15": 2, "8.7": 2},
     "super_twisting": {"12.1": 4, "2.5": 4, "8.7": 2},
 }
-#: Frama-C EVA alarms left per controller (README): none, except one where the lowering takes
+#: Frama-C EVA alarms left per controller (docs/validation.md): none, except one where the lowering takes
 #: both signed powers of e2 from one pow: |e2|/R with R = |e2|^d is bounded (by max(1, |e2|))
 #: but EVA's non-relational intervals cannot see it (rig: d = 2/17; NTSMC, CFTC: d = beta - 1,
 #: gamma - 1).  The cube-root family of the paper example needs no division.
@@ -86,7 +86,7 @@ def test_cppcheck_no_errors(corpus, key):
         bad = [f for f in found if f[0] in ("error", "warning")]
         assert not bad, f"{src.name}: {bad}"
         # what is left is style: the API functions are unused inside their own file, and the
-        # fault guard's duplicate tests where a law has no sigma / no limits (README)
+        # fault guard's duplicate tests where a law has no sigma / no limits (docs/validation.md)
         assert {f[1] for f in found} <= {"unusedFunction", "knownConditionTrueFalse", "duplicateValueTernary"}, found
 
 
@@ -99,7 +99,7 @@ def test_misra_findings_documented(corpus, key):
     other = [f for f in found if not f[1].startswith("misra")]
     assert not other, other
     worse = {rule: n for rule, n in counts.items() if n > MISRA[key].get(rule, 0)}
-    assert not worse, f"MISRA findings above the README's numbers for {key}: {dict(counts)}"
+    assert not worse, f"MISRA findings above the numbers of docs/validation.md for {key}: {dict(counts)}"
 
 
 def _eva(entry):

@@ -20,7 +20,7 @@ from designer.sim import metrics
 from designer.spec import load_spec, parse_spec
 from designer.spec.uncertainty import TRUNCATE_SD
 from designer.sweep import sweep
-from designer.sweep.plan import batches, noise_seed, plan_runs
+from designer.sweep.plan import TASK_STEPS, batches, noise_seed, plan_runs
 from distributed import Client
 
 SHORT = {"duration": 4.0, "x0": 0.5, "reference": "sin(t)", "disturbance": "0.5 + 0.3*sin(5*t)"}
@@ -92,6 +92,10 @@ def test_draws_follow_their_laws_and_do_not_depend_on_batching():
     for w in (1, 2, 5):
         got = [r for b in batches(runs, w) for r in b]
         assert sorted(r.index for r in got) == list(range(40)) and all(len({r.law for r in b}) == 1 for b in batches(runs, w))
+    # a task holds at most TASK_STEPS steps, and the laws' tasks alternate (no law left for the end)
+    capped = batches(runs, 1, steps_per_run=TASK_STEPS // 3)
+    assert max(len(b) for b in capped) == 3 and sorted(r.index for b in capped for r in b) == list(range(40))
+    assert [b[0].law for b in capped[:2]] == ["a", "b"]
 
 
 # --------------------------------------------------------------------------- the C statistics

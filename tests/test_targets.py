@@ -28,8 +28,8 @@ def _need(target):
         need_tool(tool)
 
 
-#: (key, target) -> the criterion verify fails on, and why (README, "Robustness"); "*": every target.
-#: Strict: when one of these starts to pass, the test fails until the entry and the README go.
+#: (key, target) -> the criterion verify fails on, and why (docs/validation.md); "*": every target.
+#: Strict: when one of these starts to pass, the test fails until the entry and its mention in docs/validation.md go.
 KNOWN_FAIL = {
 }
 
@@ -39,7 +39,7 @@ def _check(rep, key, target):
     if known is None:
         assert rep.ok, rep.format()
         return
-    assert not rep.ok, f"{key} on {target} passes now: drop it from KNOWN_FAIL and the README\n" + rep.format()
+    assert not rep.ok, f"{key} on {target} passes now: drop it from KNOWN_FAIL and docs/validation.md\n" + rep.format()
     assert not rep.nonfinite and not rep.mismatched_nonfinite, rep.format()
     if known == "c_vs_model":
         assert rep.max_cpy_rel <= (REL_BOUND if target != "armhf" else 1e-11), rep.format()

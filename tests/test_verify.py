@@ -78,3 +78,24 @@ def test_verify_cli_json(gen_dir, capsys):
 def test_verify_not_a_dir(tmp_path, capsys):
     assert main(["verify", str(tmp_path)]) == 1
     assert "cannot read" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("law", ["pid", "fosm", "ntsmc", "ftsmc", "cftc", "ntsm_ude"])
+def test_saturated_laws_verify_with_few_boundary_samples(law, tmp_path):
+    """Every law with [actuator] limits and anti-windup verifies.  The bug: PID's anti-windup
+    condition e1*u - e1*u_raw > 0 is exactly 0 whenever u is not saturated, and every such sample
+    was left out of the model comparison as "at a decision boundary" (94 %: verify failed)."""
+    need_tool("gcc")
+    from conftest import make_spec, to_toml
+    from designer.laws import LAWS
+    from designer.spec import parse_spec
+
+    ctl = {"law": law, **LAWS[law].defaults} if law != "ntsm_ude" else None
+    changes = {"actuator": {"u_min": -20.0, "u_max": 20.0, "anti_windup": True}}
+    if ctl is not None:
+        changes["controller"] = ctl
+    spec = parse_spec(to_toml(make_spec(name=f"sat_{law}", **changes)).encode())
+    out = write_files(build(spec, run_check=False).files, tmp_path / spec.name)
+    rep = verify(out)
+    assert rep.ok, rep.format()
+    assert rep.decision_fraction <= 0.01

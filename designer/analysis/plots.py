@@ -336,6 +336,24 @@ def fig_describing(res):
     return fig
 
 
+#: file -> caption (what to look for), for the report
+CAPTIONS = {
+    "bode_gf_e.png": "Gf and E = 1 - Gf of the linearised estimator with the disturbance frequencies marked: "
+                     "|E| at those frequencies is the linear estimation error (the measured one is check (est)).",
+    "tk_map.png": "The (T, k) trade-off: estimation error against the u_n transient peak; crosses are points where "
+                  "the measured loop cycles or diverges -- a design on the front is only good where it converges.",
+    "pole_zero.png": "Discrete poles and zeros of the estimator at Ts for forward Euler, ZOH and Tustin: every pole "
+                     "must lie inside the unit circle.",
+    "discretisation.png": "The estimator's frequency response continuous and discretised: where the curves part, "
+                          "forward Euler at Ts no longer realises the filter.",
+    "nyquist.png": "Nyquist plot of the loop linearised at one operating point (orientation, not a verdict): the "
+                   "measured margins are check (m).",
+    "loop_bode.png": "Bode plot of the linearised loop with its margins; for p != q the phase margin along the "
+                     "frozen sweep of the sliding motion.",
+    "describing_function.png": "Harmonic balance: the amplitudes at which a cycle is predicted, against the "
+                               "cycles the simulation finds (check (df)).",
+}
+
 FIGURES = {
     "bode_gf_e.png": fig_bode_gf_e,
     "tk_map.png": fig_tk_map,

@@ -10,7 +10,7 @@ import sympy as sp
 from ..measured import Battery
 from ..model import Model, discrete_system
 from ..numeric import model_function
-from ..numeric.operating import GRID_POINTS, enclosure, scan
+from ..numeric.operating import FLOAT32_ROUNDING, GRID_POINTS, enclosure, scan
 from ..util.cache import json_cached
 from .results import CheckResult, by_proof
 
@@ -52,10 +52,13 @@ def check_g_nonzero(model) -> CheckResult:
     controller runs: over the operating range |x|, |y| <= ``[limits] input_max`` at the spec's
     parameter values (a tuned value keeping its sign).
 
-    Proven by the parameters' signs (g is then non-zero for every x, y) or by an interval
-    enclosure of g over the range that excludes 0; violated by a counterexample on a grid over the
-    range (:func:`designer.numeric.operating.scan`): f or g not finite, g = 0, or g changing sign
-    between neighbours (it vanishes, or is undefined, in between); otherwise unproven (a warning).
+    Violated by a counterexample on a grid over the range, evaluated in the step's precision
+    (doubles; float's underflow and overflow in a float32 spec) by
+    :func:`designer.numeric.operating.scan`: f or g not finite, f with a pole between grid points,
+    g = 0 (an underflow included), g changing sign between neighbours (it vanishes, or is
+    undefined, in between) or touching 0 between them; else proven by the parameters' signs (g is
+    then non-zero for every x, y) or by an interval enclosure of g over the range that excludes 0;
+    otherwise unproven (a warning).
     """
     spec = model.spec
     f, g = spec.plant.f, spec.plant.g
@@ -65,12 +68,20 @@ def check_g_nonzero(model) -> CheckResult:
     box = {x: (-m, m), y: (-m, m)}
     rng = f"|x|, |y| <= {m:g} ([limits] input_max)"
     title = "f defined and g not vanishing"
-    bad_f = scan(f.xreplace(values), [x, y], box, signs=False)
+    rounding = FLOAT32_ROUNDING if spec.precision == "float32" else None  # the step's own type
+    bad_f = scan(f.xreplace(values), [x, y], box, signs=False, poles=True, rounding=rounding)
     if bad_f is not None:
         return CheckResult("g0", title, "error", status="violated",
                            message=f"f = {f} is {bad_f.describe()}: within the operating range {rng} the compensation "
                                    "(2) is undefined there and the step faults")  # fmt: skip
     g_nom = g.xreplace(values)
+    # first numerically, as the step computes it: a g that is positive over the reals may still be
+    # 0 there (exp(-x**2) underflows for |x| > 27; 1e-300*1e-300 is 0) or touch 0 between grid points
+    bad_g = scan(g_nom, [x, y], box, rounding=rounding)
+    if bad_g is not None:
+        return CheckResult("g0", title, "error", status="violated",
+                           message=f"g = {g} is {bad_g.describe()}: within the operating range {rng}, u = (tau + xd'' "
+                                   "- f)/g is undefined there and the step faults (hold u, frozen state)")  # fmt: skip
     if g.is_zero is False or g.is_positive or g.is_negative:
         sign = "positive" if g.is_positive else "negative" if g.is_negative else "non-zero"
         return by_proof("g0", title, True, f"g = {g} is {sign} for every x, y (plant parameters keeping the sign of "
@@ -80,11 +91,6 @@ def check_g_nonzero(model) -> CheckResult:
         return by_proof("g0", title, True, f"g = {g} lies within [{enc[0]:.4g}, {enc[1]:.4g}] over {rng} (interval "
                                            "arithmetic at the spec's parameter values): it does not vanish; f is finite "
                                            "on a grid over the range")  # fmt: skip
-    bad_g = scan(g_nom, [x, y], box)
-    if bad_g is not None:
-        return CheckResult("g0", title, "error", status="violated",
-                           message=f"g = {g} is {bad_g.describe()}: within the operating range {rng}, u = (tau + xd'' "
-                                   "- f)/g is undefined there and the step faults (hold u, frozen state)")  # fmt: skip
     return CheckResult(
         "g0", title, "warning", status="unproven",
         message=f"UNPROVEN: cannot prove g = {g} != 0 over {rng}: no zero, sign change or non-finite value on a "

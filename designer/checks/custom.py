@@ -19,16 +19,58 @@ m), as for every law: a custom law passes nothing on an argument the tool did no
 from __future__ import annotations
 
 import itertools
+import math
 
 import sympy as sp
 
 from ..symbolic import Sig
 from .results import CheckResult
 
-__all__ = ["custom_checks", "lyapunov_branches", "MAX_SIGN_ARGUMENTS"]
+__all__ = ["custom_checks", "lyapunov_branches", "MAX_SIGN_ARGUMENTS", "MAX_EXPANDED_TERMS", "expanded_terms"]
 
 #: the Lyapunov proof splits on at most this many distinct sign arguments (3^n branches)
 MAX_SIGN_ARGUMENTS = 3
+#: a derivation is attempted only when the expanded expression has at most this many terms (by
+#: :func:`expanded_terms`, before anything is expanded): ``(e1 + e2 + 1)**64`` alone expands to
+#: 2145 terms and its derivative along the loop to far more -- minutes of sympy for a sentence
+MAX_EXPANDED_TERMS = 500
+
+
+def expanded_terms(expr, cap: int = 10**9) -> int:
+    """An upper bound of the terms ``sp.expand`` makes of ``expr`` or of any sub-expression (a
+    function's argument is expanded too), computed on the unexpanded tree: a sum adds, a product
+    multiplies, a positive integer power n of t terms has at most C(t + n - 1, n); capped."""
+    memo, worst = {}, 1
+
+    def terms(e):
+        nonlocal worst
+        if e in memo:
+            return memo[e]
+        if e.is_Add:
+            r = sum(terms(a) for a in e.args)
+        elif e.is_Mul:
+            r = 1
+            for a in e.args:
+                r = min(cap, r * terms(a))
+        elif e.is_Pow and e.exp.is_Integer and e.exp > 0:
+            b, n = terms(e.base), int(e.exp)
+            r = 1 if b == 1 else math.comb(min(b, cap) + n - 1, n)
+        else:
+            for a in e.args:
+                terms(a)
+            r = 1
+        memo[e] = r = min(r, cap)
+        worst = max(worst, r)
+        return r
+
+    terms(sp.sympify(expr))
+    return worst
+
+
+def _too_large(expr) -> int | None:
+    """The term bound of ``expr`` when it is above :data:`MAX_EXPANDED_TERMS`, else None."""
+    n = expanded_terms(expr)
+    return n if n > MAX_EXPANDED_TERMS else None
 
 
 def _exact(expr):
@@ -70,7 +112,12 @@ def sigma_derivative(model) -> CheckResult:
     if foreign:
         return CheckResult("c.sigma", "sigma' derived", "pass", f"not derived: sigma or tau reads {', '.join(foreign)} "
                            "beside the errors and the law's states", status="not_applicable")  # fmt: skip
-    d = sp.expand(_derivative(sigma, variables, tau, rates, w))
+    raw = _derivative(sigma, variables, tau, rates, w)
+    big = _too_large(raw)
+    if big is not None:
+        return CheckResult("c.sigma", "sigma' derived", "warning", f"UNPROVEN: sigma' not derived: expanded it would have "
+                           f"up to {big:.3g} terms (the limit is {MAX_EXPANDED_TERMS})", status="unproven")  # fmt: skip
+    d = sp.expand(raw)
     note = " (where sig(a, r) with r < 1 appears: for a != 0)" if d.has(Sig) or sigma.has(Sig) else ""
     return CheckResult("c.sigma", "sigma' derived", "pass",
                        f"along e1' = e2, e2' = tau + w (nominal, unsaturated, estimator on): sigma' = {_spelled(d)}{note}; a "
@@ -142,7 +189,13 @@ def lyapunov_check(model) -> CheckResult:
     if foreign:
         return CheckResult("c.V", title, "warning", f"UNPROVEN: V or tau reads {', '.join(foreign)} beside the errors "
                            "and the law's states", status="unproven")  # fmt: skip
-    dV = _exact(sp.expand(_derivative(V, variables, tau, rates, sp.S.Zero)))
+    raw = _derivative(V, variables, tau, rates, sp.S.Zero)
+    big = _too_large(raw)
+    if big is not None:
+        return CheckResult("c.V", title, "warning", f"UNPROVEN: V' not derived: expanded it would have up to {big:.3g} "
+                           f"terms (the limit is {MAX_EXPANDED_TERMS}); no sign-branch proof attempted",
+                           status="unproven")  # fmt: skip
+    dV = _exact(sp.expand(raw))
     where = "along e1' = e2, e2' = tau (nominal, unsaturated, estimator on, w = 0)"
     # first for every gain of the spec's signs; failing that, at the spec's gains
     values = {p.symbol: sp.Rational(repr(float(p.value))) for p in model.params if p.name in _gain_names(model)}

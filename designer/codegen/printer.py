@@ -202,6 +202,7 @@ class StepPrinter(CodePrinter):
         return "(" + self.cond(self.condition(expr), self.literal(1.0), self.literal(0.0)) + ")"
 
     _print_Positive = _print_Finite
+    _print_Step = _print_Finite  # a reference's step(a) is Positive(a) (sympy dispatches by name first)
     _print_Bounded = _print_Finite
 
 

@@ -174,6 +174,7 @@ def build_model(spec: Spec) -> Model:
                         "every state is kept within [-state_max, state_max]"))  # fmt: skip
     params.append(Param("input_max", sp.Symbol("input_max", positive=True), spec.limits.input_max,
                         "an input beyond [-input_max, input_max] is a fault (1), as a NaN is"))  # fmt: skip
+    params = _with_units(params, spec.units)
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
     if dif_states:
         outputs.append("y_hat")
@@ -193,3 +194,13 @@ def build_model(spec: Spec) -> Model:
     )
 
 
+def _with_units(params, units: dict):
+    """Each parameter's doc with its unit from ``[units]`` (the actuator limits: u's), for the
+    header's comments and the FMU; a parameter without one is left as it is."""
+    if not units:
+        return params
+    out = []
+    for p in params:
+        unit = units.get(p.name) or (units.get("u") if p.name in ("u_min", "u_max") else None)
+        out.append(dataclasses.replace(p, doc=f"{p.doc} [{unit}]") if unit else p)
+    return out

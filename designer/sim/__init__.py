@@ -28,6 +28,7 @@ from ..spec import Spec
 from ..util.progress import Progress
 from . import figures, metrics
 from .reference import reference_run
+from .surface import sigma_surface
 
 __all__ = ["simulate", "variants", "switch_off_metrics", "PYTHON_CHECK_SAMPLES"]
 
@@ -36,15 +37,40 @@ __all__ = ["simulate", "variants", "switch_off_metrics", "PYTHON_CHECK_SAMPLES"]
 PYTHON_CHECK_SAMPLES = 20_000
 
 
-def variants(spec: Spec, compare_all: bool):
+def variants(spec: Spec, compare_all):
     """(key, spec) of every law to simulate; the spec's own law first, as written; with
-    ``compare_all`` every variant of the registry (:data:`designer.laws.VARIANTS`), in order."""
+    ``compare_all`` every variant of the registry (:data:`designer.laws.VARIANTS`), in order.
+
+    Parameters
+    ----------
+    spec : designer.spec.Spec
+        A spec with a ``[simulation]``.
+    compare_all : bool or collection of str
+        ``True``: every variant; ``False``: the spec's law alone; a collection of variant keys
+        (``"fosm"``, ``"ntsm_ude_classical"``, ...): the spec's law and those, in registry order.
+
+    Returns
+    -------
+    list of (str, designer.spec.Spec)
+
+    Raises
+    ------
+    ValueError
+        A key of ``compare_all`` is no variant of the registry.
+    """
     main = variant_key(spec.law, spec.gains)
     out = [(main, spec)]
     if not compare_all:
         return out
+    wanted = None
+    if not isinstance(compare_all, bool):
+        wanted = set(compare_all)
+        unknown = sorted(wanted - {v.key for v in VARIANTS})
+        if unknown:
+            raise ValueError(f"not a law of the comparison: {', '.join(map(repr, unknown))} (one of "
+                             f"{', '.join(v.key for v in VARIANTS)})")  # fmt: skip
     for v in VARIANTS:
-        if v.key == main:
+        if v.key == main or (wanted is not None and v.key not in wanted):
             continue
         if v.law == spec.law:
             gains = dict(spec.gains)
@@ -58,10 +84,12 @@ def variants(spec: Spec, compare_all: bool):
 
 
 def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
-             figures_on=True, checks=True, main_checks=None):
+             figures_on=True, checks=True, main_checks=None, logs=None):
     """The [simulation] scenario in closed loop: the spec's law, or with ``compare_all`` every
-    variant; metrics, the RK4 reference, the Python cross-check, Figures 1-10 and
-    ``metrics.json`` in ``out_dir``.  Returns the metrics document.
+    variant (or the variants it names, :func:`variants`); metrics, the RK4 reference, the
+    Python cross-check, Figures 1-10 and ``metrics.json`` in ``out_dir``.  Returns the metrics
+    document; ``logs``, a dict, receives each law's time series: ``logs[key] = (columns, log)``,
+    one row per sample (:attr:`designer.engine.Loop.columns` name the columns).
 
     ``checks``: run every variant's checks (their batteries all start at once and run while the
     proofs are made); ``main_checks``: the spec's own law's results when the caller has them.
@@ -115,9 +143,12 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
         m["diverged_at_sample"] = None if len(log) == n else len(log)
         laws[key] = m
         runs.append((key, lp.columns, log, m, has_sigma, has_est))
+        if logs is not None:
+            logs[key] = (tuple(lp.columns), log)
         tick(f"metrics {key}")
     # the figures are drawn in forked processes while the reference and the cross-check run
-    fig_jobs = figures.figure_jobs(runs) if figures_on else []
+    surface = sigma_surface(loops[0].model) if figures_on else None
+    fig_jobs = figures.figure_jobs(runs, getattr(spec, "units", None), surface) if figures_on else []
     if spec.io is not None and figures_on:
         fig_jobs += figures.rig_figure_jobs(runs[0], spec)
     drawing = figures.start(fig_jobs) if fig_jobs else None

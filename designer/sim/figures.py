@@ -16,18 +16,38 @@ from ..util.figures import start_render, subplots
 
 MAX_POINTS = 4000
 
+#: (file, title, caption: what to look for) of Figures 1-10 and the per-law small multiples
 FIGURES = (
-    ("fig01_x.png", "Position x (simulation)"),
-    ("fig02_y.png", "Velocity y (simulation)"),
-    ("fig03_phase.png", "Phase portrait e1 vs e2 (simulation)"),
-    ("fig04_e1.png", "Position error e1 (simulation)"),
-    ("fig05_e2.png", "Velocity error e2 (simulation)"),
-    ("fig06_u.png", "Control signal u (simulation)"),
-    ("fig07_sigma.png", "Sliding variable sigma (simulation)"),
-    ("fig08_w_hat.png", "Estimated perturbation w_hat against w (simulation)"),
-    ("fig09_energy.png", "Energy integral of u^2 dt (simulation)"),
-    ("fig10_l2.png", "Performance index l2(e1) (simulation)"),
+    ("fig01_x.png", "Position x (simulation)",
+     "Position against the reference (dashed): every law should lie on it after the transient."),
+    ("fig02_y.png", "Velocity y (simulation)",
+     "Velocity against the reference's derivative: a band around a curve is chattering at the sample rate."),
+    ("fig03_phase.png", "Phase portrait e1 vs e2 (simulation)",
+     "The errors from the initial state to the origin; the grey curve is the proposed law's surface sigma = 0, "
+     "which its trajectory reaches in finite time and then slides along."),
+    ("fig04_e1.png", "Position error e1 (simulation)",
+     "Tracking error: how fast it settles and how small it stays under the disturbance."),
+    ("fig05_e2.png", "Velocity error e2 (simulation)",
+     "Velocity error; the y axis is zoomed on the steady range where a note says so."),
+    ("fig06_u.png", "Control signal u (simulation)",
+     "Control effort of every law on one axis: a wide band is chattering (the small multiples below show "
+     "each law on its own)."),
+    ("fig07_sigma.png", "Sliding variable sigma (simulation)",
+     "Sliding variable of the laws that have one: it should reach 0 and stay near it."),
+    ("fig08_w_hat.png", "Estimated perturbation w_hat against w (simulation)",
+     "The estimator's w_hat against the true lumped disturbance w (dashed): the gap is the estimation "
+     "error that check (est) measures."),
+    ("fig09_energy.png", "Energy integral of u^2 dt (simulation)",
+     "Accumulated control energy: a steeper curve costs more actuator effort."),
+    ("fig10_l2.png", "Performance index l2(e1) (simulation)",
+     "The paper's l2 index of e1 per law (lower is better), as in Section V."),
+    ("fig06b_u_per_law.png", "Control signal u, one panel per law (simulation)",
+     "Each law's control signal on its own axis, so that no law's chattering hides another's."),
+    ("fig08b_w_hat_per_law.png", "w_hat against w, one panel per law with an estimator (simulation)",
+     "Each estimator's w_hat against w (dashed) on its own axis."),
 )
+#: file name -> caption, for the report
+CAPTIONS = {f[0]: f[2] for f in FIGURES}
 
 
 def envelope(t, v, max_points=MAX_POINTS):
@@ -101,14 +121,33 @@ def _write(out_dir, jobs) -> list[str]:
     return start(jobs).write(out_dir)
 
 
-def write_figures(runs, out_dir, unit_x="m", unit_u="") -> list[str]:
+def write_figures(runs, out_dir, units=None, surface=None) -> list[str]:
     """Figures 1-10 of ``runs`` (see :func:`figure_jobs`) into ``out_dir``; returns file names."""
-    return _write(out_dir, figure_jobs(runs, unit_x, unit_u))
+    return _write(out_dir, figure_jobs(runs, units, surface))
 
 
-def figure_jobs(runs, unit_x="m", unit_u="") -> list:
-    """``[(file name, builder)]`` of Figures 1-10; runs: list of (key, columns, log, metrics,
-    has_sigma, has_estimate)."""
+def labels(units=None) -> dict:
+    """Axis labels of x, y, w, u and time from ``[units]`` (name -> unit string); a quantity
+    without a unit is labelled by its name alone, never with a unit it may not have."""
+    units = dict(units or {})
+    x, u, time = units.get("x"), units.get("u"), units.get("time", "s")
+    y = f"{x}/{time}" if x else None
+    w = f"{x}/{time}^2" if x else None
+
+    def lab(name, unit):
+        return f"{name} [{unit}]" if unit else name
+
+    return {"x": lab("x", x), "y": lab("y", y), "e1": lab("e1", x), "e2": lab("e2", y), "u": lab("u", u),
+            "w": lab("w, w_hat", w), "t": lab("time t", time), "l2": lab("l2(e1)", x),
+            "energy": lab("integral of u^2 dt", f"{u}^2 {time}" if u else None)}  # fmt: skip
+
+
+def figure_jobs(runs, units=None, surface=None) -> list:
+    """``[(file name, builder)]`` of Figures 1-10 and the per-law panels of u and w_hat; runs:
+    list of (key, columns, log, metrics, has_sigma, has_estimate); ``units``: the spec's
+    ``[units]``; ``surface``: sigma(e1, e2) of the first run's law (drawn as sigma = 0 in the phase
+    portrait), or None."""
+    lab_ = labels(units)
     first_cols, first_log = runs[0][1], runs[0][2]
     c0 = {c: i for i, c in enumerate(first_cols)}
     t0 = first_log[:, c0["t"]]
@@ -116,7 +155,7 @@ def figure_jobs(runs, unit_x="m", unit_u="") -> list:
 
     def series(name, ylabel, fname, title, ref_col=None, which=lambda r: True, robust=False):
         def build():
-            fig, ax = _axes(title, "time t [s]", ylabel)
+            fig, ax = _axes(title, lab_["t"], ylabel)
             tail = []
             if ref_col is not None:
                 ax.plot(*envelope(t0, first_log[:, c0[ref_col]]), "k--", lw=1.2,
@@ -135,16 +174,48 @@ def figure_jobs(runs, unit_x="m", unit_u="") -> list:
         jobs.append((fname, build))
 
     def phase():
-        fig, ax = _axes(FIGURES[2][1], f"e1 [{unit_x}]", f"e2 [{unit_x}/s]")
+        fig, ax = _axes(FIGURES[2][1], lab_["e1"], lab_["e2"])
         for key, cols, log, _m, _s, _e in runs:
             c = {cc: i for i, cc in enumerate(cols)}
             lab, col, ls = style(key)
             step = max(1, len(log) // (4 * MAX_POINTS))
             ax.plot(log[::step, c["e1"]], log[::step, c["e2"]], color=col, ls=ls, lw=0.9, label=lab)
+        if surface is not None:
+            (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+            e1, e2 = np.meshgrid(np.linspace(x0, x1, 241), np.linspace(y0, y1, 241))
+            ax.contour(e1, e2, surface(e1, e2), levels=[0.0], colors="gray", linewidths=1.6, alpha=0.8)
+            ax.plot([], [], color="gray", lw=1.6, label=f"sigma = 0 ({style(runs[0][0])[0]})")
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
         return _finish(fig, ax)
 
+    def panels(name, fname, title, ylabel, which, ref_col=None):
+        chosen = [r for r in runs if which((r[0], r[4], r[5]))]
+        if len(chosen) < 2:
+            return
+
+        def build():
+            fig, axes = subplots(len(chosen), 1, figsize=(7.5, 1.5 + 1.35 * len(chosen)), dpi=110, sharex=True,
+                                 squeeze=False)  # fmt: skip
+            for ax, (key, cols, log, _m, _s, _e) in zip(axes[:, 0], chosen):
+                c = {cc: i for i, cc in enumerate(cols)}
+                lab, col, ls = style(key)
+                if ref_col is not None:
+                    ax.plot(*envelope(log[:, c["t"]], log[:, c[ref_col]]), "k--", lw=1.0)
+                ax.plot(*envelope(log[:, c["t"]], log[:, c[name]]), color=col, lw=0.9)
+                _robust_limits(ax, log[len(log) // 20 :, c[name]])
+                ax.set_ylabel(ylabel, fontsize=8)
+                ax.set_title(lab, fontsize=9, loc="left")
+                ax.grid(True, alpha=0.3)
+            axes[0, 0].figure.suptitle(title, fontsize=10)
+            axes[-1, 0].set_xlabel(lab_["t"])
+            fig.tight_layout()
+            return fig
+
+        jobs.append((fname, build))
+
     def energy():
-        fig, ax = _axes(FIGURES[8][1], "time t [s]", "integral of u^2 dt")
+        fig, ax = _axes(FIGURES[8][1], lab_["t"], lab_["energy"])
         for key, cols, log, _m, _s, _e in runs:
             c = {cc: i for i, cc in enumerate(cols)}
             lab, col, ls = style(key)
@@ -153,7 +224,7 @@ def figure_jobs(runs, unit_x="m", unit_u="") -> list:
         return _finish(fig, ax)
 
     def l2():
-        fig, ax = _axes(FIGURES[9][1], "", f"l2(e1) [{unit_x}]")
+        fig, ax = _axes(FIGURES[9][1], "", lab_["l2"])
         keys = [r[0] for r in runs]
         vals = [r[3]["l2"] for r in runs]
         bars = ax.bar(range(len(keys)), vals, color=[style(k)[1] for k in keys], edgecolor="black", lw=0.5)
@@ -162,27 +233,37 @@ def figure_jobs(runs, unit_x="m", unit_u="") -> list:
             ax.annotate(f"{v:.3g}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=8)
         return _finish(fig, ax, legend=False)
 
-    series("x", f"x [{unit_x}]", "fig01_x.png", FIGURES[0][1], ref_col="xd")
-    series("y", f"y [{unit_x}/s]", "fig02_y.png", FIGURES[1][1], ref_col="xd_dot")
+    series("x", lab_["x"], "fig01_x.png", FIGURES[0][1], ref_col="xd")
+    series("y", lab_["y"], "fig02_y.png", FIGURES[1][1], ref_col="xd_dot")
     jobs.append(("fig03_phase.png", phase))
-    series("e1", f"e1 [{unit_x}]", "fig04_e1.png", FIGURES[3][1])
-    series("e2", f"e2 [{unit_x}/s]", "fig05_e2.png", FIGURES[4][1], robust=True)
-    series("u", f"u {unit_u}".strip(), "fig06_u.png", FIGURES[5][1], robust=True)
+    series("e1", lab_["e1"], "fig04_e1.png", FIGURES[3][1])
+    series("e2", lab_["e2"], "fig05_e2.png", FIGURES[4][1], robust=True)
+    series("u", lab_["u"], "fig06_u.png", FIGURES[5][1], robust=True)
     series("sigma", "sigma", "fig07_sigma.png", FIGURES[6][1], which=lambda r: r[1], robust=True)
-    series("w_hat", f"w, w_hat [{unit_x}/s^2]", "fig08_w_hat.png", FIGURES[7][1], ref_col="w", which=lambda r: r[2],
+    series("w_hat", lab_["w"], "fig08_w_hat.png", FIGURES[7][1], ref_col="w", which=lambda r: r[2],
            robust=True)  # fmt: skip
     jobs.append(("fig09_energy.png", energy))
     jobs.append(("fig10_l2.png", l2))
+    panels("u", "fig06b_u_per_law.png", FIGURES[10][1], lab_["u"], which=lambda r: True)
+    panels("w_hat", "fig08b_w_hat_per_law.png", FIGURES[11][1], lab_["w"], which=lambda r: r[2], ref_col="w")
     return jobs
 
 
 RIG_FIGURES = (
-    ("fig12_x.png", "Position x and reference x_d (simulated rig)"),
-    ("fig13_e1.png", "Position error e1 (simulated rig)"),
-    ("fig16_u_volts.png", "Control signal: valve command in volts (simulated rig)"),
-    ("fig17_w_hat.png", "Estimated disturbance w_hat against the lumped w (simulated rig)"),
-    ("fig_velocity.png", "True velocity and the differentiator's estimate (simulated rig)"),
+    ("fig12_x.png", "Position x and reference x_d (simulated rig)",
+     "The rig's position against the reference (paper Fig. 12); the dotted line marks where the estimator is "
+     "switched off."),
+    ("fig13_e1.png", "Position error e1 (simulated rig)",
+     "Tracking error of the rig (paper Fig. 13): compare before and after the estimator is switched off."),
+    ("fig16_u_volts.png", "Control signal: valve command in volts (simulated rig)",
+     "The valve command the DAC receives (paper Fig. 16): saturation and chatter show here."),
+    ("fig17_w_hat.png", "Estimated disturbance w_hat against the lumped w (simulated rig)",
+     "The estimate against the lumped disturbance of (28) computed from the model (paper Fig. 17)."),
+    ("fig_velocity.png", "True velocity and the differentiator's estimate (simulated rig)",
+     "The velocity the controller sees (the differentiator's) against the true one: its error drives the "
+     "valve's chatter."),
 )
+CAPTIONS.update({f[0]: f[2] for f in RIG_FIGURES})
 
 
 def write_rig_figures(run, out_dir, spec) -> list[str]:

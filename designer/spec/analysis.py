@@ -29,6 +29,8 @@ without them keeps working and the analysis still runs.
 from __future__ import annotations
 
 import math
+
+import sympy as sp
 from dataclasses import dataclass, fields
 
 from ..errors import SpecError
@@ -96,12 +98,46 @@ def _range(t: Table, name: str) -> tuple:
     return lo, hi
 
 
-def parse_analysis(t: Table | None, gains: dict, sample_time: float) -> AnalysisSpec:
-    """Validate ``[analysis]``; ``gains`` are the law's parsed gains (for the filter order)."""
+def scenario_frequencies(disturbance, tsym, sample_time: float):
+    """``(frequencies, amplitudes)`` of the sinusoids of t in a [simulation] disturbance --
+    ``a*sin(w*t + phi)`` and ``a*cos(w*t + phi)`` terms with constant a, w (amplitudes of one
+    frequency added), below the Nyquist frequency, the largest :data:`MAX_FREQUENCIES` -- or None
+    when it has none (a constant, or terms in x and y only)."""
+    if disturbance is None:
+        return None
+    found = {}
+    for term in sp.Add.make_args(sp.expand(disturbance)):
+        coeff, rest = term.as_coeff_Mul()
+        if not isinstance(rest, (sp.sin, sp.cos)) or not coeff.is_number:
+            continue
+        arg = sp.expand(rest.args[0])
+        w = arg.coeff(tsym, 1)
+        if not w.is_number or (arg - w * tsym).has(tsym) or not w.is_nonzero:
+            continue
+        w = abs(float(w))
+        if 0.0 < w < math.pi / sample_time and math.isfinite(w):
+            found[w] = found.get(w, 0.0) + abs(float(coeff))
+    found = {w: a for w, a in found.items() if a > 0.0}
+    if not found:
+        return None
+    top = sorted(found, key=lambda w: -found[w])[:MAX_FREQUENCIES]
+    freqs = tuple(sorted(top))
+    return freqs, tuple(found[w] for w in freqs)
+
+
+def parse_analysis(t: Table | None, gains: dict, sample_time: float, scenario=None) -> AnalysisSpec:
+    """Validate ``[analysis]``; ``gains`` are the law's parsed gains (for the filter order).
+
+    ``scenario``: the ``(frequencies, amplitudes)`` of the [simulation] disturbance
+    (:func:`scenario_frequencies`), the defaults of the disturbance test signals; without one,
+    :data:`DEFAULT_FREQUENCY` at amplitude 1."""
     if t is None:
-        return AnalysisSpec()
-    freqs = (DEFAULT_FREQUENCY,)
+        if scenario is None:
+            return AnalysisSpec()
+        return AnalysisSpec(disturbance_frequencies=scenario[0], disturbance_amplitudes=scenario[1])
+    freqs, amps = scenario if scenario is not None else ((DEFAULT_FREQUENCY,), None)
     if t.has("disturbance_frequencies"):
+        amps = None
         freqs = _positive_list(t, "disturbance_frequencies", MAX_FREQUENCIES)
         nyquist = math.pi / sample_time
         for i, w in enumerate(freqs):
@@ -110,7 +146,6 @@ def parse_analysis(t: Table | None, gains: dict, sample_time: float) -> Analysis
                     f"{t.key('disturbance_frequencies')}[{i}]",
                     f"{w!r} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s",
                 )
-    amps = None
     if t.has("disturbance_amplitudes"):
         amps = _positive_list(t, "disturbance_amplitudes", MAX_FREQUENCIES)
         if len(amps) != len(freqs):

@@ -27,7 +27,8 @@ from ..util.toml_table import Table
 from .expressions import parse_expression
 from .names import check_custom_name
 
-__all__ = ["parse_custom", "CUSTOM_INPUTS", "LAW_FUNCTIONS", "MAX_CUSTOM_ITEMS", "MAX_SIG_DENOMINATOR"]
+__all__ = ["parse_custom", "CUSTOM_INPUTS", "LAW_FUNCTIONS", "MAX_CUSTOM_ITEMS", "MAX_SIG_DENOMINATOR",
+           "MAX_INLINED_NODES"]  # fmt: skip
 
 #: the names of the interface an expression of a custom law may read
 CUSTOM_INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable", "e1", "e2", "u")
@@ -35,6 +36,10 @@ CUSTOM_INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable", "e1", "e2", 
 MAX_CUSTOM_ITEMS = 64
 #: sig(a, r): r = m/n with n at most this (the lowering takes one root per signed base)
 MAX_SIG_DENOMINATOR = 99
+#: nodes of an expression with the signals it reads substituted (as the checks and the lowering
+#: see it): signals reading signals (``s1 = "(s0 + 1)*(s0 + 2)"``, ``s2 = ...``) double it at each
+#: level, and every pass over the law -- substitution, derivative, printing -- costs that much
+MAX_INLINED_NODES = 2000
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
 
@@ -116,6 +121,7 @@ def parse_custom(ctl: Table, plant) -> dict:
     signals = [(n, expr(sgt, n)) for n in signal_names]
     sgt.finish()
     _acyclic(signals, sgt)
+    inlined = _inlined_sizes(signals, sgt)
     states = []
     for n in state_names:
         raw = st.raw(n)
@@ -123,6 +129,7 @@ def parse_custom(ctl: Table, plant) -> dict:
             raise SpecError(st.key(n), 'a state is a table: { rate = "...", init = 0.0 }')
         e = Table(raw, st.key(n))
         rate = parse_expression(e.raw("rate"), e.key("rate"), names, LAW_FUNCTIONS)
+        _bounded_inline(rate, inlined, e.key("rate"))
         init = e.number("init", 0.0)
         if not math.isfinite(init) or abs(init) > GAIN_MAX:
             raise SpecError(e.key("init"), f"must be a finite number of magnitude at most {GAIN_MAX:g}")
@@ -133,11 +140,48 @@ def parse_custom(ctl: Table, plant) -> dict:
     lyapunov = None
     if lt is not None:
         lyapunov = expr(lt, "V")
+        _bounded_inline(lyapunov, inlined, lt.key("V"))
         lt.finish()
     sign = lambda v: 1 if v > 0 else -1 if v < 0 else 0  # noqa: E731
     definition = CustomDefinition(tuple((n, sign(values[n])) for n in gain_names), tuple(states), tuple(signals),
                                   lyapunov)  # fmt: skip
     return {"definition": definition, **values}
+
+
+def _tree_size(expr, weights: dict) -> int:
+    """Nodes of ``expr``'s tree with each symbol in ``weights`` counted as that many nodes (the
+    signal it stands for, substituted): the size the substituted tree would have, without building
+    it."""
+    if expr in weights:
+        return weights[expr]
+    return 1 + sum(_tree_size(a, weights) for a in expr.args)
+
+
+def _inlined_sizes(signals, table: Table) -> dict:
+    """``{signal symbol: nodes of its expression with the signals it reads substituted}``, each at
+    most :data:`MAX_INLINED_NODES` (the signals are acyclic: dependencies first)."""
+    by_symbol = {sp.Symbol(n, real=True): (n, e) for n, e in signals}
+    sizes = {}
+
+    def size(sym):
+        if sym not in sizes:
+            n, e = by_symbol[sym]
+            for dep in e.free_symbols & by_symbol.keys():
+                size(dep)
+            sizes[sym] = _bounded_inline(e, sizes, table.key(n))
+        return sizes[sym]
+
+    for sym in by_symbol:
+        size(sym)
+    return sizes
+
+
+def _bounded_inline(expr, sizes: dict, key: str) -> int:
+    n = _tree_size(expr, sizes)
+    if n > MAX_INLINED_NODES:
+        raise SpecError(key, f"with the signals it reads substituted this expression has {n} nodes; the limit is "
+                             f"{MAX_INLINED_NODES} (signals that read signals multiply: use a state, or fewer levels)")  # fmt: skip
+    return n
 
 
 def _acyclic(signals, table: Table) -> None:

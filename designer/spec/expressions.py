@@ -66,6 +66,13 @@ _MP_BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult
 _SPELLING = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 
 
+def _within_range(magnitude) -> bool:
+    """A non-zero magnitude (mpmath) within the constants' range, compared as the double it rounds
+    to: the literal ``1e-300`` is the double nearest 10**-300, a little above the exact 10**-300 a
+    sympy rational of it holds, and both must pass where the range says ``1e-300 <= |c|``."""
+    return MIN_CONST_MAGNITUDE <= float(magnitude) <= MAX_CONST_MAGNITUDE
+
+
 def parse_expression(text, key: str, names: dict[str, sp.Symbol], functions: dict | None = None) -> sp.Expr:
     """Parse one spec expression.
 
@@ -250,7 +257,7 @@ class _Builder:
             value = value.real
         if not mpmath.isfinite(value):
             self.fail(f"constant sub-expression {text} is not a finite number")
-        if value != 0 and not MIN_CONST_MAGNITUDE <= abs(value) <= MAX_CONST_MAGNITUDE:
+        if value != 0 and not _within_range(abs(value)):
             self.fail(f"constant sub-expression {text} = {mpmath.nstr(value, 3)} is outside the range of a constant, "
                       f"{MIN_CONST_MAGNITUDE:g} <= |c| <= {MAX_CONST_MAGNITUDE:g}")  # fmt: skip
         return value
@@ -264,7 +271,7 @@ class _Builder:
             if num.is_Rational and abs(num.p).bit_length() + abs(num.q).bit_length() > MAX_EXACT_BITS:
                 self.fail(f"a constant of {expr} has more than {MAX_EXACT_BITS} bits")
             mag = abs(mpmath.mpf(num.p) / num.q) if num.is_Rational else abs(mpmath.mpf(num))
-            if mag != 0 and not MIN_CONST_MAGNITUDE <= mag <= MAX_CONST_MAGNITUDE:
+            if mag != 0 and not _within_range(mag):
                 self.fail(f"constant {mpmath.nstr(mag, 3)} in {str(expr)[:60]} is outside the range of a constant, "
                           f"{MIN_CONST_MAGNITUDE:g} <= |c| <= {MAX_CONST_MAGNITUDE:g}")  # fmt: skip
         for pw in expr.atoms(sp.Pow):

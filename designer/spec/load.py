@@ -18,10 +18,12 @@ import sympy as sp
 from ..errors import SpecError
 from ..laws import LAWS
 from ..plants import parse_pneumatic
+from ..symbolic import Step
 from ..symbolic.c_library import SYSTEM_HEADERS
 from ..symbolic.names import C_HEADERS, C_KEYWORDS
 from ..util.toml_table import Table, check_number
-from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements
+from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements, scenario_frequencies
+from .units import parse_units
 from .uncertainty import UncertaintySpec, parse_uncertainty
 from .custom import parse_custom
 from .expressions import parse_expression
@@ -62,10 +64,12 @@ class ActuatorSpec:
 
 @dataclass(frozen=True)
 class LimitsSpec:
-    """[limits]: bounds the generated code guarantees (states) and assumes (inputs, for analysers)."""
+    """[limits]: bounds the generated code guarantees (states) and enforces (inputs)."""
 
     state_max: float = 1e6  # every state is clamped to [-state_max, state_max]
-    input_max: float = 1e3  # |x|, |y|, |xd|, |xd_dot|, |xd_ddot| for static analysis (not enforced)
+    # |x|, |y|, |xd|, |xd_dot|, |xd_ddot| above it is a fault (1) at run time, as a NaN is
+    # (params->input_max, tunable); also the input range static analysis and the checks assume
+    input_max: float = 1e3
 
 
 @dataclass(frozen=True)
@@ -156,6 +160,7 @@ class Spec:
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)  # [requirements], optional
     export: ExportSpec = ExportSpec()  # [export], optional
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)  # [uncertainty], optional
+    units: dict = field(default_factory=dict)  # [units], optional: name -> unit string
 
     @property
     def dtype(self) -> str:
@@ -230,11 +235,15 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS, io)
     if simulation is not None:
         _within_samples("simulation.duration", simulation.duration, ts)
-    analysis = parse_analysis(top.table("analysis", required=False), gains, ts)
+    scenario = (scenario_frequencies(simulation.disturbance, simulation.t, ts) if simulation is not None
+                else None)  # fmt: skip
+    analysis = parse_analysis(top.table("analysis", required=False), gains, ts, scenario)
     requirements = parse_requirements(top.table("requirements", required=False))
     export = _export(top.table("export", required=False))
     uncertainty = parse_uncertainty(top.table("uncertainty", required=False), _true_plant_params(simulation),
                                     simulation.sensor_noise if simulation is not None else None)  # fmt: skip
+    unit_names = set(plant.params) | set(gains) | set(_true_plant_params(simulation))
+    units = parse_units(top.table("units", required=False), unit_names)
     top.finish()
     return Spec(
         name=name,
@@ -254,6 +263,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
         requirements=requirements,
         export=export,
         uncertainty=uncertainty,
+        units=units,
         differentiator=differentiator,
         io=io,
     )
@@ -272,12 +282,22 @@ def _name(v: str) -> str:
     return v
 
 
-def _plant(t: Table, laws: tuple) -> PlantSpec:
-    """A plant table: its parameters (names checked against everything ``laws`` build) and f, g."""
+def _plant(t: Table, laws: tuple, base: PlantSpec | None = None) -> PlantSpec:
+    """A plant table: its parameters (names checked against everything ``laws`` build) and f, g.
+
+    With ``base`` (the nominal plant, for [simulation.plant]) the table states only what differs:
+    f and g default to the base's, and its parameters start from the base's values."""
     x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
     params = {}
     symbols = {"x": x, "y": y}
     pt = t.table("params", required=False)
+    if base is not None:
+        overrides = dict(pt.data) if pt is not None else {}
+        for pname, value in base.params.items():
+            if pname not in overrides:
+                params[pname] = value
+                assume = {"positive": True} if value > 0 else {"negative": True} if value < 0 else {"real": True}
+                symbols[pname] = sp.Symbol(pname, **assume)
     if pt is not None:
         for pname, value in pt.data.items():
             key = pt.key(pname)
@@ -292,8 +312,8 @@ def _plant(t: Table, laws: tuple) -> PlantSpec:
             assume = {"positive": True} if val > 0 else {"negative": True} if val < 0 else {"real": True}
             symbols[pname] = sp.Symbol(pname, **assume)
             pt.used.add(pname)
-    f_text = t.raw("f")
-    g_text = t.raw("g")
+    f_text = t.raw("f") if base is None else t.raw("f", base.f_text)
+    g_text = t.raw("g") if base is None else t.raw("g", base.g_text)
     f = parse_expression(f_text, t.key("f"), symbols)
     g = parse_expression(g_text, t.key("g"), symbols)
     if g == 0:
@@ -364,14 +384,24 @@ def _check(t: Table | None, ts: float) -> CheckSpec:
 MAX_SIM_DURATION = 3600.0
 
 
+def _step(args, fail):
+    return Step(args[0])
+
+
+#: the reference's vocabulary beyond the catalogue: ``step(a)``, 0 for a <= 0 and 1 after -- a
+#: set-point change; its derivatives are 0 (the controller sees x_d jump, x_d' and x_d'' stay 0)
+REFERENCE_FUNCTIONS = {"step": (1, _step)}
+
+
 def _reference(t: Table, default="0"):
     tsym = sp.Symbol("t", real=True)
     ref_text = t.raw("reference", default)
-    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym})
+    reference = parse_expression(ref_text, t.key("reference"), {"t": tsym}, functions=REFERENCE_FUNCTIONS)
     for order in (1, 2):
         d = sp.diff(reference, tsym, order)
         if d.has(sp.DiracDelta, sp.Heaviside, sp.Derivative, sp.Subs):
-            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t)")
+            raise SpecError(t.key("reference"), "x_d(t) must be twice differentiable (no abs or sign of t; "
+                                                "step(t - t0) for a set-point change)")  # fmt: skip
     return reference, ref_text
 
 
@@ -439,7 +469,7 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None
     seed = t.integer("seed", 1, ge=0, le=2**62)
     settle = t.number("settle_time", 10.0, ge=0.0)
     pt = t.table("plant", required=False)
-    plant = nominal if pt is None else _plant(pt, ())
+    plant = nominal if pt is None else _plant(pt, (), base=nominal)
     dist_text = t.raw("disturbance", "0")
     names = dict(plant.symbols, t=tsym)
     disturbance = parse_expression(dist_text, t.key("disturbance"), names)

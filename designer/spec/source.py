@@ -85,36 +85,93 @@ def _key_path(fragment: str) -> list[str] | None:
     return path or None
 
 
-def _duplicate(text: str, message: str) -> tuple[str, int] | None:
-    """``(dotted key, line)`` of the key or table TOML refused as given twice, when it can tell."""
+_TOKEN = re.compile(r'\s+|"(?:[^"\\]|\\.)*"|\'[^\']*\'|[A-Za-z0-9_+:-]+|.')
+
+
+def _unquote(token: str) -> str:
+    if token[:1] == '"':
+        return _key_path(token)[0] if _key_path(token) else token.strip('"')
+    return token[1:-1] if token[:1] == "'" else token
+
+
+def _inline_key(line: str, column: int) -> list[str] | None:
+    """The dotted key last assigned before ``column`` (1-based) of ``line``, through the inline
+    tables open there: ``a = { b = { c = 1, c = 2 } }`` at the second value gives a.b.c."""
+    frames = [{"path": [], "key": [], "value": False, "array": False}]
+    last = None
+    for token in _TOKEN.findall(line[: max(column - 1, 0)]):
+        top = frames[-1]
+        if token.isspace() or token == "#":
+            if token == "#":
+                break
+            continue
+        if top["array"]:
+            if token == "{":
+                frames.append({"path": top["path"], "key": [], "value": False, "array": False})
+            elif token == "[":
+                frames.append({"path": top["path"], "key": [], "value": True, "array": True})
+            elif token == "]" and len(frames) > 1:
+                frames.pop()
+            continue
+        if not top["value"]:
+            if token == "=":
+                last = top["path"] + top["key"]
+                top["value"], top["key"] = True, []
+            elif token == "}" and len(frames) > 1:
+                frames.pop()
+            elif token != ".":
+                top["key"].append(_unquote(token))
+            continue
+        if token == "{":
+            frames.append({"path": last or [], "key": [], "value": False, "array": False})
+        elif token == "[":
+            frames.append({"path": last or [], "key": [], "value": True, "array": True})
+        elif token == ",":
+            top["value"] = False
+        elif token == "}" and len(frames) > 1:
+            frames.pop()
+    return last
+
+
+def _duplicate(text: str, message: str) -> tuple[str, int, str] | None:
+    """``(dotted key, line, how it was found)`` of the key or table TOML refused as given twice,
+    when it can tell."""
     at = _AT.search(message)
     if at is None:
         return None
     line_no = int(at.group(1))
+    lines = text.splitlines()
+    column = int(at.group(2))
+    if 1 <= line_no <= len(lines) and "{" in lines[line_no - 1][: column - 1]:
+        # inside an inline table: the key last assigned there, with the tables it sits in
+        path = _inline_key(lines[line_no - 1], column)
+        return (".".join(_table_of(lines, line_no) + path), line_no, "inline") if path else None
     declared = re.match(r"Cannot (?:declare|mutate immutable namespace|redefine namespace) \((.*?)\)", message)
     if declared and message.startswith("Cannot declare"):
         parts = [p.strip().strip("'\"") for p in declared.group(1).split(",") if p.strip()]
-        return ".".join(parts), line_no
-    lines = text.splitlines()
+        return ".".join(parts), line_no, "declared"
     if not 1 <= line_no <= len(lines):
         return None
     line = lines[line_no - 1]
     header = _HEADER.match(line)
     if header:
         path = _key_path(header.group(1))
-        return (".".join(path), line_no) if path else None
+        return (".".join(path), line_no, "header") if path else None
     if "=" not in line:
         return None
     path = _key_path(line.split("=", 1)[0].strip())
     if path is None:
         return None
-    prefix = []
-    for previous in reversed(lines[: line_no - 1]):  # the table the key line belongs to
+    return ".".join(_table_of(lines, line_no) + path), line_no, "key"
+
+
+def _table_of(lines: list[str], line_no: int) -> list[str]:
+    """The dotted name of the table line ``line_no`` belongs to (the last header above it)."""
+    for previous in reversed(lines[: line_no - 1]):
         h = _HEADER.match(previous)
         if h:
-            prefix = _key_path(h.group(1)) or []
-            break
-    return ".".join(prefix + path), line_no
+            return _key_path(h.group(1)) or []
+    return []
 
 
 def parse_toml(text: str) -> dict:
@@ -124,10 +181,10 @@ def parse_toml(text: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
-        dup = _duplicate(text, msg) if msg.startswith("Cannot") else None
+        dup = _duplicate(text, msg) if msg.startswith(("Cannot", "Duplicate inline table key")) else None
         if dup is not None:
-            key, line = dup
-            if msg.startswith("Cannot mutate"):
+            key, line, how = dup
+            if msg.startswith("Cannot mutate") and how != "inline":
                 raise SpecError(key, f"not valid TOML: adds to an inline table or array defined before (line {line}), "
                                      "which TOML forbids") from None  # fmt: skip
             raise SpecError(key, f"not valid TOML: given twice (again at line {line}); each key and table may appear "

@@ -90,7 +90,7 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
     runs = plan_runs({key: (len(points) if key == main_key else 1) for key, _ in todo}, samples)
     n_workers = 1 if scheduler is None and workers == 1 and not cluster else (workers or default_workers())
     tasks = [Task(b[0].law, tuple((r.index, points[r.point], worlds[r.draw], seeds[r.draw]) for r in b), n, band, off)
-             for b in batches(runs, n_workers)]  # fmt: skip
+             for b in batches(runs, n_workers, steps_per_run=n)]  # fmt: skip
     bar = Progress(len(runs), "sweep") if progress else None
     portable = {key: lp.portable() for (key, _), lp in zip(todo, loops)}
     results, info = execute(portable, tasks, workers, scheduler, bar, cluster)
@@ -100,11 +100,19 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
         row = dict(by_index[r.index], law=r.law, point=r.point, draw=r.draw)
         row["stable"], row["bounded"] = summary.stable(row), summary.bounded(row)
         rows.append(row)
-    # the single-run speed of the C loop, here, for the throughput's yardstick
-    t0 = time.perf_counter()
-    main.portable().run_stats(n, band, ude_off_at=off)
-    single = n / (time.perf_counter() - t0)
+    # the yardstick of the throughput: each law's single-run speed of the C loop, here (the best
+    # of three), weighted by its share of the runs -- the laws' steps differ in cost
     steps = sum(row["samples"] for row in rows)
+    serial = 0.0
+    for (key, _), lp in zip(todo, loops):
+        one = portable[key]
+        best = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            one.run_stats(n, band, ude_off_at=off)
+            best = min(best, time.perf_counter() - t0)
+        serial += best / n * sum(row["samples"] for row in rows if row["law"] == key)
+    single = steps / serial if serial > 0 else None
     laws = {key: summary.summarise([row for row in rows if row["law"] == key], draws, points) for key, _ in todo}
     grid_doc = []
     if axes:
@@ -126,7 +134,7 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
             "backend": info["backend"], "workers": info["workers"], "runs": len(rows), "tasks": len(tasks),
             "steps": steps, "seconds": info["seconds"], "startup_seconds": info["startup_seconds"],
             "steps_per_s": rate, "single_run_steps_per_s": single,
-            "efficiency": rate / (single * info["workers"]) if rate else None,
+            "efficiency": rate / (single * info["workers"]) if rate and single else None,
             "outside_c_fraction": 1.0 - info["c_seconds"] / (info["seconds"] * info["workers"])
             if info["seconds"] > 0 else None,
         },  # fmt: skip

@@ -10,7 +10,7 @@ import numpy as np
 from ..laws import style
 from ..util.figures import subplots
 
-__all__ = ["figure_jobs"]
+__all__ = ["figure_jobs", "CAPTIONS"]
 
 
 def _finite(values):
@@ -67,6 +67,16 @@ def _grid_figure(axes, grid_summary, law):
         return fig
 
     return build
+
+
+#: file -> caption (what to look for), for the report
+CAPTIONS = {
+    "sweep_l2.png": "How l2(e1) spreads over the drawn plants, per law: a long right tail is a design that "
+                    "degrades on some plants; the worst draw is named in the table.",
+    "sweep_max_u.png": "How the peak control effort spreads over the drawn plants: compare it with the actuator's "
+                       "limits.",
+    "sweep_grid.png": "The stable fraction over the gain grid: choose gains well inside the bright region.",
+}
 
 
 def figure_jobs(rows_by_law, axes, grid_summary, main_law) -> list:

@@ -10,6 +10,7 @@ compared on the same plants).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -100,15 +101,24 @@ def plan_runs(points_per_law: dict, n_draws: int) -> list[Run]:
     return runs
 
 
-def batches(runs, workers: int, per_task_target: int = 8) -> list[list[Run]]:
-    """Runs of one law grouped into tasks: about ``per_task_target`` tasks per worker (enough to
-    balance the load, few enough that scheduling costs nothing against a task's runs)."""
+#: at most this many loop steps per task (about 1-2 s of C): the last tasks to finish leave the
+#: other workers idle for no longer than that, whatever the number of runs
+TASK_STEPS = 20_000_000
+
+
+def batches(runs, workers: int, per_task_target: int = 8, steps_per_run: int | None = None) -> list[list[Run]]:
+    """Runs of one law grouped into tasks: at least ``per_task_target`` tasks per worker and at
+    most :data:`TASK_STEPS` steps a task (enough to balance the load, few enough that scheduling,
+    a few ms a task, costs nothing against a task's runs); the laws' tasks interleaved, so that no
+    law's runs are left for the end."""
     size = max(1, math.ceil(len(runs) / max(1, workers * per_task_target)))
-    out = []
+    if steps_per_run:
+        size = min(size, max(1, TASK_STEPS // int(steps_per_run)))
+    per_law = []
     for law in dict.fromkeys(r.law for r in runs):
         mine = [r for r in runs if r.law == law]
-        out += [mine[i : i + size] for i in range(0, len(mine), size)]
-    return out
+        per_law.append([mine[i : i + size] for i in range(0, len(mine), size)])
+    return [b for tier in itertools.zip_longest(*per_law) for b in tier if b is not None]
 
 
 def noise_seed(seed: int, draw: int) -> int:

@@ -12,17 +12,20 @@ shadows it.  So three sets, kept here and nowhere else:
     macros, types, functions and objects, the float and long double variants included;
 :data:`LIBC_MACROS`
     every macro name (without a leading underscore) the C99 headers define in glibc 2.36 under
-    ``-std=c99`` and under ``-std=gnu11 -D_GNU_SOURCE``, with gcc 12 and clang 14 -- the
-    POSIX, X/Open and GNU extensions those headers expose (``EINVAL``, ``SIGINT``, ``M_PI``);
-    regenerate with ``gcc -dM -E`` over the 24 headers (tests/test_names.py derives it again
-    from the installed compilers and fails on any name missing here);
+    ``-std=c99``, the compilers' default mode and ``-std=gnu11 -D_GNU_SOURCE``, with gcc 12,
+    clang 14 and the PowerPC and ARM hard-float cross gcc of ``designer verify --target`` -- the
+    POSIX, X/Open and GNU extensions those headers expose (``EINVAL``, ``SIGINT``, ``M_PI``,
+    ``PT_R0``); regenerate with ``gcc -dM -E`` over the 24 headers (tests/test_c_hardening.py
+    derives it again from the installed compilers and fails on any name missing here);
 :data:`PREDEFINED_MACROS`
     the macros the compilers predefine outside the reserved namespace (gcc, clang and the
     PowerPC and ARM cross compilers in GNU mode, and the historic target names gcc defines
     elsewhere: ``sun``, ``vax``, ``mips`` ...);
 
 and :data:`SYSTEM_HEADERS`, the top-level header names of C99/C11/C23, POSIX.1-2008, glibc and
-the gcc and clang resource directories: a spec ``name`` must be none of them.
+the gcc and clang resource directories (the cross compilers' too): a spec ``name`` must be none of
+them (tests/test_c_hardening.py lists the headers a build of the C99 headers opens, and each
+compiler's resource directory, and fails on any the loader accepts).
 """
 
 from __future__ import annotations
@@ -230,6 +233,29 @@ LIBC_MACROS = _words("""
     si_value sigev_notify_attributes sigev_notify_function sigmask signbit sigsetjmp sin sinh sqrt
     static_assert stderr stdin stdout strdupa strndupa tan tanh tgamma toascii toascii_l true trunc ufromfp
     ufromfpx unix va_arg va_copy va_end va_start xor xor_eq
+""") | _words(  # the 32-bit targets of designer verify: PowerPC and ARM hard-float glibc
+    """
+    FE_ALL_INVALID FE_ENABLED_ENV FE_EXCEPT_SHIFT FE_INVALID_COMPARE FE_INVALID_IDI FE_INVALID_IMZ
+    FE_INVALID_INTEGER_CONVERSION FE_INVALID_ISI FE_INVALID_SNAN FE_INVALID_SOFTWARE FE_INVALID_SQRT
+    FE_INVALID_ZDZ FE_MASK_ENV FE_NONIEEE_ENV PPC_BREAKPOINT_CONDITION_AND
+    PPC_BREAKPOINT_CONDITION_AND_OR PPC_BREAKPOINT_CONDITION_BE PPC_BREAKPOINT_CONDITION_BE_ALL
+    PPC_BREAKPOINT_CONDITION_BE_SHIFT PPC_BREAKPOINT_CONDITION_EXACT PPC_BREAKPOINT_CONDITION_MODE
+    PPC_BREAKPOINT_CONDITION_NONE PPC_BREAKPOINT_CONDITION_OR PPC_BREAKPOINT_MODE_EXACT
+    PPC_BREAKPOINT_MODE_MASK PPC_BREAKPOINT_MODE_RANGE_EXCLUSIVE PPC_BREAKPOINT_MODE_RANGE_INCLUSIVE
+    PPC_BREAKPOINT_TRIGGER_EXECUTE PPC_BREAKPOINT_TRIGGER_READ PPC_BREAKPOINT_TRIGGER_RW
+    PPC_BREAKPOINT_TRIGGER_WRITE PPC_DEBUG_FEATURE_DATA_BP_ARCH_31 PPC_DEBUG_FEATURE_DATA_BP_DAWR
+    PPC_DEBUG_FEATURE_DATA_BP_MASK PPC_DEBUG_FEATURE_DATA_BP_RANGE PPC_DEBUG_FEATURE_INSN_BP_MASK
+    PPC_DEBUG_FEATURE_INSN_BP_RANGE PPC_PTRACE_DELHWDEBUG PPC_PTRACE_GETHWDBGINFO
+    PPC_PTRACE_PEEKDATA_3264 PPC_PTRACE_PEEKTEXT_3264 PPC_PTRACE_PEEKUSR_3264 PPC_PTRACE_POKEDATA_3264
+    PPC_PTRACE_POKETEXT_3264 PPC_PTRACE_POKEUSR_3264 PPC_PTRACE_SETHWDEBUG PTRACE_GETEVRREGS
+    PTRACE_GETFPREGS PTRACE_GETREGS PTRACE_GETREGS64 PTRACE_GETVRREGS PTRACE_GETVSRREGS
+    PTRACE_GET_DEBUGREG PTRACE_SETEVRREGS PTRACE_SETFPREGS PTRACE_SETREGS PTRACE_SETREGS64
+    PTRACE_SETVRREGS PTRACE_SETVSRREGS PTRACE_SET_DEBUGREG PTRACE_SINGLEBLOCK PTRACE_SYSEMU
+    PTRACE_SYSEMU_SINGLESTEP PT_CCR PT_CTR PT_DAR PT_DSCR PT_DSISR PT_FPR0 PT_FPR31 PT_FPSCR PT_LNK
+    PT_MQ PT_MSR PT_NIP PT_ORIG_R3 PT_R0 PT_R1 PT_R10 PT_R11 PT_R12 PT_R13 PT_R14 PT_R15 PT_R16 PT_R17
+    PT_R18 PT_R19 PT_R2 PT_R20 PT_R21 PT_R22 PT_R23 PT_R24 PT_R25 PT_R26 PT_R27 PT_R28 PT_R29 PT_R3
+    PT_R30 PT_R31 PT_R4 PT_R5 PT_R6 PT_R7 PT_R8 PT_R9 PT_REGS_COUNT PT_RESULT PT_TRAP PT_XER REG_R0
+    REG_R1 REG_R2 REG_R3 REG_R4 REG_R5 REG_R6 REG_R7 sigcontext_struct
 """)
 
 PREDEFINED_MACROS = _words("""
@@ -241,33 +267,35 @@ PREDEFINED_MACROS = _words("""
 """)
 
 SYSTEM_HEADERS = _words("""
-    acc_prof adxintrin aio aliases alloca altivec ammintrin amxbf16intrin amxint8intrin amxintrin
-    amxtileintrin ar argp argz arm64intr arm_acle arm_bf16 arm_cde arm_cmse arm_fp16 arm_mve arm_neon
-    arm_sve armintr assert avx2intrin avx5124fmapsintrin avx5124vnniwintrin avx512bf16intrin
-    avx512bf16vlintrin avx512bitalgintrin avx512bwintrin avx512cdintrin avx512dqintrin avx512erintrin
-    avx512fintrin avx512fp16intrin avx512fp16vlintrin avx512ifmaintrin avx512ifmavlintrin avx512pfintrin
-    avx512vbmi2intrin avx512vbmi2vlintrin avx512vbmiintrin avx512vbmivlintrin avx512vlbf16intrin
-    avx512vlbitalgintrin avx512vlbwintrin avx512vlcdintrin avx512vldqintrin avx512vlfp16intrin
-    avx512vlintrin avx512vlvbmi2intrin avx512vlvnniintrin avx512vlvp2intersectintrin avx512vnniintrin
-    avx512vnnivlintrin avx512vp2intersectintrin avx512vp2intersectvlintrin avx512vpopcntdqintrin
-    avx512vpopcntdqvlintrin avxintrin avxvnniintrin backtrace bmi2intrin bmiintrin bmmintrin builtins
-    byteswap cet cetintrin cldemoteintrin clflushoptintrin clwbintrin clzerointrin complex cpio cpuid
-    crc32intrin ctype dirent dlfcn elf emmintrin endian enqcmdintrin envz err errno error execinfo
-    f16cintrin fcntl features fenv float fma4intrin fmaintrin fmtmsg fnmatch fstab fts ftw fxsrintrin gconv
-    gcov getopt gfniintrin glob grp gshadow hexagon_circ_brev_intrinsics hexagon_protos hexagon_types
-    hresetintrin htmintrin htmxlintrin hvx_hexagon_protos ia32intrin iconv ifaddrs immintrin intrin inttypes
-    invpcidintrin iso646 keylockerintrin langinfo lastlog libgen libintl limits link locale lwpintrin
-    lzcntintrin malloc math mcheck memory mm3dnow mm_malloc mmintrin mntent monetary movdirintrin mqueue msa
-    mwaitintrin mwaitxintrin ndbm netdb nl_types nmmintrin nss obstack omp openacc paths pconfigintrin
-    pkuintrin pmmintrin poll popcntintrin prfchwintrin printf proc_service pthread ptwriteintrin pty pwd
-    quadmath quadmath_weak rdseedintrin re_comp regex regexp resolv riscv_vector rtmintrin s390intrin sched
-    search semaphore serializeintrin setjmp sgtty sgxintrin shadow shaintrin signal smmintrin spawn stab
-    stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdfix stdint stdio stdio_ext stdlib
-    stdnoreturn string strings stropts syscall sysexits syslimits syslog tar tbmintrin termio termios tgmath
-    thread_db threads time tmmintrin trace tsxldtrkintrin ttyent uchar ucontext uintrintrin ulimit unistd
-    unwind utime utmp utmpx vadefs vaesintrin values varargs vecintrin vpclmulqdqintrin wait waitpkgintrin
-    wasm_simd128 wbnoinvdintrin wchar wctype wmmintrin wordexp x86gprintrin x86intrin xmmintrin xopintrin
-    xsavecintrin xsaveintrin xsaveoptintrin xsavesintrin xtestintrin
+    acc_prof adxintrin aio aliases alloca altivec ammintrin amo amxbf16intrin amxint8intrin amxintrin
+    amxtileintrin ar argp argz arm64intr arm_acle arm_bf16 arm_cde arm_cmse arm_fp16 arm_mve
+    arm_mve_types arm_neon arm_sve armintr assert avx2intrin avx5124fmapsintrin avx5124vnniwintrin
+    avx512bf16intrin avx512bf16vlintrin avx512bitalgintrin avx512bwintrin avx512cdintrin avx512dqintrin
+    avx512erintrin avx512fintrin avx512fp16intrin avx512fp16vlintrin avx512ifmaintrin avx512ifmavlintrin
+    avx512pfintrin avx512vbmi2intrin avx512vbmi2vlintrin avx512vbmiintrin avx512vbmivlintrin
+    avx512vlbf16intrin avx512vlbitalgintrin avx512vlbwintrin avx512vlcdintrin avx512vldqintrin
+    avx512vlfp16intrin avx512vlintrin avx512vlvbmi2intrin avx512vlvnniintrin avx512vlvp2intersectintrin
+    avx512vnniintrin avx512vnnivlintrin avx512vp2intersectintrin avx512vp2intersectvlintrin
+    avx512vpopcntdqintrin avx512vpopcntdqvlintrin avxintrin avxvnniintrin backtrace bmi2intrin bmiintrin
+    bmmintrin builtins byteswap cet cetintrin cldemoteintrin clflushoptintrin clwbintrin clzerointrin
+    complex cpio cpuid crc32intrin crypt ctype dirent dlfcn elf emmintrin endian enqcmdintrin envz err
+    errno error execinfo f16cintrin fcntl features fenv float fma4intrin fmaintrin fmtmsg fnmatch
+    fpu_control fstab fts ftw fxsrintrin gconv gcov getopt gfniintrin glob grp gshadow
+    hexagon_circ_brev_intrinsics hexagon_protos hexagon_types hresetintrin htmintrin htmxlintrin
+    hvx_hexagon_protos ia32intrin iconv ieee754 ifaddrs immintrin intrin inttypes invpcidintrin iso646
+    keylockerintrin langinfo lastlog libgen libintl limits link locale lwpintrin lzcntintrin malloc math
+    mcheck memory mm3dnow mm_malloc mmintrin mntent monetary movdirintrin mqueue msa mwaitintrin
+    mwaitxintrin ndbm netdb nl_types nmmintrin nss obstack omp openacc paths pconfigintrin pkuintrin
+    pmmintrin poll popcntintrin ppu_intrinsics prfchwintrin printf proc_service pthread ptwriteintrin
+    pty pwd quadmath quadmath_weak rdseedintrin re_comp regex regexp resolv riscv_vector rtmintrin
+    s390intrin sched search semaphore serializeintrin setjmp sgtty sgxintrin shadow shaintrin si2vmx
+    signal smmintrin spawn spu2vmx stab stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdfix
+    stdint stdio stdio_ext stdlib stdnoreturn string strings stropts syscall sysexits syslimits syslog
+    tar tbmintrin termio termios tgmath thread_db threads time tmmintrin trace tsxldtrkintrin ttyent
+    uchar ucontext uintrintrin ulimit unistd unwind utime utmp utmpx vadefs vaesintrin values varargs
+    vec_types vecintrin vpclmulqdqintrin wait waitpkgintrin wasm_simd128 wbnoinvdintrin wchar wctype
+    wmmintrin wordexp x86gprintrin x86intrin xmmintrin xopintrin xsavecintrin xsaveintrin xsaveoptintrin
+    xsavesintrin xtestintrin
 """)
 
 #: every identifier a parameter of a generated controller must not be

@@ -17,12 +17,11 @@ import hashlib
 import os
 import secrets
 import shutil
-import tempfile
 from pathlib import Path
 
 from ..errors import DesignerError
 
-__all__ = ["write_files", "write_file", "sha256", "STAGE_PREFIX"]
+__all__ = ["write_files", "write_file", "sha256", "STAGE_PREFIX", "check_out_dir", "make_out_dir"]
 
 
 def sha256(data) -> str:
@@ -59,12 +58,23 @@ def _clean_stale(folder: Path, infix: str = "") -> None:
 
 
 def _stage(folder: Path, infix: str = "") -> Path:
-    return Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{os.getpid()}-{infix}", dir=folder))
+    """A fresh staging folder in ``folder``, created with mode 0777 less the umask -- what any
+    directory the tool makes gets (``tempfile.mkdtemp``'s 0700 would become the mode of a new
+    target directory renamed into place)."""
+    for _ in range(100):
+        path = folder / f"{STAGE_PREFIX}{os.getpid()}-{infix}{secrets.token_hex(6)}"
+        try:
+            os.mkdir(path, 0o777)
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(f"no free staging name in {str(folder)!r}")
 
 
-def write_files(files: dict, out_dir, last="manifest.json", remove=()) -> Path:
-    """Stage ``files`` (name -> text or bytes) and move them into ``out_dir``, ``last`` last, then
-    delete the files named in ``remove`` that ``files`` does not hold (see the module docstring)."""
+def check_out_dir(out_dir) -> Path:
+    """``out_dir`` as a path, when it can be an output directory: refused (``DesignerError``) when
+    it is empty (it would mean the current directory), a symbolic link to nothing (writing would
+    create the link's target, parents and all) or an existing file that is not a directory."""
     if not str(out_dir).strip():
         raise DesignerError("--out must name a directory (got an empty string)")
     out = Path(out_dir)
@@ -72,6 +82,24 @@ def write_files(files: dict, out_dir, last="manifest.json", remove=()) -> Path:
         raise DesignerError(f"--out {str(out)!r} is a symbolic link to {os.readlink(out)!r}, which does not exist")
     if out.exists() and not out.is_dir():
         raise DesignerError(f"--out {str(out)!r} exists and is not a directory")
+    return out
+
+
+def make_out_dir(out_dir) -> Path:
+    """The output directory ``out_dir`` (:func:`check_out_dir`), created with its parents if need
+    be; a directory that cannot be made is a ``DesignerError``."""
+    out = check_out_dir(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DesignerError(f"cannot create {str(out)!r}: {exc.strerror or exc}") from None
+    return out
+
+
+def write_files(files: dict, out_dir, last="manifest.json", remove=()) -> Path:
+    """Stage ``files`` (name -> text or bytes) and move them into ``out_dir``, ``last`` last, then
+    delete the files named in ``remove`` that ``files`` does not hold (see the module docstring)."""
+    out = check_out_dir(out_dir)
     if not out.exists():
         parent = out.absolute().parent
         infix = f"{out.name}."
@@ -96,6 +124,7 @@ def write_files(files: dict, out_dir, last="manifest.json", remove=()) -> Path:
         except OSError as exc:
             raise DesignerError(f"cannot create {str(out)!r}: {exc.strerror or exc}") from None
     _clean_stale(out)
+    _clean_stale(out.absolute().parent, f"{out.name}.")  # a new DIR's staging, killed before its rename
     try:
         stage = _stage(out)
     except OSError as exc:

@@ -1,7 +1,10 @@
 """``designer verify DIR``: the generated C against the Python reference and the model itself.
 
-1. The directory is checked (:mod:`designer.verify.manifest`): the files the spec's design has,
-   their hashes, the spec's own hash; a hand-edited or stale file is reported, not tested.
+1. The directory is checked (:mod:`designer.verify.manifest`): the design is regenerated from
+   the spec stored in the manifest, and DIR must hold exactly its files, byte for byte, listed
+   with their hashes, the spec with its own; a hand-edited, missing or stale file (or a manifest
+   re-hashed after an edit) is refused, not tested.  Only the checked bytes are compiled, in a
+   private directory (DIR is never on an include path).
 2. The C is compiled into a shared library with strict warnings and ``-ffp-contract=off`` (no
    fused multiply-add, so the C performs exactly the operations the Python reference does) and
    loaded with ctypes; the structs are laid out from the model rebuilt from the spec stored in
@@ -15,7 +18,9 @@
    forward Euler.
 
 Pass criteria (double precision): C vs Python, every sample and every output and next state,
-``|c - py| <= 1e-12 max(|c|, |py|)`` (non-finite values must match exactly); C vs model, one
+identical on the host and under the sanitizers (the same operations on the same libm: any
+difference, even one ulp of a constant, is a bug) and ``|c - py| <= 1e-12 M`` off the host
+(another libm), M the magnitude of the terms (non-finite values must match exactly); C vs model, one
 step at a time from the C's own state (so that legitimate rounding differences cannot
 accumulate through an integrating state), per sequence and output or next state,
 ``max|c - m| / max M <= 1e-12`` where M is the magnitude of the terms the value is made of (sums

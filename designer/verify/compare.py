@@ -15,7 +15,7 @@ from ..ir import StepIR
 from ..model import Model, discrete_system
 from ..numeric import ErrorBound, model_function, model_per_step
 from .reference import run_python_states
-from .report import Comparison, VerifyReport
+from .report import REL_BOUND, Comparison, VerifyReport
 
 __all__ = ["compare"]
 
@@ -42,6 +42,15 @@ def _rel_magnitude(a, b, mag, skip=None):
         return 0.0, 0.0
     rel = np.where(diff == 0, 0.0, diff / np.where(scale > 0, scale, 1e-300))
     return mx, float(rel.max(initial=0.0))
+
+
+def _agrees(a, b, mag):
+    """Per sample (rows): every column of ``a`` within :data:`REL_BOUND` of ``b`` relative to its
+    terms' magnitude, or the same non-finite value."""
+    with np.errstate(all="ignore"):
+        close = np.abs(a - b) <= REL_BOUND * np.abs(mag)
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    return np.all(close | same, axis=1)
 
 
 def _rel_normwise(a, b, mag=None):
@@ -80,7 +89,16 @@ def compare(model: Model, ir: StepIR, ref, seqs, c_outs, target, compiler_desc, 
     input_max = spec.limits.input_max
     for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
         py_out, py_before, py_after = run_python_states(ref, seq.inputs, snames, seq.states)
-        m_out, m_next, m_mag, m_next_mag, ambiguous = model_per_step(fn, py_before, seq.inputs)
+        m_out, m_next, m_mag, m_next_mag, near = model_per_step(fn, py_before, seq.inputs)
+        # a sample at a decision boundary is left out only where the two evaluations really took
+        # different branches: where they agree anyway (u = u_raw exactly, so e1*u - e1*u_raw is
+        # exactly 0 in both) it is compared like any other
+        width = py_out.shape[1] if py_out.ndim == 2 else 0
+        agree = _agrees(py_out.reshape(len(seq.inputs), width), m_out.reshape(len(seq.inputs), width),
+                        m_mag.reshape(len(seq.inputs), width))  # fmt: skip
+        if py_after.shape[1]:
+            agree &= _agrees(py_after, m_next[:, : py_after.shape[1]], m_next_mag[:, : py_after.shape[1]])
+        ambiguous = near & ~agree
         report.decision_samples += int(np.count_nonzero(ambiguous))
         if seq.nominal:  # finite inputs within input_max: a working design computes a u from them
             ins = seq.inputs[:, :5]

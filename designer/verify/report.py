@@ -71,7 +71,9 @@ class VerifyReport:
         if self.precision == "float32":
             c_ok = self.max_bound_ratio <= 1.0
         elif self.target in ("host", "sanitize"):
-            c_ok = self.max_cpy_rel <= REL_BOUND  # the same libm: bit for bit, sample by sample
+            # the same operations on the same libm: bit for bit, sample by sample (a bound would let
+            # a constant changed in its last digit through: tests/test_mutation.py)
+            c_ok = self.max_cpy_rel == 0.0
         else:
             # another processor's libm rounds pow/sin/exp differently by an ulp: the bound is then
             # 1e-12 of the magnitude of the terms, as for the model
@@ -90,6 +92,8 @@ class VerifyReport:
             "sequences": self.sequences,
             "samples": self.samples,
             "bound_rel": REL_BOUND,
+            # host and sanitize: C and Python must agree bit for bit; elsewhere within bound_rel
+            "c_vs_python_bound_rel": 0.0 if self.target in ("host", "sanitize") else REL_BOUND,
             "outputs": {
                 r.output: {
                     "c_vs_python_max_abs": r.cpy_abs,
@@ -152,8 +156,9 @@ class VerifyReport:
                 f"Python vs model max rel {self.max_cmodel_rel:.3g} (bound {REL_BOUND:g})"
             )
             return "\n".join(lines)
+        exact = self.target in ("host", "sanitize")
         lines.append(
-            f"{verdict}: C vs Python max rel {self.max_cpy_rel:.3g}, C vs model max rel {self.max_cmodel_rel:.3g} "
-            f"(bound {REL_BOUND:g})"
+            f"{verdict}: C vs Python max rel {self.max_cpy_rel:.3g}{' (must be 0: the same libm)' if exact else ''}, "
+            f"C vs model max rel {self.max_cmodel_rel:.3g} (bound {REL_BOUND:g})"
         )
         return "\n".join(lines)

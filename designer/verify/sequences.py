@@ -87,8 +87,9 @@ def random_inputs(n=3000, seed=20261213):
 
 def fault_inputs(n=600, seed=7, input_max=1e3):
     """Random inputs with NaN, +-inf and values just or far beyond +-``input_max`` injected into
-    random fields of ~10 % of the samples: every output must stay finite (the guard) and C,
-    Python and the model must agree."""
+    random fields of ~10 % of the samples, then each field in turn at +-input_max exactly, one
+    ulp beyond, NaN and +-inf: every output must stay finite (the guard) and C, Python and the
+    model must agree."""
     rng = np.random.default_rng(seed)
     rows = np.column_stack([rng.normal(0, 0.3, (n, 5)), rng.integers(0, 2, n)])
     bad = rng.random(n) < 0.1
@@ -96,7 +97,14 @@ def fault_inputs(n=600, seed=7, input_max=1e3):
     beyond = input_max * (1.0 + 1e-12)
     vals = rng.choice([np.nan, np.inf, -np.inf, beyond, -beyond, 1e300, -input_max], n)  # -input_max: still valid
     rows[bad, cols[bad]] = vals[bad]
-    return rows
+    # every input field in turn exactly at +-input_max (valid), one ulp beyond (fault 1), NaN and
+    # +-inf, the others moderate: the guard's bound and its comparison are exercised per field
+    edge = [input_max, -input_max, math.nextafter(input_max, math.inf), -math.nextafter(input_max, math.inf),
+            math.nan, math.inf, -math.inf]  # fmt: skip
+    per = np.column_stack([rng.normal(0, 0.3, (5 * len(edge), 5)), rng.integers(0, 2, 5 * len(edge))])
+    for j in range(5):
+        per[j * len(edge) : (j + 1) * len(edge), j] = edge
+    return np.vstack([rows, per])
 
 
 def state_inputs(model: Model, seed=11, repeats=3):

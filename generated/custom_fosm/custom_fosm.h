@@ -6,10 +6,13 @@
  * Build custom_fosm.c as it was verified: C99 with IEEE arithmetic, e.g.
  *     cc -std=c99 -O2 -ffp-contract=off -c custom_fosm.c
  * Never with -ffast-math, -Ofast or -ffinite-math-only (they delete the NaN guard; the source
- * refuses them with #error), -fassociative-math, -freciprocal-math or -fno-signed-zeros, nor
- * clang's -ffp-contract=fast: a fused multiply-add rounds differently from the verified step.
- * The source turns contraction off itself (#pragma STDC FP_CONTRACT OFF for clang, #pragma GCC
- * optimize for gcc, whose GNU modes contract by default).
+ * refuses them with #error), nor clang's -fno-honor-nans or -fno-honor-infinities (the same, and
+ * no macro tells), -funsafe-math-optimizations, -fassociative-math, -freciprocal-math or
+ * -fno-signed-zeros.  A fused multiply-add rounds differently from the verified step, so the
+ * source turns contraction off itself: #pragma GCC optimize for gcc (whose GNU modes contract by
+ * default), #pragma STDC FP_CONTRACT OFF and strict FP exceptions for clang (then even clang's
+ * -ffp-contract=fast fuses nothing on x86, PowerPC, 32-bit ARM and RISC-V; on AArch64 it still
+ * does: do not pass it to clang there).
  */
 #ifndef CUSTOM_FOSM_H
 #define CUSTOM_FOSM_H

@@ -7,17 +7,22 @@
 
 #include <math.h>
 
-/* Verified with IEEE arithmetic (see pneumatic_rig.h for the build flags). */
+/* Built as it was verified: IEEE arithmetic without contraction (see pneumatic_rig.h for the flags). */
 #if defined(__FAST_MATH__)
-#error "pneumatic_rig_isr.c: -ffast-math / -Ofast change the arithmetic; build without them"
+#error "pneumatic_rig_isr.c: -ffast-math / -Ofast remove the clock guard and reorder the arithmetic; build without them"
 #endif
 #if defined(__FINITE_MATH_ONLY__)
 #if __FINITE_MATH_ONLY__
-#error "pneumatic_rig_isr.c: -ffinite-math-only removes the clock's guard; build without it"
+#error "pneumatic_rig_isr.c: -ffinite-math-only removes the clock guard; build without it"
 #endif
 #endif
 #if defined(__clang__)
 #pragma STDC FP_CONTRACT OFF
+/* clang's -ffp-contract=fast ignores FP_CONTRACT; operations with strict exception semantics are
+ * not fused into multiply-adds even then (clang 14: x86, PowerPC, 32-bit ARM, RISC-V -- not AArch64) */
+#if (__clang_major__ >= 13) || ((__clang_major__ >= 12) && !defined(__apple_build_version__))
+#pragma clang fp exceptions(strict)
+#endif
 #elif defined(__GNUC__)
 #pragma GCC optimize("fp-contract=off")
 #endif
@@ -73,7 +78,7 @@ void pneumatic_rig_isr_init(void)
     c->ticks = 0ULL;
     c->overruns = 0ULL;
     c->clock_faults = 0ULL;
-    c->last_time = 0.0;
+    c->last_time = NAN; /* no reading yet */
     c->busy = 0;
 }
 
@@ -92,9 +97,11 @@ void pneumatic_rig_isr(void)
     }
     c->busy = 1;
     now = pneumatic_rig_io_time();
-    if (c->ticks > 0ULL) {
+    if (!isfinite(now)) {
+        c->clock_faults++; /* NaN or infinite: no gap can be measured from it, nor from it next time */
+    } else if (isfinite(c->last_time)) {
         const double periods = (now - c->last_time) / (double)c->params.Ts;
-        /* NaN, infinite, backwards or absurd: converting it to a count would be undefined */
+        /* backwards or absurd (or Ts not positive): converting it to a count would be undefined */
         if (!((periods >= 0.0) && (periods <= PNEUMATIC_RIG_ISR_MAX_GAP))) {
             c->clock_faults++;
         } else if (periods > 1.5) {
@@ -102,8 +109,10 @@ void pneumatic_rig_isr(void)
         } else {
             /* on time */
         }
+    } else {
+        /* the first reading, or the first after a non-finite one: nothing to compare with */
     }
-    c->last_time = now;
+    c->last_time = now; /* after a jump the clock's new time base is the reference */
     c->in.x = (double)pneumatic_rig_isr_position(&c->io, pneumatic_rig_io_read_position_volts());
     c->in.y = (double)0.0; /* unused: the differentiator estimates the velocity from x */
     pneumatic_rig_isr_reference((double)c->ticks * (double)c->params.Ts, &c->in.xd, &c->in.xd_dot, &c->in.xd_ddot);

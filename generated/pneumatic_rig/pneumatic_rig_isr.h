@@ -9,12 +9,14 @@
  *   pneumatic_rig_isr();               at every timer interrupt, period Ts = 0.0001 s
  *
  * pneumatic_rig_isr() reads the position sensor through the hooks below, converts volts to metres
- * ([io]), generates x_d(t) and its derivatives at t = ticks * Ts, runs one controller step and
- * writes the valve command in volts (saturated to [0.0, 10.0] V).  A re-entered call or a gap
- * of more than 1.5 Ts on the board's clock counts as an overrun; a clock reading that is not
- * finite, runs backwards or jumps absurdly far is counted as a clock fault instead.  The ISR has no arguments, so
- * this module holds the one controller instance in a file-scope context; pneumatic_rig_step()
- * itself keeps no state outside the structs it is given.
+ * ([io]), generates x_d(t) and its derivatives at t = ticks * Ts (ticks: 64 bits, t a double --
+ * exact to the ulp for 2^53 samples), runs one controller step and writes the valve command in
+ * volts (saturated to [0.0, 10.0] V).  A re-entered call or a gap of more than 1.5 Ts on the
+ * board's clock counts as an overrun; a clock reading that is NaN or infinite, runs backwards or
+ * jumps by more than PNEUMATIC_RIG_ISR_MAX_GAP periods counts as one clock fault instead (the clock is
+ * used for this accounting only: the samples, x_d and the controller go on unchanged).  The ISR
+ * has no arguments, so this module holds the one controller instance in a file-scope context;
+ * pneumatic_rig_step() itself keeps no state outside the structs it is given.
  */
 #ifndef PNEUMATIC_RIG_ISR_H
 #define PNEUMATIC_RIG_ISR_H
@@ -58,7 +60,7 @@ typedef struct {
     unsigned long long overruns;  /* samples lost: re-entered calls and clock gaps > 1.5 Ts */
     unsigned long long clock_faults; /* board clock readings that were NaN, infinite, went backwards
                                         or jumped by more than PNEUMATIC_RIG_ISR_MAX_GAP periods */
-    double last_time;             /* the board's clock at the last sample */
+    double last_time;             /* the board's clock at the last sample (NaN before the first) */
     volatile int busy;            /* re-entrancy guard */
 } pneumatic_rig_isr_ctx_t;
 

@@ -7,7 +7,7 @@
 
 #include <math.h>
 
-/* The step was verified with IEEE arithmetic (see super_twisting.h for the build flags). */
+/* Built as it was verified: IEEE arithmetic without contraction (see super_twisting.h for the flags). */
 #if defined(__FAST_MATH__)
 #error "super_twisting.c: -ffast-math / -Ofast remove the NaN guard and reorder the arithmetic; build without them"
 #endif
@@ -18,6 +18,11 @@
 #endif
 #if defined(__clang__)
 #pragma STDC FP_CONTRACT OFF
+/* clang's -ffp-contract=fast ignores FP_CONTRACT; operations with strict exception semantics are
+ * not fused into multiply-adds even then (clang 14: x86, PowerPC, 32-bit ARM, RISC-V -- not AArch64) */
+#if (__clang_major__ >= 13) || ((__clang_major__ >= 12) && !defined(__apple_build_version__))
+#pragma clang fp exceptions(strict)
+#endif
 #elif defined(__GNUC__)
 #pragma GCC optimize("fp-contract=off")
 #endif
