@@ -23,6 +23,7 @@ nav:
   - Validation evidence: validation.md
   - Robustness: robustness.md
   - Python API: api.md
+  - Tutorial notebook (download): tutorial.ipynb
   - The paper: paper.md
   - Integration contract: contract.md
 

@@ -66,6 +66,7 @@ def cmd_generate(args) -> int:
     from .util.files import write_files
 
     spec = load_spec(args.spec)
+    check_out_dir(args.out)  # before the checks: a --out that cannot be a directory is refused first
     b = build(spec)
     if not b.ok:
         print(format_results(b.model, b.checks), file=sys.stderr)
@@ -265,7 +266,8 @@ def main(argv=None) -> int:
                 warnings.simplefilter("ignore")
             return args.func(args)
     except SpecError as exc:
-        print(f"designer: invalid spec: {exc.key}: {exc.message}", file=sys.stderr)
+        for e in getattr(exc, "errors", [exc]):  # SpecErrors: every independent error, one line each
+            print(f"designer: invalid spec: {e.key}: {e.message}", file=sys.stderr)
         return 2
     except DesignerError as exc:
         print(f"designer: error: {' '.join(str(exc).split())}", file=sys.stderr)

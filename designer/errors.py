@@ -29,6 +29,21 @@ class SpecError(Exception):
         super().__init__(f"{key}: {self.message}")
 
 
+class SpecErrors(SpecError):
+    """Several independent errors of one spec (the first is this error's ``key`` and
+    ``message``); the CLI prints one line per error.
+
+    Parameters
+    ----------
+    errors : list of SpecError
+        The errors, in the order the spec is read.
+    """
+
+    def __init__(self, errors):
+        super().__init__(errors[0].key, errors[0].message)
+        self.errors = list(errors)
+
+
 class DesignerError(Exception):
     """A failure that is not the spec's fault (missing compiler, unreadable directory...).
 

@@ -101,4 +101,52 @@ def test_invalid_spec_subprocess_no_traceback(tmp_path):
     p.write_text('name = "x"\nsample_time = -1.0\n')
     res = run_cli("check", p)
     assert res.returncode == 2
-    assert res.stderr.strip().count("\n") == 0 and "sample_time" in res.stderr and "Traceback" not in res.stderr
+    # two independent errors, one line each: the bad sample time and the missing [controller]
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 2 and "sample_time" in lines[0] and "controller" in lines[1] and "Traceback" not in res.stderr
+
+
+MULTI = """name = "multi"
+sample_time = 1.0e-4
+[plant]
+f = "0"
+g = "1"
+[controller]
+law = "ntsm_ude"
+p = 4
+q = 3
+rho = -1.0
+[controller.filter]
+order = 2
+T = 0.02
+k = 2.0
+[actuator]
+u_min = 1.0
+u_max = -1.0
+[simulation]
+duration = 5.0
+reference = "abs(t)"
+colour = "red"
+"""
+
+
+def test_every_independent_error_at_once(tmp_path, capsys):
+    p = tmp_path / "multi.toml"
+    p.write_text(MULTI)
+    assert main(["check", str(p)]) == 2
+    keys = [ln.split(": ")[2] for ln in capsys.readouterr().err.strip().splitlines()]
+    assert keys == ["controller.p", "controller.rho", "actuator.u_max", "simulation.reference", "simulation.colour"]
+
+
+def test_at_most_twenty_errors_and_no_consequences(tmp_path, capsys):
+    p = tmp_path / "many.toml"
+    p.write_text(MULTI.split("[actuator]")[0].replace("p = 4", "p = 5").replace("rho = -1.0", "rho = 1.0")
+                 + "".join(f"typo{i} = 1\n" for i in range(25)).join(["[check]\n", ""]))
+    assert main(["check", str(p)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 20 and all("check.typo" in ln and "unknown key" in ln for ln in lines)
+    # a bad parameter definition ends the list: f's "unknown name" would be its consequence
+    p.write_text(MULTI.replace('f = "0"', 'f = "-kk*x"\n[plant.params]\nkk = "two"'))
+    assert main(["check", str(p)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "plant.params.kk" in lines[0]

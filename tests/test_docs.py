@@ -3,8 +3,9 @@
 * the site builds with ``mkdocs build --strict`` (every link and anchor between pages resolves,
   the API reference renders from the docstrings);
 * README.md stays at most 10 KB (the rest lives in docs/);
-* every full spec on the pages checks: a fenced block opened as ```` ```toml title="NAME.toml" ````
-  is a complete spec a reader may save and run, so ``designer check`` must exit 0 on it
+* every full spec on the pages goes through the whole job: a fenced block opened as
+  ```` ```toml title="NAME.toml" ```` is a complete spec a reader may save and run, so
+  ``designer check``, ``generate``, ``verify``, ``simulate`` and ``analyze`` must succeed on it
   (untitled toml blocks are fragments and are not run);
 * every relative link of README.md and docs/*.md points to a file that exists (and, for a
   heading anchor in README.md, to a heading that exists).
@@ -13,6 +14,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 import re
 import subprocess
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import pytest
 
+import designer
 from conftest import IN_CI, ROOT
 from designer.cli import main
 
@@ -104,20 +107,65 @@ def test_readme_keeps_the_two_commands():
 
 def test_there_are_full_specs():
     names = [(f, n) for f, n, _ in spec_blocks()]
-    assert any(f == "docs/getting-started.md" for f, _ in names), names
+    assert ("docs/getting-started.md", "msd.toml") in names, names
+    assert ("docs/getting-started.md", "joint.toml") in names, names  # the second design: set-points, [units]
     assert any(f == "README.md" for f, _ in names), names
+
+
+#: the pages whose full specs ``designer analyze`` runs on through the command line (the measured
+#: margins and (T, k) map: half a minute each); the others' analysis is the linear one of the
+#: Python API (``Design.analyze(measure=False)``, a second), to keep the test within minutes
+CLI_ANALYZE = ("docs/getting-started.md",)
+
+
+def _cli(argv, capsys, where, name):
+    code = main(argv)
+    out = capsys.readouterr()
+    assert code == 0, (f"{where}: {name}: designer {' '.join(argv)}: exit {code}\n"
+                       f"{out.out[-3000:]}\n{out.err[-2000:]}")  # fmt: skip
+    return out.out
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("where,name,text", [pytest.param(*b, id=f"{b[0]}:{b[1]}") for b in spec_blocks()])
-def test_full_spec_checks(where, name, text, tmp_path, monkeypatch, capsys):
-    """A spec the docs tell the reader to save passes ``designer check`` (exit 0)."""
+def test_full_spec_runs(where, name, text, tmp_path, monkeypatch, capsys):
+    """A spec the docs tell the reader to save goes through what the docs tell them to do with
+    it: ``check`` (exit 0: no error), ``generate``, ``verify`` (the C agrees with the Python
+    reference and the model), ``simulate`` (finite, settled in its band) and ``analyze``."""
     monkeypatch.chdir(tmp_path)
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
-    code = main(["check", str(path)])
-    out = capsys.readouterr()
-    assert code == 0, f"{where}: {name}: designer check exit {code}\n{out.out[-3000:]}\n{out.err[-2000:]}"
+    spec_name = designer.load(path).spec.name
+
+    _cli(["check", str(path)], capsys, where, name)
+
+    _cli(["generate", str(path), "--out", "gen"], capsys, where, name)
+    for f in (f"{spec_name}.h", f"{spec_name}.c", f"{spec_name}_ref.py", "manifest.json"):
+        assert (tmp_path / "gen" / f).is_file(), f"{where}: {name}: generate wrote no {f}"
+    out = _cli(["verify", "gen"], capsys, where, name)
+    assert "PASS" in out, f"{where}: {name}: verify printed no PASS:\n{out[-2000:]}"
+
+    _cli(["simulate", str(path), "--out", "sim"], capsys, where, name)
+    metrics = json.loads((tmp_path / "sim" / "metrics.json").read_text(encoding="utf-8"))
+    for law, m in metrics["laws"].items():
+        assert m["finite"], f"{where}: {name}: {law} diverged at sample {m['diverged_at_sample']}"
+        assert m["settling_time"] is not None, f"{where}: {name}: {law} never settled in {m['settling_band']}"
+    assert (tmp_path / "sim" / "fig01_x.png").is_file()
+
+    if where in CLI_ANALYZE:
+        _cli(["analyze", str(path), "--out", "an"], capsys, where, name)
+        analysis = json.loads((tmp_path / "an" / "analysis.json").read_text(encoding="utf-8"))
+        assert analysis["describing_function"], f"{where}: {name}: analyze measured no describing function"
+    else:
+        analysis = designer.load(path).analyze(measure=False, out=tmp_path / "an")
+        assert (tmp_path / "an" / "analysis.json").is_file()
+    assert analysis["closed_loop_stable"] is True, f"{where}: {name}: the linearised loop is not stable"
+
+
+def test_cli_analyze_covers_a_page():
+    """The command-line ``analyze`` runs on at least one full spec of the docs (the others may
+    take the API's linear analysis)."""
+    assert any(where in CLI_ANALYZE for where, _, _ in spec_blocks()), CLI_ANALYZE
 
 
 def _links(path: Path):

@@ -59,7 +59,7 @@ def test_discretisation_error_is_first_order(tmp_path):
     need_tool("gcc")
     errs = []
     for ts in (2e-4, 1e-4):
-        doc = make_spec(**{"name": "d", "sample_time": ts, "simulation": dict(SHORT),
+        doc = make_spec(**{"name": "d", "sample_time": ts, "simulation": dict(SHORT, plant_solver="euler"),
                            "controller.filter.T": 0.05})  # fmt: skip
         spec = parse_spec(to_toml(doc).encode())
         b = Loop(spec)
@@ -113,7 +113,7 @@ def test_simulate_outputs(tmp_path):
         assert m["finite"] and m["discretisation"]["max_abs_x_error"] < 1e-2
     assert "max_abs_w_error" in doc["laws"]["ntsm_ude"] and "max_abs_w_error" not in doc["laws"]["pid"]
     assert doc["engine"]["python_cross_check"]["max_abs_difference"] == 0.0
-    assert sorted(p.name for p in tmp_path.glob("fig*.png")) == sorted(doc["figures"]) and len(doc["figures"]) == 10
+    assert sorted(p.name for p in tmp_path.glob("fig*.png")) == sorted(doc["figures"]) and len(doc["figures"]) == 12  # Figs. 1-10 and the per-law panels
     assert json.loads((tmp_path / "metrics.json").read_text())["laws"].keys() == doc["laws"].keys()
     # chattering: the switching laws' control varies orders of magnitude more than the continuous ones
     assert doc["laws"]["fosm"]["tv_u_per_s"] > 100 * doc["laws"]["ntsm_ude"]["tv_u_per_s"]

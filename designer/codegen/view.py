@@ -71,7 +71,7 @@ def parts_context(parts: dict, view_of) -> dict:
 def sim_parts(scenario) -> dict:
     """The simulated world's IRs, keyed by their names in both sim templates."""
     parts = {"ref": scenario.reference_ir, "observe": scenario.observe_ir, "plant": scenario.plant_ir,
-             "lumped": scenario.lumped_ir}  # fmt: skip
+             "plant_rates": scenario.plant_rates_ir, "lumped": scenario.lumped_ir}  # fmt: skip
     if scenario.io is not None:
         parts |= {"sensor": scenario.sensor_ir, "io_pos": scenario.io.position_ir}
     if scenario.valve:

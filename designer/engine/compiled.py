@@ -154,6 +154,25 @@ class CompiledLoop:
             "max_abs_e1": stats[8], "max_abs_w_error": stats[9],
         }  # fmt: skip
 
+    def run_plant(self, u, world=None):
+        """The plant alone, its input ``u[k]`` (a log's ``u_plant`` column) held over sample k:
+        the true position (controller frame) at each sample, one per entry of ``u`` (fewer when
+        it stopped being finite).  ``world`` overrides world parameters (``plant_substeps``,
+        ``plant_rk4``, the plant's)."""
+        _, W = self._structs(None, world)
+        u = np.ascontiguousarray(u, dtype=float)
+        x = np.zeros(len(u))
+        fn = self._fns.get("plant_run")
+        if fn is None:
+            fn = self._function("sim_run")  # loads the library
+            lib = _LOADED[str(self.lib_path)]
+            fn = getattr(lib, f"{self.name}_plant_run")
+            fn.restype = ctypes.c_long
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
+            self._fns["plant_run"] = fn
+        rows = fn(ctypes.addressof(W), len(u), u.ctypes.data, x.ctypes.data)
+        return x[:rows]
+
     def run_sil(self, n: int, ude_off_at=math.inf):
         """Software in the loop: the generated ``<name>_isr()`` against the simulated rig (every
         column; the rig's world only)."""

@@ -48,7 +48,7 @@ class Loop(CompiledLoop):
 
     def __init__(self, spec: Spec, model: Model | None = None, ir: StepIR | None = None, compile: bool = True):
         if spec.simulation is None:
-            raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
+            raise DesignerError("the spec has no [simulation] section (docs/spec.md lists its keys)")
         self.spec = spec
         self.model = model or build_model(spec)
         self.ir = ir or lower(self.model)

@@ -6,8 +6,8 @@ Its expressions are printed from the same lowered systems (:func:`designer.ir.bu
 by the same C printer, as the engine's ``<name>_sim.c``, and the sample is the engine's: at
 sample k the outputs are the reference at t_k = k Ts, the measured position (sensor, noise, ADC
 and the [io] map where the spec has them) and velocity; doStep(t_k, Ts) applies the held input u
-(delay, input gain and, on the rig, the valve map), advances the plant by its forward-Euler step
-and computes the outputs of sample k + 1.  The noise generator starts from the spec's seed.
+(delay, input gain and, on the rig, the valve map), advances the plant as the engine does (plant_solver,
+plant_substeps) and computes the outputs of sample k + 1.  The noise generator starts from the spec's seed.
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ def _views(scenario):
 def _params(scenario):
     """(name, value, doc) of the world parameters the printed parts and the sample read: the
     engine's world minus what only its lumped-w column and early stop use."""
-    others = {n for ir in (scenario.plant_ir, scenario.observe_ir, scenario.sensor_ir) if ir is not None
-              for n, _, _ in ir.params}  # fmt: skip
+    others = {n for ir in (scenario.plant_ir, scenario.plant_rates_ir, scenario.observe_ir, scenario.sensor_ir)
+              if ir is not None for n, _, _ in ir.params} | {"plant_substeps", "plant_rk4"}  # fmt: skip
     lumped_only = {n for n, _, _ in scenario.lumped_ir.params} - others
     drop = _ENGINE_ONLY | lumped_only | (set() if scenario.io is not None else {"sensing"})
     return [(n, float(v), d) for n, v, d in scenario.world_params if n not in drop]
@@ -79,7 +79,7 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
         raise DesignerError(f"the plant of {spec.name} needs helpers the plant FMU lacks: {', '.join(sorted(unknown))}")
     params = _params(sc)
     # initial-state parameters and the step and delay line are read once: fixed, not tunable
-    fixed = {"Ts", "delay_samples"} | {s.name for _, e, _ in sc.plant_ir.states for s in sp.sympify(e).free_symbols}
+    fixed = {"Ts", "delay_samples", "plant_substeps", "plant_rk4"} | {s.name for _, e, _ in sc.plant_ir.states for s in sp.sympify(e).free_symbols}
     ident = f"{spec.name}_plant"
     out = [Variable(n, "Real", "parameter", "fixed" if n in fixed else "tunable", v, d, f"m->pp.{n}",
                     unit=unit_of(n, units), initial="exact") for n, v, d in params]  # fmt: skip
@@ -110,13 +110,14 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
         max_delay=sc.max_delay,
         seed=int(sc.seed),
         plant_used=set(sc.plant_ir.used("input")),
+        rates_used=set(sc.plant_rates_ir.used("input")),
     )
     true = spec.simulation.plant
     plant = "the pneumatic rig" if sc.valve else f"x' = y, y' = {true.f_text} + ({true.g_text}) u + w"
     return FmuModel(
         identifier=ident,
         model_name=ident,
-        description=f"the [simulation] world of {spec.name}: {plant}, x_d(t) and the sensing path, forward Euler at Ts",
+        description=f"the [simulation] world of {spec.name}: {plant}, x_d(t) and the sensing path, the plant integrated between samples as designer simulate does",
         kind="plant",
         variables=number_variables(out),
         sources={},

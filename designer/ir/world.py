@@ -4,13 +4,17 @@ Each piece is lowered through the same IR and printers as the controller:
 
 * ``reference``: x_d(t) and its first two derivatives, differentiated symbolically;
 * ``observe``: the true position and velocity in the controller's frame, from the plant state;
-* ``plant``: the true plant advanced by forward Euler at Ts -- the rig's solver -- either the
-  nominal form x' = y, y' = f(x, y) + g(x, y) u + w with the *true* f, g and parameters
+* ``plant``: the true plant advanced by one forward-Euler step of Ts (what the plant FMU
+  steps), either the nominal form x' = y, y' = f(x, y) + g(x, y) u + w with the *true* f, g and parameters
   ([simulation.plant], which may differ from the nominal ones the controller compensates), or
   the pneumatic rig of :mod:`designer.plants.pneumatic` driven by the valve volts.  Its external
   disturbance is ``dist_scale * w(t, x, y) + test_amp * sin(test_omega * t) + test_step *
   [t > test_step_time]``: the spec's w and the measured battery's test signals
   (:data:`designer.symbolic.names.TEST_SIGNALS`), all run-time parameters of one compiled loop;
+* ``plant_rates``: the same plant's state derivatives (and w_ext, acc) at (t, state, u), from
+  which the loops integrate the plant between samples with the controller's u held: the run-time
+  world parameters ``plant_substeps`` steps of forward Euler (``plant_rk4`` = 0) or of classical
+  RK4 per sample ([simulation] plant_solver, plant_substeps), w evaluated at the stage times;
 * ``lumped``: the disturbance w as the design model (1) sees it, acc - f_nom - g_nom u, which
   is what w_hat estimates (it includes every model error, not only the external w);
 * with [io], ``sensor``: the position sensor's volts (noise and ADC quantisation are added by
@@ -54,6 +58,7 @@ class Scenario:
     max_delay: int = 8192  # the longest extra delay on u the loop's buffer holds, samples
     world_params: list = field(default_factory=list)  # (name, value, doc): the loop's run-time world
     seed: int = 1  # of the sensor noise
+    plant_rates_ir: StepIR | None = None  # the plant's rates, one output per state (named as the state)
 
 
 def _world_params(sc: "Scenario") -> list:
@@ -72,6 +77,9 @@ def _world_params(sc: "Scenario") -> list:
                 out.append((p.name, p.value, p.doc))
     spec = sc.spec
     out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
+    out.append(("plant_substeps", float(spec.simulation.plant_substeps), "plant solver steps per sample (u held)"))
+    out.append(("plant_rk4", 1.0 if spec.simulation.plant_solver == "rk4" else 0.0,
+                "plant solver: 1 classical RK4, 0 forward Euler"))
     out += list(LOOP_KNOBS)
     if spec.io is not None:
         out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
@@ -96,7 +104,7 @@ def build_scenario(spec) -> Scenario:
     ts = sp.Symbol("Ts", positive=True)
     u = sp.Symbol("u", real=True)
     x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
-    params = [Param("Ts", ts, spec.sample_time, "Euler step of the plant, s"),
+    params = [Param("Ts", ts, spec.sample_time, "sample time: the controller's period, the plant's u held over it, s"),
               Param("x0", sp.Symbol("x0", real=True), sim.x0, "initial position (controller frame)"),
               Param("y0", sp.Symbol("y0", real=True), sim.y0, "initial velocity")]  # fmt: skip
     io = build_io(spec) if spec.io is not None else None
@@ -120,6 +128,23 @@ def build_scenario(spec) -> Scenario:
         inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
         params=params, states=states, signals=signals,
         outputs=[("w_ext", w_ext, "external disturbance"), ("acc", acc, "acceleration")], constants=[], ts=ts,
+    )  # fmt: skip
+    rates, rate_signals = [], list(signals)
+    taken = {s.symbol for s in signals} | {st.symbol for st in states}
+    for st in states:
+        if st.rate in taken:  # already a state or a named signal
+            rates.append((st.name, st.rate, f"d{st.name}/dt"))
+        else:  # the rig's chambers and spool: d_<state> (no rig parameter has that name)
+            r = _sig(f"d_{st.name}", st.rate, f"d{st.name}/dt")
+            assert r.symbol not in taken, r.name
+            rates.append((st.name, r.symbol, r.doc))
+            rate_signals.append(r)
+    plant_rates_ir = lower_system(
+        name=f"{spec.name}_plant_rates", dtype="double",
+        inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
+        params=params, states=states, signals=rate_signals,
+        outputs=rates + [("w_ext", w_ext, "external disturbance"), ("acc", acc, "acceleration")], constants=[], ts=ts,
+        advance=False,
     )  # fmt: skip
     pos, vel = _sig("x_true", position, "position, controller frame"), _sig("y_true", velocity, "velocity")
     observe_ir = lower_system(
@@ -154,6 +179,6 @@ def build_scenario(spec) -> Scenario:
     sc = Scenario(spec, reference_ir(spec.name, sim.reference, t), observe_ir, plant_ir, lumped_ir, sensor_ir,
                   volts.expr if volts is not None else None, io, t,
                   u, states, signals, position, velocity, xd, params, valve=sim.plant_model == "pneumatic",
-                  seed=int(sim.seed))  # fmt: skip
+                  seed=int(sim.seed), plant_rates_ir=plant_rates_ir)  # fmt: skip
     sc.world_params = _world_params(sc)
     return sc

@@ -201,6 +201,8 @@ def _with_units(params, units: dict):
         return params
     out = []
     for p in params:
-        unit = units.get(p.name) or (units.get("u") if p.name in ("u_min", "u_max") else None)
+        # a gain's doc already names its unit (the law declares it): parameters and the limits only
+        unit = units.get(p.name) if p.doc == "nominal plant parameter" else (
+            units.get("u") if p.name in ("u_min", "u_max") else None)
         out.append(dataclasses.replace(p, doc=f"{p.doc} [{unit}]") if unit else p)
     return out

@@ -1,8 +1,9 @@
 """The nominal world of the measured battery: the spec's controller on its own nominal plant.
 
 The battery measures the design, not a particular rig: the true plant is the nominal model of
-``[plant]`` (x' = y, y' = f + g u + w), stepped by forward Euler at Ts as ``designer simulate``
-does, with the reference and disturbance of ``[simulation]`` when the spec has one (each run
+``[plant]`` (x' = y, y' = f + g u + w), stepped by one forward-Euler step per Ts whatever the
+spec's ``plant_solver`` (the checks' statements and tolerances are defined on that discrete
+loop; ``designer simulate`` integrates its true plant with the spec's solver), with the reference and disturbance of ``[simulation]`` when the spec has one (each run
 scales them, or replaces them by test signals).  The velocity the controller receives is exact;
 where the spec estimates it with a ``[differentiator]``, the position carries the spec's sensor
 noise and, with ``[io]``, goes through the sensing path -- sensor volts, noise, ADC, the [io]
@@ -69,6 +70,6 @@ def nominal_world(spec, duration: float | None = None):
         duration=dur, x0=0.0, y0=0.0, reference=ref, reference_text=ref_text, disturbance=dist,
         disturbance_text=dist_text, plant=nominal, estimator_off_at=None, settling_band=band, compare={}, t=t,
         plant_model="nominal", pneumatic=None, sensor_noise=noise if spec.differentiator is not None else 0.0, seed=seed,
-        settle_time=settle,
+        settle_time=settle, plant_solver="euler", plant_substeps=1,  # the checks' world: forward Euler at Ts
     )  # fmt: skip
     return dataclasses.replace(spec, simulation=world)

@@ -3,7 +3,7 @@
 ``simulate(spec, compare_all, out_dir)`` prepares each law (controller and loop generated and
 compiled), runs the loops in C -- two at a time, one per core; ctypes releases the GIL --
 computes the metrics at the full sample rate, runs the high-accuracy RK4 reference of each loop
-to measure the discretisation error, cross-checks the main law's C loop against the same loop
+to measure the discretisation error and the plant solver's convergence (the plant step halved), cross-checks the main law's C loop against the same loop
 around the Python reference, and writes Figures 1-10 and ``metrics.json`` into out_dir.
 """
 
@@ -27,7 +27,7 @@ from ..measured.robustness import start as start_measurement
 from ..spec import Spec
 from ..util.progress import Progress
 from . import figures, metrics
-from .reference import reference_run
+from .reference import plant_convergence, reference_run
 from .surface import sigma_surface
 
 __all__ = ["simulate", "variants", "switch_off_metrics", "PYTHON_CHECK_SAMPLES"]
@@ -98,7 +98,7 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
     :data:`PYTHON_CHECK_SAMPLES` samples."""
     with_checks = checks
     if spec.simulation is None:
-        raise DesignerError("the spec has no [simulation] section (see the README for its keys)")
+        raise DesignerError("the spec has no [simulation] section (docs/spec.md lists its keys)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     todo = variants(spec, compare_all)
@@ -164,6 +164,7 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
                 "l2_rk4_reference": math.sqrt(float(np.sum(e1r * e1r)) / m),
                 "reference_seconds": m * spec.sample_time,
             }
+            laws[key]["discretisation"].update(plant_convergence(lp, log, off, _windows(spec)))
             tick(f"RK4 reference {key}")
     cross = None
     if python_check:
@@ -238,6 +239,14 @@ def switch_off_metrics(spec, columns, log):
         out[f"e1_rms_{key}_estimator"] = float(np.sqrt(np.mean(e1[m] ** 2))) if m.any() else None
         out[f"e1_mean_{key}_estimator"] = float(np.mean(e1[m])) if m.any() else None
     return out
+
+
+def _windows(spec):
+    """The experiment's phases as e1 RMS windows (switch_off_metrics'), when it has them."""
+    off, settle = spec.simulation.estimator_off_at, spec.simulation.settle_time
+    if off is None:
+        return None
+    return {"with_estimator": (settle, off), "without_estimator": (off + settle, math.inf)}
 
 
 def _jsonable(v):

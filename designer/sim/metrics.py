@@ -1,6 +1,6 @@
 """Per-law performance metrics of a closed-loop run, computed at the full sample rate.
 
-Definitions (also in the JSON's ``definitions`` and the README):
+Definitions (also in the JSON's ``definitions`` and in docs/simulation.md, "Simulation"):
 
 ``l2``
     the paper's l2(e1) = sqrt((1/T_f) * sum |e1|^2) with the sum taken as the Riemann sum of the
@@ -40,6 +40,11 @@ DEFINITIONS = {
     "of the run); null if never",
     "max_abs_w_error": "max_k |w[k] - w_hat[k]| over the run (laws with an estimate)",
     "max_abs_w_error_steady": "max_k |w[k] - w_hat[k]| over the second half of the run",
+    "discretisation": "the plant as the loop integrates it ([simulation] plant_solver, plant_substeps N, u held over "
+    "each sample) against the RK4 reference (max_abs_x_error), and its convergence: the relative change of the e1 RMS "
+    "when the plant step is halved (2N substeps), replaying the log's own plant input to the plant alone "
+    "(e1_rms_change_halving_replay: the solver's error) and in closed loop (e1_rms_change_halving_closed_loop), beside "
+    "the change from the next noise seed (e1_rms_change_other_seed: the loop's sensitivity to any perturbation)",
 }
 
 

@@ -1,14 +1,17 @@
-"""A high-accuracy continuous-time reference of the closed loop, to measure Euler's error.
+"""A high-accuracy continuous-time reference of the closed loop, to measure the plant solver's error.
 
 The controller is still sampled at Ts (zero-order hold on u, as on the board), with the same
 sensor chain ([io] scaling, ADC, the same noise samples), but the true plant is integrated
 between samples by casadi's fixed-step Runge-Kutta integrator ('rk', four stages,
-:data:`SUBSTEPS` elements per sample) instead of one forward-Euler step.  The controller comes
+:data:`SUBSTEPS` elements per sample) instead of the loop's [simulation] plant_solver.
+:func:`plant_convergence` measures the loop's e1 RMS with the plant step halved.  The controller comes
 from the model's discrete system through casadi (:func:`designer.numeric.model_function`), not
 from the printed code, so this run is also independent of the printers.
 """
 
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 import numpy as np
@@ -83,3 +86,54 @@ def reference_run(lb: Loop, n, ude_off_at=np.inf):
     x0 = np.concatenate([x0, z0[:nz]])
     _, xs_, ys_, us_ = sim(x0, noises.reshape(1, -1), udes.reshape(1, -1))
     return t, np.asarray(xs_).ravel(), np.asarray(ys_).ravel(), np.asarray(us_).ravel()
+
+
+def _rel_change(a, b):
+    """|a - b| / |b| (0 when both are 0)."""
+    return abs(a - b) / abs(b) if b != 0 else (0.0 if a == 0 else math.inf)
+
+
+def _rel_or_none(a, b):
+    return _rel_change(a, b) if None not in (a, b) else None
+
+
+def _rms(e, mask):
+    return float(np.sqrt(np.mean(e[mask] ** 2))) if mask.any() else None
+
+
+def plant_convergence(lp: Loop, log, ude_off_at=np.inf, windows=None) -> dict:
+    """How much the loop's e1 RMS moves when the plant step is halved (plant_substeps doubled).
+
+    Two figures, as the closed loop of a sliding-mode controller with quantised sensing is
+    sensitive to any perturbation: ``replay`` feeds the log's own plant input u_plant to the
+    plant alone at N and 2N substeps (the solver's error alone; at N the replay is the loop's x
+    bit for bit; the true x - x_d of the two), ``closed_loop`` runs the loop again at 2N; ``other_seed`` runs it at N with the
+    next noise seed -- the size of a change that has nothing to do with the solver.  ``windows``:
+    name -> (t0, t1) of extra e1 RMS windows (the experiment's phases)."""
+    col = lp.col
+    spec = lp.spec
+    n_sub = int(spec.simulation.plant_substeps)
+    twice = {"plant_substeps": float(2 * n_sub)}
+    t, xd = log[:, col["t"]], log[:, col["xd"]]
+    e1 = log[:, col["e1"]]
+    m = len(log)
+    x2 = lp.run_plant(log[:, col["u_plant"]], world=twice)
+    k = min(len(x2), m)
+    e1_true = log[:k, col["x"]] - xd[:k]  # the replays compare the true position, not the measured one
+    e1_replay = x2[:k] - xd[:k]
+    closed = lp.run(m, cols=("t", "e1"), ude_off_at=ude_off_at, world=twice)
+    seed = lp.run(m, cols=("t", "e1"), ude_off_at=ude_off_at, seed=int(lp.seed) + 1)
+    wins = {"run": (-np.inf, np.inf), **(windows or {})}
+    out = {"plant_solver": spec.simulation.plant_solver, "plant_substeps": n_sub,
+           "max_abs_x_change_halving_replay": float(np.max(np.abs(x2[:k] - log[:k, col["x"]])))}  # fmt: skip
+    for name, (t0, t1) in wins.items():
+        suffix = "" if name == "run" else f"_{name}"
+        base = _rms(e1, (t >= t0) & (t < t1))
+        rep = _rel_or_none(_rms(e1_replay, (t[:k] >= t0) & (t[:k] < t1)), _rms(e1_true, (t[:k] >= t0) & (t[:k] < t1)))
+        cl = _rms(closed[:, 1], (closed[:, 0] >= t0) & (closed[:, 0] < t1))
+        sd = _rms(seed[:, 1], (seed[:, 0] >= t0) & (seed[:, 0] < t1))
+        out[f"e1_rms{suffix}"] = base
+        out[f"e1_rms{suffix}_change_halving_replay"] = rep
+        out[f"e1_rms{suffix}_change_halving_closed_loop"] = _rel_or_none(cl, base)
+        out[f"e1_rms{suffix}_change_other_seed"] = _rel_or_none(sd, base)
+    return out

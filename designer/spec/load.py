@@ -8,6 +8,7 @@ naming the dotted key.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import re
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from ..errors import SpecError
+from ..errors import SpecError, SpecErrors
 from ..laws import LAWS
 from ..plants import parse_pneumatic
 from ..symbolic import Step
@@ -31,10 +32,21 @@ from .names import check_param_name
 from .source import MAX_SPEC_BYTES, parse_toml, read_spec_bytes
 
 MAX_NAME_LEN = 24
+#: parameters of a plant table: every check, the lowering and the generated struct carry each one
+#: (9000 of them, well within the spec's size limit, made check take two minutes)
+MAX_PLANT_PARAMS = 64
 #: the shortest sample time (1 GHz): the documented range of Ts is [MIN_SAMPLE_TIME, 1] s
 MIN_SAMPLE_TIME = 1e-9
 #: samples of a run the spec states ([check] duration, [simulation] duration) at its Ts
 MAX_RUN_SAMPLES = 1_000_000
+#: the most plant solver steps (samples x [simulation] plant_substeps) of a stated run
+MAX_PLANT_STEPS = 20_000_000
+#: [simulation] plant_solver: how the true plant is integrated between samples, u held
+PLANT_SOLVERS = ("rk4", "euler")
+#: plant_substeps when the spec does not state it, by plant model: the rig's stiff chambers and
+#: valve lag need more than one RK4 step per sample for a converged e1 (docs/simulation.md)
+DEFAULT_SUBSTEPS = {"nominal": 1, "pneumatic": 2}
+MAX_SUBSTEPS = 1000
 #: float's finite normal range: a float32 spec's numbers are 0 or within it
 FLOAT32_SPAN = (1.1754943508222875e-38, 3.4028234663852886e38)
 
@@ -111,7 +123,7 @@ class IoSpec:
 
 @dataclass(frozen=True)
 class SimulationSpec:
-    """The [simulation] section: the scenario ``designer simulate`` runs (see the README)."""
+    """The [simulation] section: the scenario ``designer simulate`` runs (docs/spec.md lists its keys)."""
 
     duration: float
     x0: float
@@ -130,6 +142,9 @@ class SimulationSpec:
     sensor_noise: float = 0.0  # RMS noise on the measured position (V with [io], else m)
     seed: int = 1
     settle_time: float = 10.0  # s: the part of each phase the experiment metrics leave out
+    #: how the true plant is integrated between samples (u held): "rk4" or "euler" (the paper's)
+    plant_solver: str = "rk4"
+    plant_substeps: int = 1  # solver steps per sample Ts (default: DEFAULT_SUBSTEPS of the plant model)
 
 
 @dataclass(frozen=True)
@@ -183,7 +198,90 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     except UnicodeDecodeError as exc:
         raise SpecError("spec", f"not UTF-8 text (byte {exc.start})") from None
     doc = parse_toml(text)
+    try:
+        return _from_document(doc, text, data, origin)
+    except SpecError as first:
+        more = _further_errors(doc, first, lambda d: _from_document(d, text, data, origin))
+        if more:
+            raise SpecErrors([first, *more]) from None
+        raise
 
+
+#: at most this many errors of one spec are reported at once
+MAX_REPORTED_ERRORS = 20
+#: tables whose keys are names the rest of the spec may use: an error there ends the search (a
+#: later "unknown name" would be its consequence, not the user's)
+_NAMING_TABLES = ("plant.params.", "simulation.plant.params.", "controller.gains.", "controller.states.",
+                  "controller.signals.")
+
+
+def _remove(doc: dict, key: str) -> bool:
+    """Delete ``key`` (dotted, list indices ignored) from the parsed document; False when it is
+    not there."""
+    parts = re.sub(r"\[\d+\]", "", key).split(".")
+    node = doc
+    for part in parts[:-1]:
+        node = node.get(part) if isinstance(node, dict) else None
+        if node is None:
+            return False
+    if not isinstance(node, dict) or parts[-1] not in node:
+        return False
+    del node[parts[-1]]
+    return True
+
+
+#: stand-ins for required keys, so that reading can go on past a bad value (never used as design)
+_STAND_INS = {"name": "spec", "sample_time": 1e-4, "plant.f": "0", "plant.g": "1", "controller.law": "ntsm_ude",
+              "controller.p": 5, "controller.q": 3, "controller.rho": 10.0, "controller.filter.order": 2,
+              "controller.filter.T": 0.02, "controller.filter.k": 2.0, "simulation.duration": 1.0}
+#: optional tables nothing else in the spec depends on: one with a bad required key is set aside
+_INDEPENDENT_TABLES = ("actuator", "check", "limits", "analysis", "requirements", "export", "units")
+
+
+def _set_aside(doc: dict, key: str, seen_twice: bool) -> bool:
+    """Make ``key``'s error go away so that the rest can be read: a stand-in value, or the key
+    removed, or (``seen_twice``: the key is required) its independent table removed."""
+    bare = re.sub(r"\[\d+\]", "", key)
+    if seen_twice:
+        table = bare.split(".")[0]
+        return table in _INDEPENDENT_TABLES and _remove(doc, table)
+    if bare in _STAND_INS and _remove(doc, bare):
+        node = doc
+        *path, last = bare.split(".")
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = _STAND_INS[bare]
+        return True
+    return _remove(doc, bare)
+
+
+def _further_errors(doc: dict, first: SpecError, parse) -> list[SpecError]:
+    """The errors after ``first``: the offending key set aside (:func:`_set_aside`) and the spec
+    read again, up to :data:`MAX_REPORTED_ERRORS` -- stopping where setting a key aside could
+    itself cause the next error (a name others refer to, a table others depend on)."""
+    found, seen = [], [first.key]
+    work = copy.deepcopy(doc)
+    last, twice = first, False
+    while len(found) + 1 < MAX_REPORTED_ERRORS:
+        if any(last.key.startswith(t) for t in _NAMING_TABLES) or not _set_aside(work, last.key, twice):
+            break
+        try:
+            parse(work)
+            break
+        except SpecError as exc:
+            if exc.key == last.key and not twice:
+                twice = True  # a required key removed: set its table aside, if nothing depends on it
+                continue
+            if any(exc.key == k or exc.key.startswith(k + ".") or k.startswith(exc.key + ".") for k in seen):
+                break
+            found.append(exc)
+            seen.append(exc.key)
+            last, twice = exc, False
+    return found
+
+
+def _from_document(doc: dict, text: str, data: bytes, origin: str) -> Spec:
+    """The spec of a parsed TOML document (``text``/``data``: its source, for the hash)."""
     top = Table(doc, "")
     name = _name(top.string("name"))
     ts = top.number("sample_time", gt=0.0)
@@ -235,6 +333,7 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     simulation = _simulation(top.table("simulation", required=False), plant, law_key, LAWS, io)
     if simulation is not None:
         _within_samples("simulation.duration", simulation.duration, ts)
+        _within_plant_steps(simulation, ts)
     scenario = (scenario_frequencies(simulation.disturbance, simulation.t, ts) if simulation is not None
                 else None)  # fmt: skip
     analysis = parse_analysis(top.table("analysis", required=False), gains, ts, scenario)
@@ -242,7 +341,8 @@ def parse_spec(data: bytes, origin: str = "<spec>") -> Spec:
     export = _export(top.table("export", required=False))
     uncertainty = parse_uncertainty(top.table("uncertainty", required=False), _true_plant_params(simulation),
                                     simulation.sensor_noise if simulation is not None else None)  # fmt: skip
-    unit_names = set(plant.params) | set(gains) | set(_true_plant_params(simulation))
+    numeric_gains = {k for k, v in gains.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    unit_names = set(plant.params) | (numeric_gains - {"order"}) | set(_true_plant_params(simulation))
     units = parse_units(top.table("units", required=False), unit_names)
     top.finish()
     return Spec(
@@ -291,6 +391,8 @@ def _plant(t: Table, laws: tuple, base: PlantSpec | None = None) -> PlantSpec:
     params = {}
     symbols = {"x": x, "y": y}
     pt = t.table("params", required=False)
+    if pt is not None and len(pt.data) > MAX_PLANT_PARAMS:
+        raise SpecError(pt.path, f"at most {MAX_PLANT_PARAMS} parameters, got {len(pt.data)}")
     if base is not None:
         overrides = dict(pt.data) if pt is not None else {}
         for pname, value in base.params.items():
@@ -343,6 +445,17 @@ def _at_values(t: Table, f: sp.Expr, g: sp.Expr, params: dict, symbols: dict) ->
             vals = ", ".join(f"{n} = {v:g}" for n, v in params.items() if symbols[n] in g.free_symbols)
             raise SpecError(key, f"g vanishes at the spec's parameter values ({vals}): u = (tau + xd'' - f)/g would be "
                                  "undefined at every sample (the controller would fault forever)")  # fmt: skip
+
+
+def _within_plant_steps(sim: SimulationSpec, ts: float) -> None:
+    """The plant's solver steps of the stated run, samples x plant_substeps, are at most
+    :data:`MAX_PLANT_STEPS`: the substeps multiply the cost of every run of the loop."""
+    n = sim.duration / ts * sim.plant_substeps
+    if n > MAX_PLANT_STEPS:
+        raise SpecError("simulation.plant_substeps",
+                        f"{sim.duration:g} s at sample_time = {ts:g} s with {sim.plant_substeps} plant substeps is "
+                        f"{n:.3g} plant steps; a run has at most {MAX_PLANT_STEPS:.0e} (at most "
+                        f"{max(1, int(MAX_PLANT_STEPS * ts / sim.duration))} substeps for this run)")  # fmt: skip
 
 
 def _within_samples(key: str, duration: float, ts: float) -> None:
@@ -468,6 +581,13 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None
     noise = t.number("sensor_noise", 0.0, ge=0.0)
     seed = t.integer("seed", 1, ge=0, le=2**62)
     settle = t.number("settle_time", 10.0, ge=0.0)
+    solver = t.string("plant_solver", "rk4")
+    if solver not in PLANT_SOLVERS:
+        hint = (" (an implicit solver is not generated into the C loop; use rk4 with more plant_substeps)"
+                if solver == "radau" else "")
+        raise SpecError(t.key("plant_solver"), f"must be one of {', '.join(map(repr, PLANT_SOLVERS))}, got "
+                                               f"{solver!r}{hint}")  # fmt: skip
+    substeps = t.integer("plant_substeps", DEFAULT_SUBSTEPS[plant_model], ge=1, le=MAX_SUBSTEPS)
     pt = t.table("plant", required=False)
     plant = nominal if pt is None else _plant(pt, (), base=nominal)
     dist_text = t.raw("disturbance", "0")
@@ -492,4 +612,4 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None
         ct.finish()
     t.finish()
     return SimulationSpec(duration, x0, y0, reference, ref_text, disturbance, dist_text, plant, off, band, compare, tsym,
-                          plant_model, pneumatic, noise, seed, settle)  # fmt: skip
+                          plant_model, pneumatic, noise, seed, settle, solver, substeps)  # fmt: skip

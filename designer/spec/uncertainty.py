@@ -79,7 +79,7 @@ class Distribution:
         return v
 
     def describe(self) -> str:
-        """The entry as the README writes it."""
+        """The entry as docs/simulation.md writes it."""
         if self.kind == "rel":
             return f"uniform +-{self.a:g} (relative)"
         if self.kind == "normal":

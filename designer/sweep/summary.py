@@ -1,6 +1,6 @@
 """A sweep's runs summed up per law and per grid point.
 
-Definitions (also in the JSON's ``definitions`` and the README):
+Definitions (also in the JSON's ``definitions`` and in docs/simulation.md, "Robustness at scale"):
 
 ``stable``
     the run went the whole scenario with every signal finite, the controller never raised its

@@ -52,7 +52,7 @@ LOOP_KNOBS = (
 )
 #: the simulated world's other parameters
 WORLD_NAMES = tuple(n for n, _, _ in TEST_SIGNALS + LOOP_KNOBS) + (
-    "x0", "y0", "noise", "adc_levels", "adc_volts_min", "adc_volts_max", "pa0", "pb0", "volts")  # fmt: skip
+    "x0", "y0", "noise", "plant_substeps", "plant_rk4", "adc_levels", "adc_volts_min", "adc_volts_max", "pa0", "pb0", "volts")  # fmt: skip
 
 #: names the lowering and the model make up: common sub-expressions, hoisted parameter values,
 #: root temporaries, next-state values, the [io] and nominal-model prefixes, estimator states

@@ -119,6 +119,7 @@ def generate_sim(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[st
         plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
         lumped_used=set(scenario.lumped_ir.used("input")),
         plant_used=set(scenario.plant_ir.used("input")),
+        rates_used=set(scenario.plant_rates_ir.used("input")),
         out_names=[n for n, _, _ in ir.outputs],
         **ctx,
     )

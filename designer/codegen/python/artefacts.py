@@ -66,6 +66,7 @@ def generate_sim(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[st
         columns=columns,
         world_params=[(n, lit(v), d) for n, v, d in scenario.world_params],
         math_functions=MATH_FUNCTIONS,
+        plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
         **ctx,
     )
     return {f"{ir.name}_sim.py": text}
