@@ -125,10 +125,13 @@ SAFE_ARGUMENT = {"asin": "0.5*sin(x)", "acos": "0.5*sin(x)", "log": "2 + sin(x)"
 def test_float32_with_every_catalogue_function_verifies(fn, tmp_path, capsys):
     """The bug: a float32 spec with cosh or tan generated, then verify failed with an internal
     error (the error bound had no rule for them).  Now every function of the catalogue has one."""
-    arg = SAFE_ARGUMENT.get(fn, "0.3*x")
+    arg = SAFE_ARGUMENT.get(fn, "0.1*x")
     f = f"0.1*{fn}({arg})"
+    # the operating range |x|, |y| <= 10: f finite in float over it (exp(0.1 x) <= e, tan away from
+    # its pole) -- over the default 1e3, (g0) rightly refuses cosh, exp, sinh and tan
     doc = make_spec(**{"name": "f32", "precision": "float32", "plant.f": f, "actuator": {"u_min": -100.0,
-                                                                                      "u_max": 100.0}})  # fmt: skip
+                                                                                      "u_max": 100.0},
+                       "limits": {"input_max": 10.0}})  # fmt: skip
     spec = tmp_path / "f.toml"
     spec.write_text(to_toml(doc))
     out = tmp_path / "out"

@@ -125,6 +125,16 @@ def scan(expr: sp.Expr, symbols, box: dict, points: int = GRID_POINTS, signs: bo
     1/expr touched: ``1/(x - 3.5)``, ``tan(x)``).  ``rounding = (tiny, huge)``: the values as a
     narrower type holds them (:data:`FLOAT32_ROUNDING`), below ``tiny`` 0 and above ``huge`` infinite."""
     axes = [np.linspace(box[s][0], box[s][1], points) for s in symbols]
+    if not sp.sympify(expr).free_symbols & set(symbols):  # a constant: one evaluation says it all
+        with np.errstate(all="ignore"):
+            value = float(ca.Function("c", [], [to_casadi(expr, {})])()["o0"])
+        if rounding is not None:
+            value = math.copysign(math.inf, value) if abs(value) > rounding[1] else 0.0 if abs(value) < rounding[0] \
+                else value  # fmt: skip
+        corner = tuple(float(a[0]) for a in axes)
+        if not math.isfinite(value):
+            return Finding("undefined", corner, value=value)
+        return Finding("zero", corner) if signs and value == 0 else None
     mesh = np.meshgrid(*axes, indexing="ij")
     flat = np.vstack([m.ravel() for m in mesh])
     xs = ca.SX.sym("p", len(symbols))
