@@ -115,6 +115,16 @@ def test_simulate_outputs(tmp_path):
     assert doc["engine"]["python_cross_check"]["max_abs_difference"] == 0.0
     assert sorted(p.name for p in tmp_path.glob("fig*.png")) == sorted(doc["figures"]) and len(doc["figures"]) == 12  # Figs. 1-10 and the per-law panels
     assert json.loads((tmp_path / "metrics.json").read_text())["laws"].keys() == doc["laws"].keys()
+    # each comparison law's manifest describes that law: its spec text reads back to its gains
+    import hashlib
+
+    from designer.sim import variants
+
+    for key, vspec in variants(short_spec(), True)[1:]:
+        man = json.loads((tmp_path / "code" / key / "manifest.json").read_text())
+        assert man["spec_sha256"] == hashlib.sha256(man["spec_source"].encode()).hexdigest()
+        back = parse_spec(man["spec_source"].replace(man["name"], "v", 1).encode())
+        assert (back.law, back.gains) == (vspec.law, vspec.gains) and man["law"] == vspec.law
     # chattering: the switching laws' control varies orders of magnitude more than the continuous ones
     assert doc["laws"]["fosm"]["tv_u_per_s"] > 100 * doc["laws"]["ntsm_ude"]["tv_u_per_s"]
 

@@ -65,6 +65,12 @@ def _analysis_text(result) -> str:
     return "; ".join(parts) + ". The full numbers are in analysis/analysis.json."
 
 
+def _sweep_section(spec, out_dir):
+    """The report's Monte Carlo section: :data:`RUN_SWEEP_SAMPLES` draws in-process, written."""
+    doc = sweep(spec, RUN_SWEEP_SAMPLES, workers=1, progress=False)
+    return doc, write_sweep(doc, out_dir)
+
+
 def run(spec_path, out_root) -> int:
     """The main job: check, generate, verify, simulate, analyze, claims, report; the exit code."""
     spec = load_spec(spec_path)
@@ -84,6 +90,14 @@ def run(spec_path, out_root) -> int:
     if report.ok:  # [export] fmu: from the directory just verified
         for path in export_spec_fmus(out):
             print(f"[+] export    {path}")
+    sweeping = None
+    if spec.uncertainty.entries and spec.simulation is not None:
+        print(f"[+] sweep     {RUN_SWEEP_SAMPLES} draws from [uncertainty] (designer sweep for more), in the background")
+        # in-process (no cluster to start) and in C, written with its figures as soon as it is done:
+        # it runs beside the simulation, the analysis and the claims
+        background = ThreadPoolExecutor(max_workers=1)
+        sweeping = background.submit(_sweep_section, spec, out / "sweep")
+        background.shutdown(wait=False)
     sim = None
     if spec.simulation is not None:
         compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
@@ -94,13 +108,6 @@ def run(spec_path, out_root) -> int:
                        reference="main")
         print(f"[5/{steps}] report    {out / 'report.html'}")
     extra = []
-    sweeping = None
-    if spec.uncertainty.entries and spec.simulation is not None:
-        print(f"[+] sweep     {RUN_SWEEP_SAMPLES} draws from [uncertainty] (designer sweep for more)")
-        # in-process (no cluster to start) and in C: it runs beside the analysis and the claims
-        background = ThreadPoolExecutor(max_workers=1)
-        sweeping = background.submit(sweep, spec, RUN_SWEEP_SAMPLES, workers=1, progress=False)
-        background.shutdown(wait=False)
     if applies_to(spec):
         print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
         result = analyze(b.model, simulate=False)
@@ -117,8 +124,7 @@ def run(spec_path, out_root) -> int:
             "figures": [p.name for p in paths if str(p).endswith(".png")],
         })  # fmt: skip
     if sweeping is not None:
-        doc = sweeping.result()
-        where = write_sweep(doc, out / "sweep")
+        doc, where = sweeping.result()
         extra.append({
             "title": f"Robustness over [uncertainty]: {RUN_SWEEP_SAMPLES} Monte Carlo draws",
             "text": SWEEP_NOTE,

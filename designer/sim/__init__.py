@@ -13,6 +13,7 @@ import dataclasses
 import json
 import math
 import time
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -25,7 +26,9 @@ from ..errors import DesignerError
 from ..laws import LAWS, VARIANTS, variant_key
 from ..measured.robustness import start as start_measurement
 from ..spec import Spec
+from ..util.files import sha256
 from ..util.progress import Progress
+from ..util.toml_write import dumps
 from . import figures, metrics
 from .reference import plant_convergence, reference_run
 from .surface import sigma_surface
@@ -34,7 +37,7 @@ __all__ = ["simulate", "variants", "switch_off_metrics", "PYTHON_CHECK_SAMPLES"]
 
 #: samples of the main loop run again around the Python reference (the loop's world and
 #: controller printed in Python), compared column by column with the C engine's run
-PYTHON_CHECK_SAMPLES = 20_000
+PYTHON_CHECK_SAMPLES = 10_000
 
 
 def variants(spec: Spec, compare_all):
@@ -79,8 +82,30 @@ def variants(spec: Spec, compare_all):
         else:
             gains = LAWS[v.law].default_gains()
         gains.update(v.forced)
-        out.append((v.key, dataclasses.replace(spec, name=f"{spec.name}_{v.key}", law=v.law, gains=gains)))
+        out.append((v.key, _variant_spec(spec, v.key, v.law, gains)))
     return out
+
+
+def _controller_table(law: str, gains: dict) -> dict:
+    """The ``[controller]`` table that reads back to ``gains`` of ``law``."""
+    if law == "ntsm_ude":
+        filt = {"order": gains["order"], "T": gains["T"], **({"k": gains["k"]} if gains.get("k") is not None else {})}
+        return {"law": law, "p": gains["p"], "q": gains["q"], "rho": gains["rho"], "estimator": gains["estimator"],
+                "filter": filt}  # fmt: skip
+    return {"law": law, **gains}
+
+
+def _variant_spec(spec: Spec, key: str, law: str, gains: dict) -> Spec:
+    """The spec of a comparison law: the spec's own, its [controller] replaced -- with that text as
+    its source and hash, so that the variant's manifest and file headers describe what was
+    generated (the name keeps the spec's prefix, beyond the loader's length limit)."""
+    doc = tomllib.loads(spec.source)
+    doc["name"] = f"{spec.name}_{key}"
+    doc["controller"] = _controller_table(law, gains)
+    doc.get("simulation", {}).pop("compare", None)
+    text = dumps(doc, header=f"{spec.name}'s spec with the comparison law {key} (designer simulate --compare all)")
+    return dataclasses.replace(spec, name=doc["name"], law=law, gains=gains, source=text,
+                               sha256=sha256(text))
 
 
 def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,

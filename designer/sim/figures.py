@@ -14,7 +14,8 @@ import numpy as np
 from ..laws import style
 from ..util.figures import start_render, subplots
 
-MAX_POINTS = 4000
+#: points of an envelope: min and max of ~900 bins, more than the plot area has pixel columns
+MAX_POINTS = 1800
 
 #: (file, title, caption: what to look for) of Figures 1-10 and the per-law small multiples
 FIGURES = (

@@ -3,7 +3,8 @@
 The controller is still sampled at Ts (zero-order hold on u, as on the board), with the same
 sensor chain ([io] scaling, ADC, the same noise samples), but the true plant is integrated
 between samples by casadi's fixed-step Runge-Kutta integrator ('rk', four stages,
-:data:`SUBSTEPS` elements per sample) instead of the loop's [simulation] plant_solver.
+:data:`SUBSTEPS` elements per step of the loop's plant solver, so at least 4x finer: RK4's error
+is then at least 256x smaller) instead of the loop's [simulation] plant_solver.
 :func:`plant_convergence` measures the loop's e1 RMS with the plant step halved.  The controller comes
 from the model's discrete system through casadi (:func:`designer.numeric.model_function`), not
 from the printed code, so this run is also independent of the printers.
@@ -20,7 +21,7 @@ import sympy as sp
 from ..engine import Loop
 from ..numeric import model_function, to_casadi
 
-SUBSTEPS = 8  # RK4 elements per sample: local error ~ (Ts/8)^5 per element
+SUBSTEPS = 4  # RK4 elements per sample per loop substep: at least 4x finer than the loop's plant step
 MAX_REFERENCE_SAMPLES = 100_000  # longer runs: the reference covers their first 10 s at 1e-4 s
 
 
@@ -48,7 +49,8 @@ def reference_run(lb: Loop, n, ude_off_at=np.inf):
     env = _plant_env(sc, xs, u)
     rates = [to_casadi(st.rate, env) for st in sc.states]
     dae = {"x": xs, "p": u, "ode": ca.vertcat(*rates, 1.0)}
-    plant = ca.integrator("plant", "rk", dae, 0.0, ts, {"number_of_finite_elements": SUBSTEPS, "simplify": True})
+    elements = SUBSTEPS * max(1, int(model.spec.simulation.plant_substeps))
+    plant = ca.integrator("plant", "rk", dae, 0.0, ts, {"number_of_finite_elements": elements, "simplify": True})
     tsym = ca.SX.sym("t")
     xd = [to_casadi(e, {sc.t: tsym}) for e in sc.xd]
     nz = ctrl.size1_in(0)

@@ -93,6 +93,17 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
              for b in batches(runs, n_workers, steps_per_run=n)]  # fmt: skip
     bar = Progress(len(runs), "sweep") if progress else None
     portable = {key: lp.portable() for (key, _), lp in zip(todo, loops)}
+    # the yardstick of the throughput, measured before any worker starts (nothing else runs): each
+    # law's single-run speed of the C loop here (the best of three), weighted below by its share
+    # of the runs -- the laws' steps differ in cost
+    per_step = {}
+    for key, _ in todo:
+        best = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            portable[key].run_stats(n, band, ude_off_at=off)
+            best = min(best, time.perf_counter() - t0)
+        per_step[key] = best / n
     results, info = execute(portable, tasks, workers, scheduler, bar, cluster)
     by_index = {row["index"]: row for res in results for row in res["rows"]}
     rows = []
@@ -100,18 +111,8 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
         row = dict(by_index[r.index], law=r.law, point=r.point, draw=r.draw)
         row["stable"], row["bounded"] = summary.stable(row), summary.bounded(row)
         rows.append(row)
-    # the yardstick of the throughput: each law's single-run speed of the C loop, here (the best
-    # of three), weighted by its share of the runs -- the laws' steps differ in cost
     steps = sum(row["samples"] for row in rows)
-    serial = 0.0
-    for (key, _), lp in zip(todo, loops):
-        one = portable[key]
-        best = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            one.run_stats(n, band, ude_off_at=off)
-            best = min(best, time.perf_counter() - t0)
-        serial += best / n * sum(row["samples"] for row in rows if row["law"] == key)
+    serial = sum(per_step[key] * sum(row["samples"] for row in rows if row["law"] == key) for key, _ in todo)
     single = steps / serial if serial > 0 else None
     laws = {key: summary.summarise([row for row in rows if row["law"] == key], draws, points) for key, _ in todo}
     grid_doc = []
