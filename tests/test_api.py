@@ -330,6 +330,7 @@ def test_simulate_keeps_the_time_series(paper):
         d.simulate(compare=["fosmm"])
 
 
+@pytest.mark.slow
 def test_simulate_all_writes_figures_where_asked(paper, tmp_path):
     d = paper.with_params(**{"simulation.duration": 0.3})
     res = d.simulate(compare="all", out=tmp_path / "sim")
@@ -383,6 +384,7 @@ def test_python_m_designer():
     assert "usage: designer" in res.stdout and "generate" in res.stdout
 
 
+@pytest.mark.slow
 def test_no_import_switches_the_matplotlib_backend():
     code = """
 import importlib, pkgutil, matplotlib

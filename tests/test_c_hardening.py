@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, ROOT, make_spec, need_tool, to_toml
+from conftest import EXAMPLES, IN_CI, ROOT, make_spec, need_tool, to_toml
 
 from designer.cli import main
 from designer.codegen import c as cgen
@@ -37,6 +37,9 @@ from designer.verify.host import CController
 from designer.verify.manifest import load_generated
 from designer.verify.sequences import verify_sequences
 from designer.verify.targets import TARGETS, patch_isa300_mffs
+
+#: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
 
 GEN = ROOT / "generated"
 C99_HEADERS = ("assert.h", "complex.h", "ctype.h", "errno.h", "fenv.h", "float.h", "inttypes.h", "iso646.h",
@@ -580,7 +583,10 @@ def test_isr_clock_guard_has_no_undefined_behaviour(cc, tmp_path):
     probe.write_text("int main(void) { return 0; }\n")
     res = _run([cc, *UBSAN, "-o", str(tmp_path / "probe"), str(probe)])
     if res.returncode != 0:
-        pytest.skip(f"{cc} cannot link a sanitizer build here ({res.stderr.strip().splitlines()[0][:120]})")
+        why = f"{cc} cannot link a sanitizer build here ({res.stderr.strip().splitlines()[0][:120]})"
+        if IN_CI:  # .ci/run installs the sanitizer runtimes (libclang-rt-14-dev)
+            pytest.fail(why)
+        pytest.skip(why)
     d = _isr_dir(tmp_path)
     _, rows = _drive(_build_isr(d, "host", UBSAN, cc), _clock_commands())
     _check_clock_rows(rows)

@@ -89,6 +89,7 @@ def test_custom_examples_generate_and_verify(tmp_path, example, target, capsys):
     assert report.ok, report.format()
 
 
+@pytest.mark.slow
 def test_super_twisting_checks_and_simulates(tmp_path, capsys):
     spec = load_spec(EXAMPLES / "super_twisting.toml")
     res = {r.id: r for r in run_checks(build_model(spec))}

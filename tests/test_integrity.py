@@ -27,6 +27,9 @@ from designer.build import MANIFEST, artefact_names
 from designer.cli import main
 from designer.spec import load_spec
 
+#: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
+
 #: the tools each verify target needs
 TOOLS = {"host": ("gcc",), "sanitize": ("gcc",), "ppc": ("powerpc-linux-gnu-gcc", "qemu-ppc"),
          "armhf": ("arm-linux-gnueabihf-gcc", "qemu-arm")}  # fmt: skip

@@ -41,6 +41,9 @@ from designer.util.files import write_files
 from designer.verify import load_generated
 from designer.verify.host import verify_host
 
+#: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
+
 #: Ts = 1e-4 with its last digit changed: the next double above (1 ulp)
 TS_NEXT = repr(math.nextafter(1e-4, 1.0))
 assert TS_NEXT != repr(1e-4) and float(TS_NEXT) != 1e-4

@@ -19,6 +19,9 @@ from designer.sim.reference import plant_convergence
 from designer.spec import load_spec, parse_spec
 from designer.spec.load import MAX_PLANT_STEPS
 
+#: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
+
 TS = 0.05  # coarse, so that RK4's error stands well above rounding
 X0, Y0 = 0.5, -0.2
 W = "0.5*sin(3*t) + 1.0"

@@ -12,6 +12,9 @@ from designer.engine import Loop
 from designer.errors import SpecError
 from designer.spec import parse_spec
 
+#: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
+
 SHORT = {"duration": 4.0, "x0": 0.0, "y0": 0.0}
 
 

@@ -46,6 +46,9 @@ from designer.spec.load import MAX_PLANT_PARAMS, MIN_SAMPLE_TIME
 from designer.symbolic import catalogue
 from designer.util.files import STAGE_PREFIX
 
+#: runs whole commands, subprocesses under resource limits: the full suite's, not the fast subset's
+pytestmark = pytest.mark.slow
+
 PAPER = EXAMPLES / "paper_sim.toml"
 #: the top-level tables and keys a spec error may name (the first part of its dotted key)
 TOP_KEYS = {"spec", "name", "sample_time", "precision", "plant", "controller", "actuator", "check", "limits",

@@ -80,6 +80,7 @@ def test_verify_not_a_dir(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["pid", "fosm", "ntsmc", "ftsmc", "cftc", "ntsm_ude"])
 def test_saturated_laws_verify_with_few_boundary_samples(law, tmp_path):
     """Every law with [actuator] limits and anti-windup verifies.  The bug: PID's anti-windup
