@@ -33,13 +33,23 @@ def test_units_reach_the_header_and_the_model():
     ({"x": ""}, "units.x"),
     ({"x": "m\"; system(1)"}, "units.x"),
     ({"u": "N" * 33}, "units.u"),
+    ({"x": "kg*/s"}, "units.x"),       # would close the header's comment around it
+    ({"x": "kg/*x"}, "units.x"),
+    ({"x": "m//s"}, "units.x"),
 ])
 def test_bad_units(units, key):
     with pytest.raises(SpecError) as exc:
         parse_spec(to_toml(make_spec(units=units)).encode())
     assert exc.value.key == key
+    if key == "units.x" and isinstance(units["x"], str) and units["x"]:
+        assert "a unit is" in exc.value.message  # refused for its text, not its name
 
 
 def test_parameter_and_gain_units_accepted():
     spec = parse_spec(to_toml(make_spec(units={"x": "m", "rho": "1/s", "time": "s"})).encode())
     assert spec.units == {"x": "m", "rho": "1/s", "time": "s"}
+    spec = parse_spec(to_toml(make_spec(units={"x": "µm", "u": "N·m"})).encode())  # the usual typography
+    assert spec.units == {"x": "µm", "u": "N·m"}
+    with pytest.raises(SpecError) as exc:  # a structural setting is no quantity
+        parse_spec(to_toml(make_spec(units={"order": "s"})).encode())
+    assert exc.value.key == "units.order"

@@ -19,7 +19,7 @@ __all__ = ["parse_units", "UNIT_RE", "QUANTITIES"]
 #: the quantities every design has, besides its parameters and gains
 QUANTITIES = ("x", "u", "time")
 #: a unit string: SI-like symbols, products, quotients, powers, a few signs (at most 32 characters)
-UNIT_RE = re.compile(r"^[A-Za-z0-9%°µΩ/*^()._ \-]{1,32}$")
+UNIT_RE = re.compile(r"^[A-Za-z0-9%°µΩ·/*^()._ \-]{1,32}$")
 
 
 def parse_units(t: Table | None, names) -> dict[str, str]:
@@ -35,9 +35,11 @@ def parse_units(t: Table | None, names) -> dict[str, str]:
             raise SpecError(key, f"not a quantity of this design (x, u, time, or a parameter or gain: "
                                  f"{', '.join(sorted(set(names))) or 'none'})")  # fmt: skip
         value = t.raw(name)
-        if not isinstance(value, str) or not UNIT_RE.match(value) or not value.strip():
+        # the unit lands in the header's comments: nothing that could end or open one
+        if (not isinstance(value, str) or not UNIT_RE.match(value) or not value.strip()
+                or any(seq in value for seq in ("/*", "*/", "//"))):
             raise SpecError(key, "a unit is a short string such as \"m\", \"N\", \"rad/s\" or \"kg*m^2\" "
-                                 "(letters, digits, % ° µ Ω / * ^ ( ) . _ - and spaces, at most 32 characters)")
+                                 "(letters, digits, % ° µ Ω · / * ^ ( ) . _ - and spaces, at most 32 characters; no /*, */ or //)")
         out[name] = value.strip()
     t.finish()
     return out
