@@ -40,9 +40,9 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
 from designer.util.cc import flags
-from designer.verify.host import load_reference
-from designer.verify.reference import run_python
-from designer.verify.sequences import closed_loop_inputs, edge_inputs, random_inputs
+from designer.verification.host import load_reference
+from designer.verification.reference import run_python
+from designer.verification.sequences import closed_loop_inputs, edge_inputs, random_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
 CFLAGS = list(flags("opt", "exact", "std"))  # the project's flags (designer/util/cc.py), without -Werror

@@ -1,6 +1,6 @@
 """designer: from a symbolic NTSM+UDE design spec to checked, generated and verified C and Python.
 
-The Python API (:mod:`designer.design`)::
+The Python API (:mod:`designer.api`)::
 
     import designer
 
@@ -13,17 +13,13 @@ The command line is ``designer`` (or ``python -m designer``).  ``import designer
 API loads on first use of one of its names, so the command line starts as fast as before.
 """
 
-import importlib as _importlib
-import sys as _sys
-import types as _types
-
 from ._version import __version__
 from .errors import DesignerError, SpecError
 
 __all__ = ["__version__", "load", "verify", "Design", "LawExpressions", "CheckResults", "SimulationResult", "LawRun",
            "SpecError", "DesignerError"]  # fmt: skip
 
-#: the names of :mod:`designer.design` the package exports, loaded on first use
+#: the names of :mod:`designer.api` the package exports, loaded on first use
 _API = frozenset({"load", "Design", "LawExpressions", "CheckResults", "SimulationResult", "LawRun"})
 
 
@@ -31,9 +27,9 @@ def __getattr__(name: str):
     if name in _API:
         # the Python API loads sympy, numpy and python-control: only when a script asks for it,
         # not when the command line starts (the same exception as the CLI's command imports)
-        from . import design
+        from . import api
 
-        return getattr(design, name)
+        return getattr(api, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -41,45 +37,20 @@ def __dir__():
     return sorted(set(globals()) | set(__all__))
 
 
-class _CallableVerify(_types.ModuleType):
-    """The subpackage :mod:`designer.verify`, which is also the function ``designer.verify(out)``."""
+def verify(out_dir, target: str = "host") -> "verification.VerifyReport":  # noqa: F821 -- loaded on call
+    """Verify a generated directory (what ``designer verify DIR`` checks).
 
-    def __call__(self, out_dir, target: str = "host"):
-        """Verify a generated directory (:func:`designer.design.verify`).
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        A directory ``generate`` wrote.
+    target : {"host", "ppc", "armhf", "sanitize"}, optional
 
-        Parameters
-        ----------
-        out_dir : str or pathlib.Path
-            A directory ``generate`` wrote.
-        target : {"host", "ppc", "armhf", "sanitize"}, optional
+    Returns
+    -------
+    designer.verification.VerifyReport
+        ``.ok`` is the verdict.
+    """
+    from . import api
 
-        Returns
-        -------
-        designer.verify.VerifyReport
-            ``.ok`` is the verdict.
-        """
-        from . import design
-
-        return design.verify(out_dir, target=target)
-
-
-class _Package(_types.ModuleType):
-    """The ``designer`` package, whose attribute ``verify`` is both the subpackage and a function."""
-
-    @property
-    def verify(self):
-        """``designer.verify(out_dir, target="host")`` -> a report with ``.ok``; also the
-        subpackage :mod:`designer.verify`."""
-        module = _sys.modules.get(f"{__name__}.verify") or _importlib.import_module(f"{__name__}.verify")
-        if type(module) is _types.ModuleType:
-            module.__class__ = _CallableVerify
-        return module
-
-    @verify.setter
-    def verify(self, module):
-        # the import system binds the subpackage here when it is first imported; the getter
-        # finds it in sys.modules
-        pass
-
-
-_sys.modules[__name__].__class__ = _Package
+    return api.verify(out_dir, target=target)

@@ -3,7 +3,7 @@
 Nothing is generated unless no check finds an error; the measured checks run the very step the
 backends print (it is lowered once).  :func:`artefact_names` says which files a design has,
 from the spec alone (no backend is run); ``verify`` holds a directory to the files themselves,
-regenerated from the spec its manifest stores (:mod:`designer.verify.manifest`).
+regenerated from the spec its manifest stores (:mod:`designer.verification.manifest`).
 """
 
 from __future__ import annotations

@@ -83,7 +83,7 @@ def cmd_generate(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from .verify import verify
+    from .verification import verify
 
     report = verify(args.dir, target=args.target)
     if args.json:
@@ -96,11 +96,12 @@ def cmd_verify(args) -> int:
 def cmd_simulate(args) -> int:
     from .app import summary_table
     from .sim import simulate
+    from .studies import switch_off
 
     spec = load_spec(args.spec)
     make_out_dir(args.out)  # before the work: a --out that cannot be a directory is refused first
     doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json,
-                   decompose=args.decompose)
+                   studies=[switch_off.study(decompose_terms=args.decompose)])
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
@@ -128,7 +129,7 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_claims(args) -> int:
-    from .claims import claims, format_claims
+    from .studies.claims import claims, format_claims
 
     doc = claims(load_spec(args.spec))
     if args.json:

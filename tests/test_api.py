@@ -28,6 +28,7 @@ import designer
 from designer.build import artefact_names, build
 from designer.checks import SEVERITIES, STATUSES
 from designer.errors import DesignerError, SpecError
+from designer.spec.edit import locate
 
 PAPER = EXAMPLES / "paper_sim.toml"
 
@@ -119,10 +120,10 @@ def test_with_params_refuses_an_ambiguous_name(paper):
     allows it) is refused with the dotted keys to choose from; a dotted key is never ambiguous."""
     doc = {"controller": {"law": "custom", "gains": {"c": 1.0}}, "plant": {"params": {"c": 2.0}}}
     with pytest.raises(SpecError) as exc:
-        paper._locate(doc, "c")
+        locate(doc, "c")
     assert exc.value.key == "c" and "ambiguous" in exc.value.message
     assert "controller.gains.c" in exc.value.message and "plant.params.c" in exc.value.message
-    assert paper._locate(doc, "plant.params.c") == ["plant", "params", "c"]
+    assert locate(doc, "plant.params.c") == ["plant", "params", "c"]
     assert paper.with_params(**{"controller.rho": 170.0}).spec.gains["rho"] == 170.0
 
 
@@ -276,7 +277,8 @@ def test_check_generate_and_verify(paper, tmp_path):
     man = json.loads((out / "manifest.json").read_text())
     assert man["spec_source"] == PAPER.read_text()
     assert man["spec_sha256"] == hashlib.sha256(PAPER.read_bytes()).hexdigest()
-    assert isinstance(designer.verify, types.ModuleType) and callable(designer.verify)
+    # the function, not a module swapped into one (help(designer.verify) documents the function)
+    assert inspect.isfunction(designer.verify) and "out_dir" in inspect.signature(designer.verify).parameters
     report = designer.verify(out)
     assert report.ok, report.format()
     # a hand-edited file is what verify refuses
@@ -368,7 +370,7 @@ def test_analyze_linear_figures(paper):
 
 # --------------------------------------------------------------------------- the package's face
 def test_import_designer_is_cheap_and_dir_is_the_api():
-    code = ("import sys, designer; print(sorted(m for m in ('sympy', 'numpy', 'control', 'designer.design') "
+    code = ("import sys, designer; print(sorted(m for m in ('sympy', 'numpy', 'control', 'designer.api') "
             "if m in sys.modules)); print(dir(designer))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
     assert out[0] == "[]"
@@ -393,7 +395,7 @@ import designer
 for info in pkgutil.walk_packages(designer.__path__, prefix="designer."):
     if not info.name.endswith("__main__"):
         importlib.import_module(info.name)
-import designer.design, designer.verify
+import designer.api, designer.verification
 print(matplotlib.get_backend())
 """
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
@@ -416,7 +418,6 @@ def _api_callables():
                     continue
                 if isinstance(m, property) or inspect.isfunction(m):
                     out.append((f"{name}.{mname}", m))
-    out.append(("verify.__call__", type(designer.verify).__call__))
     return out
 
 

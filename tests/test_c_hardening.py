@@ -33,10 +33,10 @@ from designer.spec.load import MAX_NAME_LEN, NAME_RE
 from designer.symbolic.c_library import C99_LIBRARY, C_LIBRARY_NAMES, SYSTEM_HEADERS
 from designer.symbolic.names import C_KEYWORDS
 from designer.util.cc import FLAGS, STRICT, compile_shared
-from designer.verify.host import CController
-from designer.verify.manifest import load_generated
-from designer.verify.sequences import verify_sequences
-from designer.verify.targets import TARGETS, patch_isa300_mffs
+from designer.verification.host import CController
+from designer.verification.manifest import load_generated
+from designer.verification.sequences import verify_sequences
+from designer.verification.targets import TARGETS, patch_isa300_mffs
 
 #: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
 pytestmark = pytest.mark.slow

@@ -9,7 +9,7 @@ from conftest import EXAMPLES, make_spec, need_tool, to_toml
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
-from designer.verify import CController, load_reference, open_controller
+from designer.verification import CController, load_reference, open_controller
 from designer.util.cc import flags
 
 #: the project's flags (designer/util/cc.py) with the static-analysis warnings; -O comes per test

@@ -15,9 +15,9 @@ from designer.errors import SpecError
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 from designer.util.files import write_files
-from designer.verify import load_reference, open_controller, verify
-from designer.verify.reference import run_python
-from designer.verify.sequences import verify_sequences
+from designer.verification import load_reference, open_controller, verify
+from designer.verification.reference import run_python
+from designer.verification.sequences import verify_sequences
 
 #: the outputs a restated law and its built-in original share
 COMMON = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "tau", "fault")

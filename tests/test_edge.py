@@ -9,7 +9,7 @@ from conftest import EXAMPLES, need_tool
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
-from designer.verify import load_reference, open_controller
+from designer.verification import load_reference, open_controller
 
 E2 = [0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, 2.2250738585072014e-308, -1e-310, -0.7, 3.5, -1e3]
 E1 = [0.0, 1e-300, -0.25]

@@ -9,7 +9,7 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.spec import load_spec, parse_spec
-from designer.verify import load_reference, open_controller
+from designer.verification import load_reference, open_controller
 
 NAN, INF = float("nan"), float("inf")
 

@@ -9,7 +9,7 @@ from designer.codegen.c import CPrinter
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import parse_spec
-from designer.verify import verify
+from designer.verification import verify
 from designer.util.cc import flags
 
 #: the project's flags (designer/util/cc.py), the float-conversion warnings among them

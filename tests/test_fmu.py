@@ -20,9 +20,9 @@ from designer.engine import Loop
 from designer.export import controller_model, fmu_bytes, token
 from designer.spec import load_spec
 from designer.util.files import write_files
-from designer.verify import REL_BOUND, load_generated
-from designer.verify.reference import run_python
-from designer.verify.sequences import verify_sequences
+from designer.verification import REL_BOUND, load_generated
+from designer.verification.reference import run_python
+from designer.verification.sequences import verify_sequences
 
 try:
     import fmpy

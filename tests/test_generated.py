@@ -1,11 +1,19 @@
-"""The committed generated/ is exactly what examples/ regenerate to (python -m designer.regenerate)."""
+"""The committed generated/ is exactly what examples/ regenerate to (python tools/regenerate.py)."""
+
+import importlib.util
 
 import pytest
 from conftest import ROOT
-from designer.regenerate import differences
+
+
+def _regenerate_tool():
+    spec = importlib.util.spec_from_file_location("regenerate", ROOT / "tools" / "regenerate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.mark.slow
 def test_generated_matches_regeneration():
-    diffs = differences(ROOT)
-    assert not diffs, f"generated/ is stale -- run `python -m designer.regenerate`: {diffs}"
+    diffs = _regenerate_tool().differences(ROOT)
+    assert not diffs, f"generated/ is stale -- run `python tools/regenerate.py`: {diffs}"

@@ -109,7 +109,7 @@ def test_the_payloads_run_when_executed_directly(pristine, tmp_path):
     import ctypes
 
     from designer.util.cc import compile_shared
-    from designer.verify.reference import load_reference
+    from designer.verification.reference import load_reference
 
     d = pristine["paper_sim"]
     m1, m2 = tmp_path / "ref_ran", tmp_path / "ctor_ran"

@@ -12,7 +12,7 @@ from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.model import build_model
 from designer.spec import parse_spec
-from designer.verify import REL_BOUND, load_reference, verify
+from designer.verification import REL_BOUND, load_reference, verify
 
 SIM = {"duration": 2.0, "x0": 0.5, "reference": "sin(t)", "disturbance": "0.5 + 0.5*sin(2*t) + 0.3*sin(5*t)"}
 

@@ -11,7 +11,7 @@ from conftest import EXAMPLES, make_spec, need_tool, to_toml
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec, parse_spec
-from designer.verify import load_reference, open_controller
+from designer.verification import load_reference, open_controller
 from designer.util.cc import flags
 
 

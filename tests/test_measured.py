@@ -303,7 +303,7 @@ def test_claims_l2_best_agrees_with_simulate(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_claim_stability_refuted_on_a_cycling_design():
-    from designer.claims import stability
+    from designer.studies.claims import stability
 
     spec = parse_spec(paper_sim(rho=2.0, T=0.01, k=0.5).encode())
     by_id = {r.id: r for r in run_checks(build_model(spec))}

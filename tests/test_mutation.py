@@ -3,9 +3,9 @@ state clamps, state_max and input_max, the fault guard and its codes, the held u
 anti-windup, the cube root's scaling branches, sig()/sign(), the differentiator, the constants,
 the operators -- is mutated in ``<name>.c`` and verify's comparison must fail on each mutant.
 
-The seam: :func:`designer.verify.load_generated` checks a freshly generated directory (hashes,
+The seam: :func:`designer.verification.load_generated` checks a freshly generated directory (hashes,
 regeneration from the spec), and the mutant replaces only the verified C text of the resulting
-:class:`~designer.verify.Generated` before :func:`designer.verify.host.verify_host` compiles and
+:class:`~designer.verification.Generated` before :func:`designer.verification.host.verify_host` compiles and
 drives it -- so the mutant meets exactly the sequences, comparisons and criteria of ``designer
 verify``, and the hash check (which would refuse the mutant in a directory, see
 tests/test_integrity.py) is neither bypassed in the product nor weakened.
@@ -38,8 +38,8 @@ from designer.errors import DesignerError
 from designer.laws import LAWS
 from designer.spec import load_spec, parse_spec
 from designer.util.files import write_files
-from designer.verify import load_generated
-from designer.verify.host import verify_host
+from designer.verification import load_generated
+from designer.verification.host import verify_host
 
 #: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
 pytestmark = pytest.mark.slow
@@ -216,8 +216,8 @@ def apply(text: str, old, new, regex: bool) -> str:
 def reuse_c_independent():
     """Memoise verify's C-independent work per design (module docstring): the same inputs give
     the same sequences, reference runs and model evaluations, so the comparison is unchanged."""
-    from designer.verify import compare as cmp
-    from designer.verify import host
+    from designer.verification import compare as cmp
+    from designer.verification import host
 
     memo = {}
 

@@ -28,7 +28,7 @@ from designer.build import build
 from designer.util.files import write_files
 from designer.laws import LAWS
 from designer.spec import parse_spec
-from designer.verify import REL_BOUND, load_reference, open_controller, verify
+from designer.verification import REL_BOUND, load_reference, open_controller, verify
 
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", print_blob=True)

@@ -13,7 +13,7 @@ from designer.engine import Loop
 from designer.sim import simulate
 from designer.plants.pneumatic import PARAMETERS
 from designer.spec import load_spec, parse_spec
-from designer.verify import load_reference, verify
+from designer.verification import load_reference, verify
 from designer.util.cc import flags as cc_flags
 
 

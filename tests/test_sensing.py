@@ -14,11 +14,11 @@ from designer.engine import Loop, SensingRun
 from designer.errors import SpecError
 from designer.laws.differentiator import high_gain_euler, levant_error_bound, names
 from designer.model import build_model
-from designer.sim.sensing import (FIGURE, MARGIN, noise_levels, recommended_eps, recommended_L, sensing_analysis,
+from designer.studies.sensing import (FIGURE, MARGIN, noise_levels, recommended_eps, recommended_L, sensing_analysis,
                                   sensing_section)  # fmt: skip
 from designer.spec import load_spec, parse_spec
 from designer.util.files import write_files
-from designer.verify import load_reference, verify
+from designer.verification import load_reference, verify
 
 RIG = (EXAMPLES / "pneumatic_rig.toml").read_text()
 
@@ -284,7 +284,7 @@ def test_check_transients_acceleration_is_the_control_and_a_small_L_diverges():
     changes by exactly Ts u over a sample with u held, so max |x''| of each [check] run is max |u|
     of that run; at L = 3.3 (2x the scenario's own acceleration) the 0.08 m start diverges."""
     from designer.model import nominal_world
-    from designer.sim.sensing import check_transients
+    from designer.studies.sensing import check_transients
 
     spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
     tr = check_transients(spec)

@@ -1,4 +1,4 @@
-"""Issue 16 item 3: the switch-off experiment of Figs. 12-13 explained (designer.sim.switch_off):
+"""Issue 16 item 3: the switch-off experiment of Figs. 12-13 explained (designer.studies.switch_off):
 the fits against closed forms, the linearised loop against an integration of its ODE, the
 decomposition's and the search's structure on short rig runs, and the report's section."""
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, need_tool
-from designer.sim import switch_off as so
+from designer.studies import switch_off as so
 from designer.spec import load_spec, parse_spec
 from test_rig import rig_spec  # the rig example on a shorter scenario
 
@@ -218,7 +218,7 @@ def test_simulate_and_report_carry_it(tmp_path, decomposition):
     report has the section."""
     need_tool("gcc")
     from designer.app.report import write_report
-    from designer.app.switch_off_section import SWITCH_OFF_TITLE
+    from designer.studies.switch_off_section import SWITCH_OFF_TITLE
     from designer.sim import simulate
 
     spec = rig_spec()

@@ -11,14 +11,14 @@ import pytest
 
 from conftest import EXAMPLES, need_tool
 from corpus import EXAMPLE_NAMES, KEYS
-from designer.verify import targets
+from designer.verification import targets
 from designer.cli import main
 from designer.codegen.c import CPrinter
 from designer.errors import DesignerError
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
-from designer.verify import REL_BOUND, verify
+from designer.verification import REL_BOUND, verify
 
 TOOLS = {"ppc": ("powerpc-linux-gnu-gcc", "qemu-ppc"), "armhf": ("arm-linux-gnueabihf-gcc", "qemu-arm")}
 
@@ -123,7 +123,7 @@ def test_harness_protocol(corpus, tmp_path):
     round-trip exactly (including -0, subnormals and inf)."""
     import subprocess
 
-    from designer.verify import load_generated
+    from designer.verification import load_generated
 
     need_tool("gcc")
     e = corpus("paper_sim")

@@ -11,7 +11,7 @@ from designer.codegen.c import CPrinter
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
-from designer.verify import REL_BOUND, verify
+from designer.verification import REL_BOUND, verify
 
 
 @pytest.fixture

@@ -10,16 +10,17 @@ from ..analysis import analyze, applies_to
 from ..analysis.plots import start_plots
 from ..build import artefact_family, build
 from ..checks import format_results
-from ..claims import claims as judge
-from ..claims import claims_without_comparison
+from ..studies import switch_off
+from ..studies.claims import claims as judge
+from ..studies.claims import claims_without_comparison
 from ..export import export_spec_fmus
 from ..laws import style
 from ..sim import simulate
-from ..sim.sensing import sensing_section
+from ..studies.sensing import sensing_section
 from ..spec import load_spec
 from ..sweep import format_sweep, sweep, write_sweep
 from ..util.files import write_files
-from ..verify import verify
+from ..verification import verify
 from .report import write_report
 
 __all__ = ["run", "summary_table", "LINEAR_NOTE", "SWEEP_NOTE", "RUN_SWEEP_SAMPLES"]
@@ -117,7 +118,7 @@ def run(spec_path, out_root) -> int:
         # the spec's own law was checked above; the comparison laws are simulated, not checked, and
         # the RK4 reference is the spec's law's (simulate --compare all checks and references all)
         sim = simulate(spec, compare_all=compare, out_dir=out / "simulation", main_checks=b.checks, checks=False,
-                       reference="main", decompose=True)  # decompose: the rig's switch-off experiment only
+                       reference="main", studies=[switch_off.study(decompose_terms=True)])
         print(f"[5/{steps}] report    {out / 'report.html'}")
     extra = []
     print("[+] claims    the paper's claims on this design")
@@ -131,7 +132,7 @@ def run(spec_path, out_root) -> int:
             "dir": "analysis",
             "figures": [p.name for p in paths if str(p).endswith(".png")],
         })  # fmt: skip
-    if spec.differentiator is not None and spec.simulation is not None:  # the sensing path (designer.sim.sensing)
+    if spec.differentiator is not None and spec.simulation is not None:  # the sensing path (designer.studies.sensing)
         print("[+] sensing   the differentiator open loop in four conditions, its parameter, the closed-loop trade-off")
         extra.append(sensing_section(spec, out / "sensing")[1])
     if sweeping is not None:

@@ -17,10 +17,10 @@ from ..checks.hints import hint
 from ..codegen.render import render_html
 from ..laws import style
 from ..sim.figures import CAPTIONS as SIM_CAPTIONS
-from ..sim.sensing import CAPTIONS as SENSING_CAPTIONS
+from ..studies.sensing import CAPTIONS as SENSING_CAPTIONS
 from ..sweep.figures import CAPTIONS as SWEEP_CAPTIONS
-from ..verify import REL_BOUND
-from .switch_off_section import switch_off_sections
+from ..verification import REL_BOUND
+from ..studies.switch_off_section import switch_off_sections
 
 __all__ = ["write_report", "verdict", "CAPTIONS"]
 

@@ -1,7 +1,7 @@
 """``designer export fmu DIR``: the verified controller as an FMI 2.0 or 3.0 Co-Simulation FMU, and
 with ``--closed-loop`` the spec's simulated plant as a second FMU, both in an SSP package.
 
-1. DIR is read through :func:`designer.verify.load_generated`, which refuses a missing, edited or
+1. DIR is read through :func:`designer.verification.load_generated`, which refuses a missing, edited or
    stale file exactly as ``designer verify`` does; the FMU ships the verified ``<name>.c`` and
    ``<name>.h`` byte for byte under ``sources/``.
 2. The FMI wrapper is printed from ``templates/fmu/`` (:mod:`.wrapper`): the API layer of the
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import DesignerError
 from ..util.files import write_file
-from ..verify import load_generated
+from ..verification import load_generated
 from .archive import fmu_bytes, fmu_entries
 from .controller import controller_model
 from .identity import FMI_VERSIONS, token

@@ -12,7 +12,7 @@ outputs after doStep(t_k, Ts) are those of the sample at t_k.
 from __future__ import annotations
 
 from .._version import __version__
-from ..verify import Generated
+from ..verification import Generated
 from .variables import FmuModel, Variable, number_variables, spec_units, unit_of
 
 __all__ = ["controller_model", "CONTROLLER_TEMPLATE"]
@@ -27,8 +27,8 @@ def controller_model(gen: Generated, units: dict[str, str] | None = None) -> Fmu
 
     Parameters
     ----------
-    gen : designer.verify.Generated
-        From :func:`designer.verify.load_generated` (it refuses a missing, edited or stale file).
+    gen : designer.verification.Generated
+        From :func:`designer.verification.load_generated` (it refuses a missing, edited or stale file).
     units : dict, optional
         Variable name -> unit; by default the spec's ``[units]``, when it has them.
     """

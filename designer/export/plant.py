@@ -19,7 +19,7 @@ from ..codegen.c import CPrinter
 from ..codegen.view import parts_context, sim_parts, step_view
 from ..errors import DesignerError
 from ..ir import build_scenario
-from ..verify import Generated
+from ..verification import Generated
 from .variables import FmuModel, Variable, number_variables, spec_units, unit_of
 
 __all__ = ["plant_model", "PLANT_TEMPLATE", "NEVER"]
@@ -62,8 +62,8 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
 
     Parameters
     ----------
-    gen : designer.verify.Generated
-        From :func:`designer.verify.load_generated`.
+    gen : designer.verification.Generated
+        From :func:`designer.verification.load_generated`.
     units : dict, optional
         Variable name -> unit; by default the spec's ``[units]``, when it has them.
     """

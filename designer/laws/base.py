@@ -192,6 +192,22 @@ class Law:
         """The gains from ``[controller]`` (``table``), validated; unknown keys are the caller's."""
         return {g.name: g.parse(table) for g in self.gains}
 
+    def key_path(self, name: str) -> tuple[str, ...]:
+        """Where the gain ``name`` sits in the spec: ``("controller", name)`` unless the law nests it.
+
+        Raises
+        ------
+        KeyError
+            ``name`` is not one of :attr:`gain_names`.
+        """
+        if name not in self.gain_names:
+            raise KeyError(name)
+        return ("controller", name)
+
+    def to_table(self, values: dict) -> dict:
+        """The ``[controller]`` table (without ``law``) whose :meth:`parse` gives ``values`` back."""
+        return {g.name: values[g.name] for g in self.gains if values.get(g.name) is not None}
+
     def parse_compare(self, table: Table) -> dict:
         """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
         merged = Table(copy.deepcopy({**self.defaults, **table.data}), table.path, table.span)

@@ -83,6 +83,19 @@ class NtsmUde(Law):
         f.finish()
         return {"p": p, "q": q, "rho": rho, "estimator": estimator, "order": order, "T": T, "k": k}
 
+    #: the gains that live in the ``filter`` sub-table of ``[controller]``
+    filter_keys = ("order", "T", "k")
+
+    def key_path(self, name):
+        if name in self.filter_keys:
+            return ("controller", "filter", name)
+        return super().key_path(name)
+
+    def to_table(self, values):
+        filt = {n: values[n] for n in self.filter_keys if values.get(n) is not None}
+        top = {n: values[n] for n in ("p", "q", "rho", "estimator") if values.get(n) is not None}
+        return {**top, "filter": filt}
+
     def symbols(self, values):
         sym = super().symbols(values)
         if values.get("order") != 2:

@@ -29,7 +29,7 @@ from ..spec import Spec
 from ..util.files import sha256
 from ..util.progress import Progress
 from ..util.toml_write import dumps
-from . import figures, metrics, switch_off
+from . import figures, metrics
 from .reference import plant_convergence, reference_run
 from .surface import sigma_surface
 
@@ -109,7 +109,7 @@ def _variant_spec(spec: Spec, key: str, law: str, gains: dict) -> Spec:
 
 
 def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_check=True, reference=True, progress=True,
-             figures_on=True, checks=True, main_checks=None, logs=None, decompose=False):
+             figures_on=True, checks=True, main_checks=None, logs=None, studies=()):
     """The [simulation] scenario in closed loop: the spec's law, or with ``compare_all`` every
     variant (or the variants it names, :func:`variants`); metrics, the RK4 reference, the
     Python cross-check, Figures 1-10 and ``metrics.json`` in ``out_dir``.  Returns the metrics
@@ -120,10 +120,10 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
     proofs are made); ``main_checks``: the spec's own law's results when the caller has them.
     ``reference``: the RK4 reference of every loop (True), of the spec's own law only
     (``"main"``), or none.  The Python cross-check covers the first
-    :data:`PYTHON_CHECK_SAMPLES` samples.  On the rig with ``estimator_off_at`` the metrics also carry
-    ``switch_off_decomposition`` (:func:`designer.sim.switch_off.explain`): the fits of the estimator-off
-    phase, and with ``decompose`` the decomposition over the model's terms and the parameter search
-    (some 50 shortened runs more)."""
+    :data:`PYTHON_CHECK_SAMPLES` samples.  ``studies``: callables ``study(spec, loop, columns, log) ->
+    {key: document} | None`` run on the spec's own law's loop and log, whose documents join the
+    metrics (the layer above supplies them, e.g. the switch-off decomposition of
+    :mod:`designer.studies.switch_off`)."""
     with_checks = checks
     if spec.simulation is None:
         raise DesignerError("the spec has no [simulation] section (docs/spec.md lists its keys)")
@@ -217,9 +217,10 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
     experiment = None
     if spec.simulation.estimator_off_at is not None:
         experiment = switch_off_metrics(spec, loops[0].columns, results[0][0])
-        explained = switch_off.explain(spec, loops[0], loops[0].columns, results[0][0], decompose_terms=decompose)
-        if explained is not None:  # the rig's model only (plant_model = "pneumatic")
-            experiment["switch_off_decomposition"] = explained
+    for study in studies:
+        found = study(spec, loops[0], loops[0].columns, results[0][0])
+        if found:
+            experiment = {**(experiment or {}), **found}
     tick("figures")
     doc = {
         "laws": laws,

@@ -1,6 +1,6 @@
 """The comparison: C against the Python reference, the reference against the casadi model.
 
-See :mod:`designer.verify` for the criteria.  A bug in one printer shows in the first comparison,
+See :mod:`designer.verification` for the criteria.  A bug in one printer shows in the first comparison,
 a bug both printers share in the second; a float32 build is held to its derived bound.
 """
 

@@ -43,7 +43,7 @@ import sympy as sp
 
 from ..plants import pneumatic as _rig
 
-__all__ = ["explain", "fit_sinusoid", "fit_disturbance", "predict", "reference_frequency", "local_terms", "terms",
+__all__ = ["study", "explain", "fit_sinusoid", "fit_disturbance", "predict", "reference_frequency", "local_terms", "terms",
            "decompose", "search", "format_switch_off", "over_budget", "PAPER_DC", "SHORT", "MATCH", "SEARCH_AXES",
            "MAX_RUN_PLANT_STEPS"]  # fmt: skip
 
@@ -273,7 +273,7 @@ def terms(loop) -> tuple[dict, str]:
         if name not in out:
             out[name] = (doc, over, "local")
     where = "designer.plants.pneumatic.TERMS and " if table else ""
-    return out, where + "the base terms of designer.sim.switch_off.local_terms"
+    return out, where + "the base terms of designer.studies.switch_off.local_terms"
 
 
 def _term_entry(name, entry):
@@ -630,3 +630,14 @@ def format_switch_off(doc) -> str:
                          f"sinusoid {_g(g['amplitude'], '.4f')} m, tracks with the estimator: "
                          f"{'yes' if g['tracks_with_estimator'] else 'no'}")  # fmt: skip
     return "\n".join(lines)
+
+
+def study(decompose_terms: bool = False):
+    """The switch-off decomposition as a study of :func:`designer.sim.simulate` (its ``studies``):
+    ``{"switch_off_decomposition": explain(...)}`` on the rig's model, nothing elsewhere."""
+
+    def run(spec, loop, columns, log):
+        explained = explain(spec, loop, columns, log, decompose_terms=decompose_terms)
+        return None if explained is None else {"switch_off_decomposition": explained}
+
+    return run

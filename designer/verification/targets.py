@@ -14,7 +14,7 @@ between sequences.  The program runs
   (the first finding aborts the run, and the run fails).
 
 The sequences, the Python reference, the casadi model and the pass criteria are those of
-:mod:`designer.verify` -- the very same functions; only the way the C is executed differs.
+:mod:`designer.verification` -- the very same functions; only the way the C is executed differs.
 Every build uses ``-std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -pedantic``:
 ``-ffp-contract=off`` matters most on PowerPC and ARM, whose compilers would otherwise fuse
 ``a*b + c`` into one multiply-add with a different rounding.  Binaries are linked ``-static`` when
@@ -234,7 +234,7 @@ def run_harness(run_cmd, ir: StepIR, seqs, target_key: str) -> list[np.ndarray]:
 
 
 def verify_target(gen: Generated, target: str) -> VerifyReport:
-    """:func:`designer.verify.verify` on ``target`` (see the module docstring)."""
+    """:func:`designer.verification.verify` on ``target`` (see the module docstring)."""
     if target not in TARGETS:
         raise DesignerError(f"unknown target {target!r} (host, {', '.join(TARGETS)})")
     t = TARGETS[target]

@@ -1,6 +1,6 @@
 """``designer verify DIR``: the generated C against the Python reference and the model itself.
 
-1. The directory is checked (:mod:`designer.verify.manifest`): the design is regenerated from
+1. The directory is checked (:mod:`designer.verification.manifest`): the design is regenerated from
    the spec stored in the manifest, and DIR must hold exactly its files, byte for byte, listed
    with their hashes, the spec with its own; a hand-edited, missing or stale file (or a manifest
    re-hashed after an edit) is refused, not tested.  Only the checked bytes are compiled, in a

@@ -1,12 +1,12 @@
 """The report's section on the switch-off experiment of Figs. 12-13 (the rig model, issue 16 item 3).
 
-Built from the simulation's ``switch_off_decomposition`` (:mod:`designer.sim.switch_off`); absent
+Built from the simulation's ``switch_off_decomposition`` (:mod:`designer.studies.switch_off`); absent
 from specs without it (the nominal plant, no ``estimator_off_at``).
 """
 
 from __future__ import annotations
 
-from ..sim.switch_off import format_switch_off
+from .switch_off import format_switch_off
 
 __all__ = ["switch_off_sections", "SWITCH_OFF_TITLE", "SWITCH_OFF_NOTE"]
 

@@ -34,16 +34,16 @@ import control as ct
 import numpy as np
 from scipy.optimize import brentq
 
-from .analysis.core import applies_to
-from .analysis.margins import freqresp
-from .analysis.requirements import sigma0_for
-from .analysis.transfer import error_tf
-from .checks import run_checks
-from .engine import Loop
-from .measured import Battery, worker_pool
-from .model import build_model, law_model
-from .sim import simulate
-from .spec import Spec
+from ..analysis.core import applies_to
+from ..analysis.margins import freqresp
+from ..analysis.requirements import sigma0_for
+from ..analysis.transfer import error_tf
+from ..checks import run_checks
+from ..engine import Loop
+from ..measured import Battery, worker_pool
+from ..model import build_model, law_model
+from ..sim import simulate
+from ..spec import Spec
 
 __all__ = ["claims", "claims_without_comparison", "format_claims", "CLAIM_IDS", "EQ22_TOLERANCE"]
 

@@ -17,7 +17,7 @@ A :class:`Design` is immutable and always what its TOML text says: :meth:`Design
 edits the text and reads it again through the one spec reader, so the generated files and the
 manifest quote the text (and hash) the design came from.  The command line and this API run the
 same pipeline (:func:`designer.build.build`, :func:`designer.sim.simulate`,
-:func:`designer.analysis.analyze`, :func:`designer.verify.verify`).
+:func:`designer.analysis.analyze`, :func:`designer.verification.verify`).
 """
 
 from __future__ import annotations
@@ -34,34 +34,29 @@ import control as ct
 import numpy as np
 import sympy as sp
 
-from .analysis import analyze as _analyze
-from .analysis import applies_to, write_plots
-from .analysis.core import AnalysisResult
-from .analysis.transfer import OUTPUTS as LOOP_OUTPUTS
-from .analysis.transfer import error_tf, estimator_tf, filter_tf, linear_loop
-from .build import Build, artefact_family, build, require_source
-from .checks import CheckResult, format_results, worst
-from .errors import DesignerError, SpecError, printable
-from .export import export_spec_fmus
-from .laws import LAWS, style
-from .model import Model, build_model, law_model
-from .sim import simulate as _simulate
-from .spec import Spec, load_spec, parse_spec
-from .spec.source import parse_toml
-from .util.files import write_files
-from .util.toml_write import dumps
-from .verify import VerifyReport
-from .verify import verify as _verify
+from ..analysis import analyze as _analyze
+from ..analysis import applies_to, write_plots
+from ..analysis.core import AnalysisResult
+from ..analysis.transfer import OUTPUTS as LOOP_OUTPUTS
+from ..analysis.transfer import error_tf, estimator_tf, filter_tf, linear_loop
+from ..build import Build, artefact_family, build, require_source
+from ..checks import CheckResult, format_results, worst
+from ..errors import DesignerError, printable
+from ..export import export_spec_fmus
+from ..laws import style
+from ..model import Model, build_model, law_model
+from ..sim import simulate as _simulate
+from ..spec import Spec, load_spec, parse_spec
+from ..spec.edit import edited_text
+from ..util.files import write_files
+from ..verification import VerifyReport
+from ..verification import verify as _verify
 
 if TYPE_CHECKING:  # pragma: no cover - optional: only to_dataframe() needs pandas
     import pandas
 
-__all__ = ["load", "verify", "Design", "LawExpressions", "CheckResults", "SimulationResult", "LawRun"]
+__all__ = ["CheckResults", "Design", "LawExpressions", "LawRun", "SimulationResult", "load", "verify"]
 
-#: where a bare name of :meth:`Design.with_params` is looked for, in this order
-_SCOPES = (("controller",), ("controller", "filter"), ("controller", "gains"), ("plant", "params"), ())
-#: names of a law's gains that live in a sub-table of [controller]
-_NESTED = {"ntsm_ude": {"order": "filter", "T": "filter", "k": "filter"}}
 #: the columns every :class:`LawRun` has as attributes
 _SERIES = ("t", "x", "y", "u", "sigma", "w", "w_hat", "e1", "e2", "xd")
 
@@ -125,7 +120,7 @@ def verify(out_dir, target: str = "host") -> VerifyReport:
 
     Returns
     -------
-    designer.verify.VerifyReport
+    designer.verification.VerifyReport
         ``.ok`` is the verdict, ``.format()`` the text report, ``.as_dict()`` the JSON one.
 
     Raises
@@ -583,49 +578,10 @@ class Design:
         """
         if not changes:
             return self
-        doc = parse_toml(self.source)
-        for name, value in changes.items():
-            path = self._locate(doc, name)
-            _assign(doc, path, _toml_value(name, value), name)
         said = ", ".join(f"{k} = {v!r}" for k, v in changes.items())
         header = printable(f"designer: derived from {self.origin} (sha256 {self.sha256[:16]}) with {said}")
-        try:
-            text = dumps(doc, header=header)
-        except (TypeError, ValueError) as exc:
-            raise SpecError("spec", f"the changed spec cannot be written as TOML: {exc}") from None
+        text = edited_text(self.source, changes, header)
         return Design(parse_spec(text.encode("utf-8"), origin=f"{self.origin} with {said}"))
-
-    def _locate(self, doc: dict, name: str) -> list[str]:
-        """The key path a name of :meth:`with_params` stands for."""
-        if not isinstance(name, str) or not name:
-            raise SpecError(str(name), "must be a key name")
-        if "." in name:
-            return name.split(".")
-        found = []
-        for scope in _SCOPES:
-            table = _get(doc, scope)
-            if isinstance(table, dict) and name in table and not isinstance(table[name], dict):
-                if scope == ("controller",) and name == "law":
-                    continue
-                found.append(list(scope) + [name])
-        if len(found) == 1:
-            return found[0]
-        if len(found) > 1:
-            dotted = [".".join(p) for p in found]
-            raise SpecError(name, f"ambiguous: it names {' and '.join(dotted)}; give the dotted key, e.g. "
-                                  f"with_params(**{{{dotted[0]!r}: ...}})")  # fmt: skip
-        law_key = _get(doc, ("controller",)).get("law")
-        law = LAWS.get(law_key)
-        nested = _NESTED.get(law_key, {})
-        if name in nested:
-            return ["controller", nested[name], name]
-        if law is not None and law_key != "custom" and name in law.gain_names:
-            return ["controller", name]
-        known = sorted({p[-1] for scope in _SCOPES for p in _keys_in(doc, scope)} - {"law"}
-                       | set(nested) | (set(law.gain_names) if law is not None and law_key != "custom" else set()))
-        raise SpecError(name, f"unknown name: not a gain, filter setting, plant parameter or top-level key of this "
-                              f"spec (known: {', '.join(known)}); a dotted key such as 'simulation.duration' names any "
-                              "other")  # fmt: skip
 
     # ---- the pipeline
     def _built(self) -> Build:
@@ -824,51 +780,3 @@ class Design:
         p = Path(path)
         p.write_text(self.source, encoding="utf-8")
         return p
-
-
-# --------------------------------------------------------------------------- TOML document edits
-def _get(doc: dict, path) -> dict | None:
-    d = doc
-    for k in path:
-        if not isinstance(d, dict) or k not in d:
-            return None
-        d = d[k]
-    return d
-
-
-def _keys_in(doc: dict, scope) -> list:
-    table = _get(doc, scope)
-    if not isinstance(table, dict):
-        return []
-    return [list(scope) + [k] for k, v in table.items() if not isinstance(v, dict)]
-
-
-def _toml_value(name: str, value):
-    """``value`` as a TOML document value (numpy scalars made Python)."""
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, (np.bool_,)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value)
-    if isinstance(value, (list, tuple)):
-        return [_toml_value(name, v) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _toml_value(name, v) for k, v in value.items()}
-    raise SpecError(name, f"must be a number, string, boolean, list or table, got {type(value).__name__}")
-
-
-def _assign(doc: dict, path: list[str], value, name: str) -> None:
-    d = doc
-    for i, k in enumerate(path[:-1]):
-        nxt = d.setdefault(k, {})
-        if not isinstance(nxt, dict):
-            raise SpecError(".".join(path[: i + 1]), f"is not a table, so {name!r} cannot be set in it")
-        d = nxt
-    if value is None:
-        d.pop(path[-1], None)
-    else:
-        d[path[-1]] = value
-

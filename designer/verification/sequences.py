@@ -1,4 +1,4 @@
-"""The input sequences every target is driven with (:mod:`designer.verify`, item 3)."""
+"""The input sequences every target is driven with (:mod:`designer.verification`, item 3)."""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 __all__ = ["VerifyReport", "Comparison", "REL_BOUND", "MAX_DECISION_FRACTION"]
 
-#: the pass bound, relative (see :mod:`designer.verify`)
+#: the pass bound, relative (see :mod:`designer.verification`)
 REL_BOUND = 1e-12
 #: at most this fraction of the samples may be left out of the model comparison as "at a
 #: decision boundary": more would let a wrong step through unexamined
@@ -43,7 +43,7 @@ class VerifyReport:
     nominal_faults: list = field(default_factory=list)
     #: fields of the C's params_default that differ from the spec's values (host)
     params_mismatch: list = field(default_factory=list)
-    #: helper calls where the C and the reference differ (host, :mod:`designer.verify.helpers`)
+    #: helper calls where the C and the reference differ (host, :mod:`designer.verification.helpers`)
     helper_mismatch: list = field(default_factory=list)
 
     @property

@@ -1,9 +1,10 @@
 """Refresh (or check) the committed generated/ directory from examples/.
 
-    python -m designer.regenerate          # rewrite generated/<name>/ for every examples/*.toml
-    python -m designer.regenerate --check  # exit 1 and list the files that differ
+    python tools/regenerate.py          # rewrite generated/<name>/ for every examples/*.toml
+    python tools/regenerate.py --check  # exit 1 and list the files that differ
 
-Run from a checkout (the directory holding examples/ and generated/).
+Run from a checkout (the directory holding examples/ and generated/); a tool of the repository,
+not a part of the installed package.
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .build import build
-from .spec import load_spec
-from .util.files import write_files
+from designer.build import build
+from designer.spec import load_spec
+from designer.util.files import write_files
 
 
 def expected(root: Path) -> dict[Path, str]:
@@ -45,7 +46,7 @@ def differences(root: Path) -> list[str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m designer.regenerate")
+    ap = argparse.ArgumentParser(prog="python tools/regenerate.py")
     ap.add_argument("--check", action="store_true", help="only report differences")
     ap.add_argument("--root", default=".", help="checkout root (default: current directory)")
     args = ap.parse_args(argv)

@@ -106,7 +106,7 @@ def verify_host(gen: Generated) -> VerifyReport:
 
 
 def open_controller(out_dir) -> CController:
-    """The controller of a generated directory, checked (:func:`~designer.verify.load_generated`),
+    """The controller of a generated directory, checked (:func:`~designer.verification.load_generated`),
     compiled with the strict flags and loaded: ``step_row``, ``run``, ``params``, ``state``."""
     gen = load_generated(out_dir)
     name = gen.spec.name
