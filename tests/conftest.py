@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import atexit
 import copy
 import json
 import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -15,6 +17,19 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 IN_CI = bool(os.environ.get("CI"))
+
+# Every cache of the tool (compiled loops, proofs, template bytecode: designer.util.cc.cache_dir)
+# goes to a temporary folder of this test run, set before any designer module runs: a test never
+# reads what an earlier run -- or an older version of the code -- left in the user's cache.  The
+# controlling process makes the folder; the xdist workers (and every CLI subprocess) inherit it
+# through the environment, so they share one cache within the run.
+_TEST_CACHE_VAR = "DESIGNER_TEST_CACHE_DIR"
+if not (os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get(_TEST_CACHE_VAR)):
+    os.environ[_TEST_CACHE_VAR] = tempfile.mkdtemp(prefix="designer-test-cache-")
+    # the process that made the folder removes it when it exits, after its workers are gone
+    atexit.register(shutil.rmtree, os.environ[_TEST_CACHE_VAR], ignore_errors=True)
+TEST_CACHE = Path(os.environ[_TEST_CACHE_VAR])
+os.environ["DESIGNER_CACHE_DIR"] = str(TEST_CACHE)
 
 BASE = {
     "name": "t_ctl",
