@@ -223,7 +223,7 @@ def test_simulate_and_report_carry_it(tmp_path, decomposition):
 
     spec = rig_spec()
     doc = simulate(spec, out_dir=tmp_path / "sim", python_check=False, reference=False, progress=False,
-                   figures_on=False, checks=False)  # fmt: skip
+                   figures_on=False, checks=False, studies=(so.study(),))  # fmt: skip
     so_doc = doc["switch_off_decomposition"]
     assert "decomposition" not in so_doc and "search" not in so_doc  # decompose=False: the fits alone
     f = so_doc["fit"]["e1_without_estimator"]
