@@ -14,7 +14,7 @@ Modules: ``transfer`` (python-control systems from the symbolic model), ``margin
 
 from __future__ import annotations
 
-from .core import analyze, applies_to, jsonable, linear_figures
+from .core import analyze, applies_to, jsonable, linear_figures, not_applicable
 from .plots import write_plots
 
-__all__ = ["analyze", "write_plots", "jsonable", "applies_to", "linear_figures"]
+__all__ = ["analyze", "applies_to", "jsonable", "linear_figures", "not_applicable", "write_plots"]

@@ -14,7 +14,8 @@ import math
 import control as ct
 import numpy as np
 
-from ..measured import Battery, measure_map, nominal_margins, scenario_margins
+from ..laws import LAWS
+from ..measured import Battery, measure_map, nominal_margins, region_of_attraction, scenario_margins
 from ..model import Model, law_model
 from ..spec import Spec
 from . import describing, discrete, response, tk_map
@@ -79,26 +80,34 @@ class AnalysisResult(dict):
     context: dict
 
 
-def jsonable(x):
-    """``x`` with numpy scalars made Python, tuples made lists, inf/nan made ``None``."""
+def jsonable(x, keep_nonfinite: bool = False):
+    """``x`` without its private (``_``) keys, with numpy scalars made Python, tuples made lists and
+    inf/nan made ``None`` -- or, ``keep_nonfinite``, left for the file writer
+    (:func:`designer.util.strict_json.dumps`), which makes them null with their reasons."""
     if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items() if not str(k).startswith("_")}
+        return {str(k): jsonable(v, keep_nonfinite) for k, v in x.items() if not str(k).startswith("_")}
     if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
+        return [jsonable(v, keep_nonfinite) for v in x]
     if isinstance(x, (bool, np.bool_)):
         return bool(x)
     if isinstance(x, (int, np.integer)):
         return int(x)
     if isinstance(x, (float, np.floating)):
         x = float(x)
-        return x if math.isfinite(x) else None
+        return x if keep_nonfinite or math.isfinite(x) else None
     return x
 
 
 def applies_to(spec: Spec) -> bool:
     """The linear estimator analysis is defined for the paper's law with the paper's estimator
     (its (T, k) trade-off is that of an integral action on sigma) -- the one test of it."""
-    return spec.law == "ntsm_ude" and spec.gains.get("estimator") == "paper"
+    return spec.law == "ntsm_ude" and LAWS[spec.law].gain_record(spec.gains).estimator == "paper"
+
+
+def not_applicable(spec: Spec) -> str:
+    """What ``analyze`` says of a spec :func:`applies_to` refuses: the law it has instead."""
+    return ("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's estimator, not "
+            f"{LAWS[spec.law].describe(spec.gains)}")
 
 
 def analysis_settings(model):
@@ -120,7 +129,7 @@ def linear_figures(model: Model, full: bool = True) -> AnalysisResult:
     if not applies_to(model.spec):
         raise ValueError("the estimator analysis is defined for the ntsm_ude law with the paper's estimator")
     spec = model.spec
-    g = spec.gains
+    g = model.law.gain_record(spec.gains)
     ts = spec.sample_time
     freqs, amps, sigma0 = analysis_settings(model)
     H_expr = estimator_expr(model)
@@ -188,7 +197,7 @@ def linear_figures(model: Model, full: bool = True) -> AnalysisResult:
     res = AnalysisResult(
         name=spec.name,
         law=spec.law,
-        design={"p": g["p"], "q": g["q"], "rho": g["rho"], "order": g["order"], "T": g["T"], "k": g["k"], "Ts": ts},
+        design={"p": g.p, "q": g.q, "rho": g.rho, "order": g.order, "T": g.T, "k": g.k, "Ts": ts},
         transfer_functions={
             "Gf": _tf_str(Gf), "E": _tf_str(E), "un_over_sigma": _tf_str(H), "un_over_sigma_symbolic": str(H_expr),
             "loop": _tf_str(ct.ss2tf(L.loop())),
@@ -320,6 +329,8 @@ def measured_layer(model, res, freqs, amps, sigma0):
     res.update({k: margins_m[k] for k in ("gain_margin_measured_lower", "gain_margin_measured_upper",
                                           "delay_margin_measured_s")})  # fmt: skip
     res["margins_measured"] = margins_m
+    res.update(search.curves())  # cycle_amplitude_vs_gain, cycle_amplitude_vs_delay, cycle_amplitude_bound
+    res["region_of_attraction"] = region_of_attraction(battery)
     measure_map(battery, res["tk_map"], freqs, amps, sigma0)
     res["measured_basis"] = {
         "battery": "the generated C step in closed loop with the nominal plant (forward Euler at Ts): "
@@ -343,6 +354,16 @@ MEASURED_DEFINITIONS = {
     "delay_margin_measured_s": "the largest number of extra whole samples of delay on u at which the measured loop "
     "still holds, times Ts",
     "un_transient_peak_measured": "peak |u_n| of the measured loop from e(0) = (sigma0, 0), w = 0",
+    "cycle_amplitude_vs_gain": "[[c, amplitude], ...]: the steady |e1| (units of x; the end envelope of every [check] "
+    "initial error's run on the nominal world, or |e1| over the last tenth of the scenario on the spec's own plant) "
+    "at the input-gain factor c, doubled up and halved down from 1 until two points in a row fail or exceed "
+    "cycle_amplitude_bound; null where the loop diverges, grows or faults",
+    "cycle_amplitude_vs_delay": "[[delay_s, amplitude], ...]: the same along extra whole samples of delay on u (0, 1, "
+    "2, 4, ...)",
+    "cycle_amplitude_bound": "the amplitude the margins are judged against: [requirements] max_limit_cycle_amplitude, "
+    "else a tenth of [simulation] settling_band, else 1e-4 (on the spec's own plant: the settling band)",
+    "region_of_attraction": "the largest box |e1| <= e1_max, |e2| <= e2_max (the [check] initial errors' extent "
+    "scaled by powers of 2) from whose 3 x 3 grid every run on the nominal world holds; null when the smallest fails",
     "step_overshoot_measured": "overshoot of w_hat for a step in w of height A_1, measured from rest",
     "tk_map.points[].verdict": "the measured loop at that (T, k): converges, cycles or diverges (battery (a)); "
     "error_measured / un_peak_measured as above; pareto_measured: the front of the converging points",

@@ -102,7 +102,7 @@ class QuasiLinear:
         poly = J.charpoly(s)  # Berkowitz: division-free, no simplification of the entries
         self.char_poly = poly.as_expr()
         self._coeffs = [sp.lambdify(gains, c, modules="mpmath") for c in poly.all_coeffs()]
-        self.a = model.parts.info["p"] / model.parts.info["q"]
+        self.a = model.parts.record.p / model.parts.record.q
 
     def gains_at(self, B):
         """Describing-function gains at e2 amplitude ``B`` (mpmath numbers)."""

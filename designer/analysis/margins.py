@@ -92,7 +92,12 @@ def _crossings(f, grid):
             out.append(grid[i])
         elif a * b < 0.0:
             g = lambda lw: float(f(np.array([math.exp(lw)]))[0])  # noqa: E731 -- log-frequency
-            out.append(math.exp(brentq(g, math.log(grid[i]), math.log(grid[i + 1]), xtol=1e-13)))
+            lo, hi = math.log(grid[i]), math.log(grid[i + 1])
+            ga, gb = g(lo), g(hi)
+            if not ga * gb < 0.0:  # exp(log(w)) is not w to the last bit: the root sits on a grid point
+                out.append(grid[i] if abs(ga) <= abs(gb) else grid[i + 1])
+                continue
+            out.append(math.exp(brentq(g, lo, hi, xtol=1e-13)))
     return out
 
 

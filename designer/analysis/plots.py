@@ -23,12 +23,12 @@ describing_function.png  harmonic balance: unstable quasi-linear roots vs e2 amp
 
 from __future__ import annotations
 
-import json
 import math
 
 import control as ct
 import numpy as np
 
+from ..util import strict_json
 from ..util.figures import colormap, render_all, start_render, subplots
 from ..util.files import write_files
 from . import discrete
@@ -80,6 +80,16 @@ def fig_bode_gf_e(res):
     return fig
 
 
+#: the panels of the (T, k) map: (error key, transient key, title, Pareto front key, which
+#: points count as good): the paper's |E|, then the measured loop -- or, unmeasured, the
+#: linearised closed loop
+_TK_PAPER = ("error_paper", "un_peak", "linear: paper's |E(jw_d)| (assumes (10))", "pareto_paper",
+             lambda p: p["stable"])  # fmt: skip
+_TK_MEASURED = ("error_measured", "un_peak_measured", "measured: |w - w_hat|/A of the nonlinear sampled loop",
+                "pareto_measured", lambda p: p["verdict"] == "converges")  # fmt: skip
+_TK_LOOP = ("error_loop", "un_peak", "linearised closed loop |w~/w (jw_d)|", "pareto_loop", lambda p: p["stable"])
+
+
 def fig_tk_map(res):
     """The (T, k) trade-off: linear (left: the paper's |E|) and measured (right: the nonlinear
     loop), each point at its u_n transient; measured cycling and diverging points are marked."""
@@ -93,58 +103,78 @@ def fig_tk_map(res):
     measured = "verdict" in pts[0]
     ks = sorted({p["k"] for p in pts if p["k"] is not None})
     cmap = colormap("viridis")
-    panels = [(axes[0], "error_paper", "un_peak", "linear: paper's |E(jw_d)| (assumes (10))", "pareto_paper",
-               lambda p: p["stable"])]  # fmt: skip
-    if measured:
-        panels.append((axes[1], "error_measured", "un_peak_measured",
-                       "measured: |w - w_hat|/A of the nonlinear sampled loop", "pareto_measured",
-                       lambda p: p["verdict"] == "converges"))  # fmt: skip
-    else:
-        panels.append((axes[1], "error_loop", "un_peak", "linearised closed loop |w~/w (jw_d)|", "pareto_loop",
-                       lambda p: p["stable"]))  # fmt: skip
-    for ax, key, peak_key, title, front_key, good in panels:
-        ok = [p for p in pts if good(p) and math.isfinite(p[peak_key]) and math.isfinite(p[key])]
-        peaks = [p[peak_key] for p in ok]
-        edge = (max(peaks) * 2.0) if peaks else 1.0
-        for i, k in enumerate(ks or [None]):
-            ps = sorted((p for p in ok if p["k"] == k), key=lambda p: p["T"])
-            if not ps:
-                continue
-            ax.plot([p[peak_key] for p in ps], [p[key] for p in ps], "o-", ms=3, lw=0.8,
-                    color=cmap(i / max(len(ks) - 1, 1)), label=f"k = {k:.3g}" if k is not None else "T sweep")  # fmt: skip
-        if measured and key == "error_measured":
-            for verdict, marker, color in (("cycles", "s", "tab:purple"), ("diverges", "x", "tab:red")):
-                bad = [p for p in pts if p["verdict"] == verdict]
-                if bad:
-                    ys = [p[key] if math.isfinite(p[key]) else max(p["error_paper"], 1e-12) for p in bad]
-                    xs = [p[peak_key] if math.isfinite(p[peak_key]) else edge for p in bad]
-                    ax.plot(xs, ys, marker, color=color, mfc="none", ms=7, label=f"{verdict} ({len(bad)})")
-        else:
-            bad = [p for p in pts if not p["stable"]]
-            if bad:
-                ax.plot([edge] * len(bad), [max(p["error_paper"], 1e-12) for p in bad], "x", color="0.5",
-                        label=f"linearised unstable ({len(bad)}), at the edge")  # fmt: skip
-        front = [pts[i] for i in grid.get(front_key, [])]
-        if front:
-            ax.plot([p[peak_key] for p in front], [p[key] for p in front], "-", color="tab:red", lw=2, alpha=0.6,
-                    label="Pareto front")  # fmt: skip
-        d = grid["design"]
-        if math.isfinite(d.get(peak_key, math.inf)) and math.isfinite(d.get(key, math.inf)):
-            ax.plot([d[peak_key]], [d[key]], "*", ms=16, color="tab:orange", mec="k", label="spec's design")
-        rec = grid.get("recommended")
-        if rec and key == "error_measured":
-            ax.plot([rec["un_peak_measured"]], [rec["error_measured"]], "D", ms=9, color="tab:green", mec="k",
-                    label=f"recommended T = {rec['T']:.3g}" + (f", k = {rec['k']:.3g}" if rec["k"] else ""))  # fmt: skip
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel(f"u_n transient peak from sigma(0) = {res['sigma0']:.3g}")
-        ax.set_ylabel("estimation error ratio")
-        ax.set_title(title, fontsize=10)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="best", ncol=2)
+    for ax, panel in zip(axes, (_TK_PAPER, _TK_MEASURED if measured else _TK_LOOP)):
+        _tk_panel(ax, res, grid, panel, ks, cmap, measured)
     fig.suptitle(f"{res['name']}: (T, k) trade-off, T in [{grid['T'][0]:.3g}, {grid['T'][-1]:.3g}] s "
                  "(along each line T grows up and to the left: larger error, smaller transient)", fontsize=10)  # fmt: skip
     return fig
+
+
+def _tk_panel(ax, res, grid, panel, ks, cmap, measured):
+    """One panel of the (T, k) map: a line per k through its good points, the bad points at the
+    edge, the Pareto front, the spec's design and the recommended one."""
+    key, peak_key, title, front_key, good = panel
+    pts = grid["points"]
+    ok = [p for p in pts if good(p) and math.isfinite(p[peak_key]) and math.isfinite(p[key])]
+    peaks = [p[peak_key] for p in ok]
+    edge = (max(peaks) * 2.0) if peaks else 1.0
+    _tk_lines(ax, ok, ks, cmap, key, peak_key)
+    if measured and key == "error_measured":
+        _tk_verdicts(ax, pts, key, peak_key, edge)
+    else:
+        _tk_unstable(ax, pts, edge)
+    _tk_marks(ax, grid, pts, key, peak_key, front_key)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"u_n transient peak from sigma(0) = {res['sigma0']:.3g}")
+    ax.set_ylabel("estimation error ratio")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="best", ncol=2)
+
+
+def _tk_lines(ax, ok, ks, cmap, key, peak_key):
+    """A line per k (one "T sweep" without k) through the good points ``ok``, in order of T."""
+    for i, k in enumerate(ks or [None]):
+        ps = sorted((p for p in ok if p["k"] == k), key=lambda p: p["T"])
+        if not ps:
+            continue
+        ax.plot([p[peak_key] for p in ps], [p[key] for p in ps], "o-", ms=3, lw=0.8,
+                color=cmap(i / max(len(ks) - 1, 1)), label=f"k = {k:.3g}" if k is not None else "T sweep")  # fmt: skip
+
+
+def _tk_unstable(ax, pts, edge):
+    """The points whose linearised loop is unstable, at the panel's ``edge``."""
+    bad = [p for p in pts if not p["stable"]]
+    if bad:
+        ax.plot([edge] * len(bad), [max(p["error_paper"], 1e-12) for p in bad], "x", color="0.5",
+                label=f"linearised unstable ({len(bad)}), at the edge")  # fmt: skip
+
+
+def _tk_verdicts(ax, pts, key, peak_key, edge):
+    """The measured points that cycle or diverge; a non-finite figure at the paper's error or the
+    panel's ``edge``."""
+    for verdict, marker, color in (("cycles", "s", "tab:purple"), ("diverges", "x", "tab:red")):
+        bad = [p for p in pts if p["verdict"] == verdict]
+        if bad:
+            ys = [p[key] if math.isfinite(p[key]) else max(p["error_paper"], 1e-12) for p in bad]
+            xs = [p[peak_key] if math.isfinite(p[peak_key]) else edge for p in bad]
+            ax.plot(xs, ys, marker, color=color, mfc="none", ms=7, label=f"{verdict} ({len(bad)})")
+
+
+def _tk_marks(ax, grid, pts, key, peak_key, front_key):
+    """The Pareto front ``front_key``, the spec's design and (measured) the recommended design."""
+    front = [pts[i] for i in grid.get(front_key, [])]
+    if front:
+        ax.plot([p[peak_key] for p in front], [p[key] for p in front], "-", color="tab:red", lw=2, alpha=0.6,
+                label="Pareto front")  # fmt: skip
+    d = grid["design"]
+    if math.isfinite(d.get(peak_key, math.inf)) and math.isfinite(d.get(key, math.inf)):
+        ax.plot([d[peak_key]], [d[key]], "*", ms=16, color="tab:orange", mec="k", label="spec's design")
+    rec = grid.get("recommended")
+    if rec and key == "error_measured":
+        ax.plot([rec["un_peak_measured"]], [rec["error_measured"]], "D", ms=9, color="tab:green", mec="k",
+                label=f"recommended T = {rec['T']:.3g}" + (f", k = {rec['k']:.3g}" if rec["k"] else ""))  # fmt: skip
 
 
 def fig_pole_zero(res):
@@ -384,7 +414,7 @@ class PendingPlots:
         files = dict(zip(self._names, self._rendering.result()))
         self.result["plots"] = sorted(files)
         if self.json_name:
-            text = json.dumps(jsonable(self.result), indent=2, allow_nan=False) + "\n"
+            text = strict_json.dumps(jsonable(self.result, keep_nonfinite=True)) + "\n"
             files[self.json_name] = text.encode("utf-8")
         out = write_files(files, self.out_dir, last=self.json_name)
         return [out / name for name in sorted(files)]

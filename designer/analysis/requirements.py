@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from ..laws.ntsm_ude import NtsmUdeRecord
 from ..model import Model
 from ..spec import Spec
 from .transfer import sigma0_default
@@ -52,7 +53,7 @@ def sigma0_for(spec: Spec, model: Model | None = None) -> float:
     [check] initial_errors (the paper's surface), else the largest |e1(0)|."""
     if spec.analysis.sigma0 is not None:
         return spec.analysis.sigma0
-    if model is not None and "p" in model.parts.info:
+    if model is not None and isinstance(model.parts.record, NtsmUdeRecord):
         return sigma0_default(model)
     return max(abs(e1) for e1, _ in spec.check.initial_errors) or 1.0
 
@@ -65,9 +66,23 @@ def requirement_figures(model: Model, res=None, battery=None, measured=None, res
     exact = bool(res is not None and res["linearisation"]["exact"])
     lin_status = "proven" if exact else "unproven"
     by_id = {r.id: r for r in results}
-    out = {}
+    figures = [("max_estimation_error_ratio", _estimation_error(res, measured, lin_status)),
+               ("max_un_peak", _un_peak(model, res, battery, lin_status)),
+               ("min_phase_margin_deg", _phase_margin(res, exact, lin_status))]  # fmt: skip
+    # gain and delay margins: linear, and the measured points of (m) at the required values
+    points = (by_id["m"].data.get("measured_points") if "m" in by_id else None) or {}
+    req = model.spec.requirements
+    for name, lin_key, prefix in (("min_gain_margin_db", "gain_margin_db", "gain x"),
+                                  ("min_delay_margin_s", "delay_margin_s", "+")):  # fmt: skip
+        figures.append((name, _margin(getattr(req, name), res, lin_key, prefix, points, lin_status)))
+    figures.append(("max_step_overshoot", _step_overshoot(res, measured, lin_status)))
+    figures.append(("max_limit_cycle_amplitude", _limit_cycle(by_id)))
+    return {name: fig for name, fig in figures if fig is not None}
 
-    # estimation error
+
+def _estimation_error(res, measured, lin_status) -> dict | None:
+    """The estimation error ratio: the worst of the linear |E| and linearised loop at the
+    disturbance frequencies, the measured sinusoids and the measured scenario."""
     pairs, basis = [], []
     if res is not None:
         lin = max(max(e["gain"], e["closed_loop_gain"]) for e in res["estimation_error_gain"])
@@ -85,10 +100,13 @@ def requirement_figures(model: Model, res=None, battery=None, measured=None, res
             pairs.append((sc["estimation_error_scenario"], "scenario"))
             basis.append(f"measured scenario {sc['estimation_error_scenario']:.4g}")
             meas = True
-    if pairs:
-        out["max_estimation_error_ratio"] = {"value": max(v for v, _ in pairs), "basis": ", ".join(basis),
-                                             "status": "measured" if meas else lin_status}  # fmt: skip
-    # u_n transient
+    if not pairs:
+        return None
+    return {"value": max(v for v, _ in pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
+
+
+def _un_peak(model, res, battery, lin_status) -> dict | None:
+    """The u_n transient peak: the worst of the linear one and the battery's measured one."""
     pairs, basis, meas = [], [], False
     if res is not None and res["un_transient_peak"] is not None:
         pairs.append(res["un_transient_peak"])
@@ -98,38 +116,49 @@ def requirement_figures(model: Model, res=None, battery=None, measured=None, res
         pairs.append(pk["peak"])
         basis.append(f"measured {pk['peak']:.4g} from e(0) = ({pk['sigma0']:.4g}, 0)")
         meas = True
-    if pairs:
-        out["max_un_peak"] = {"value": max(pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
-    # phase margin: linear only
+    if not pairs:
+        return None
+    return {"value": max(pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
+
+
+def _phase_margin(res, exact, lin_status) -> dict | None:
+    """The phase margin: linear only (the sampled loop with one-sample delay)."""
+    if res is None:
+        return None
+    pm = res["phase_margin_deg"] if res["closed_loop_stable"] else -math.inf
+    return {"value": pm, "status": lin_status,
+            "basis": "linear, sampled with one-sample delay" + ("" if exact else ", frozen (p != q): not a proof")}  # fmt: skip
+
+
+def _margin(limit, res, lin_key, prefix, points, lin_status) -> dict | None:
+    """The gain or the delay margin (``lin_key`` of the linear figures) against its ``limit``:
+    the linear one, and whether the measured loop holds at the points of (m) named ``prefix...``."""
+    lin = None
     if res is not None:
-        pm = res["phase_margin_deg"] if res["closed_loop_stable"] else -math.inf
-        out["min_phase_margin_deg"] = {"value": pm, "status": lin_status,
-                                       "basis": "linear, sampled with one-sample delay" + ("" if exact else
-                                                                                          ", frozen (p != q): not a proof")}  # fmt: skip
-    # gain and delay margins: linear, and the measured points of (m) at the required values
-    points = (by_id["m"].data.get("measured_points") if "m" in by_id else None) or {}
-    req = model.spec.requirements
-    for name, lin_key, prefix in (("min_gain_margin_db", "gain_margin_db", "gain x"),
-                                  ("min_delay_margin_s", "delay_margin_s", "+")):  # fmt: skip
-        limit = getattr(req, name)
-        lin = None
-        if res is not None:
-            lin = res[lin_key] if res["closed_loop_stable"] else -math.inf
-        held = [v for k, v in points.items() if k.startswith(prefix)]
-        if limit is None or (lin is None and not held):
-            continue
-        basis = [f"linear {lin:.4g}"] if lin is not None else []
-        if held:
-            basis.append(f"measured loop {'holds' if all(held) else 'FAILS'} at the required "
-                         f"{'gain factors' if prefix == 'gain x' else 'extra delay'}")  # fmt: skip
-        if held and not all(held):
-            value = -math.inf
-        elif lin is not None:
-            value = lin
-        else:
-            value = limit  # the measured loop holds at the limit: the margin is at least that
-        out[name] = {"value": value, "basis": ", ".join(basis), "status": "measured" if held else lin_status}
-    # step overshoot
+        lin = res[lin_key] if res["closed_loop_stable"] else -math.inf
+    held = [v for k, v in points.items() if k.startswith(prefix)]
+    if limit is None or (lin is None and not held):
+        return None
+    basis = [f"linear {lin:.4g}"] if lin is not None else []
+    if held:
+        basis.append(f"measured loop {'holds' if all(held) else 'FAILS'} at the required "
+                     f"{'gain factors' if prefix == 'gain x' else 'extra delay'}")  # fmt: skip
+    return {"value": _margin_value(limit, lin, held), "basis": ", ".join(basis),
+            "status": "measured" if held else lin_status}  # fmt: skip
+
+
+def _margin_value(limit, lin, held):
+    """A margin's figure: none when the measured loop fails at a point of ``held``, else the
+    linear one ``lin``, else (the measured loop holds) the ``limit``."""
+    if held and not all(held):
+        return -math.inf
+    if lin is not None:
+        return lin
+    return limit  # the measured loop holds at the limit: the margin is at least that
+
+
+def _step_overshoot(res, measured, lin_status) -> dict | None:
+    """The w_hat overshoot for a step in w: the worst of Gf, the linearised loop and measured."""
     pairs, basis, meas = [], [], False
     if res is not None:
         pairs += [res["step_overshoot"], res["step_overshoot_closed_loop"]]
@@ -138,10 +167,18 @@ def requirement_figures(model: Model, res=None, battery=None, measured=None, res
         pairs.append(measured["step"]["w_hat_overshoot"])
         basis.append(f"measured {measured['step']['w_hat_overshoot']:.4g}")
         meas = True
-    if pairs:
-        out["max_step_overshoot"] = {"value": max(pairs), "basis": ", ".join(basis),
-                                     "status": "measured" if meas else lin_status}  # fmt: skip
+    if not pairs:
+        return None
+    return {"value": max(pairs), "basis": ", ".join(basis), "status": "measured" if meas else lin_status}
+
+
+def _limit_cycle(by_id) -> dict | None:
+    """The largest sustained amplitude check (l.sim) measured, when it ran: the worst of its
+    declared worlds (``data.worlds``, :func:`designer.checks.measured.combine_worlds`)."""
     if "l.sim" in by_id and "largest_sustained_amplitude" in by_id["l.sim"].data:
-        v = by_id["l.sim"].data["largest_sustained_amplitude"]
-        out["max_limit_cycle_amplitude"] = {"value": v, "basis": "measured, battery (a)", "status": "measured"}
-    return out
+        data = by_id["l.sim"].data
+        per = [(w["data"]["largest_sustained_amplitude"], w["name"]) for w in data.get("worlds", [])
+               if "largest_sustained_amplitude" in w["data"]]  # fmt: skip
+        v, where = max(per) if per else (data["largest_sustained_amplitude"], "nominal")
+        return {"value": v, "basis": f"measured, battery (a), worst world {where}", "status": "measured"}
+    return None

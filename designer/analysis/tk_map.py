@@ -67,8 +67,10 @@ class Evaluator:
 
     def __init__(self, model, freqs, sigma0, loop: SymbolicLoop | None = None):
         self.model = model
-        filt = model.parts.info["filter"]
+        filt = model.parts.record.filter
         self.filt = filt
+        #: the spec's own filter, at its numbers (:class:`designer.laws.EstimatorFilter`)
+        self.design = model.law.estimator_filter(model.spec.gains)
         self.T, self.k = filt.T, filt.k
         self.order = filt.order
         self.loop = loop or SymbolicLoop(model, operating_point(model))
@@ -116,13 +118,13 @@ def default_grid(model, points: int | None = None):
     T in [T/10, 10 T] and k in [min(0.2, k/2), max(5, 2k)], logarithmic, the design's own T and
     k included."""
     a = model.spec.analysis
-    g = model.spec.gains
+    design = model.law.estimator_filter(model.spec.gains)
     n = points or a.grid_points
-    T0, k0 = g["T"], g["k"]
+    T0, k0 = design.T, design.k
     lo, hi = a.grid_T or (T0 / 10.0, T0 * 10.0)
     Ts = _with(np.logspace(math.log10(lo), math.log10(hi), n), T0, lo, hi)
     ks = None
-    if g["order"] == 2:
+    if design.order == 2:
         klo, khi = a.grid_k or (min(0.2, k0 / 2.0), max(5.0, 2.0 * k0))
         ks = _with(np.logspace(math.log10(klo), math.log10(khi), n), k0, klo, khi)
     return Ts, ks
@@ -153,7 +155,7 @@ def sweep(ev: Evaluator, Ts, ks) -> dict:
     for T in Ts:
         for k in ks if ks is not None else [None]:
             pts.append(ev.point(T, k))
-    design = ev.point(ev.model.spec.gains["T"], ev.model.spec.gains["k"])
+    design = ev.point(ev.design.T, ev.design.k)
     return {
         "T": list(Ts),
         "k": list(ks) if ks is not None else None,
@@ -210,7 +212,7 @@ def _where(pairs, along):
 
 def claim_T(ev: Evaluator, grid: dict) -> dict:
     """Claim T: a smaller T gives a smaller estimation error and a larger u_n transient."""
-    T0, k0 = ev.model.spec.gains["T"], ev.model.spec.gains["k"]
+    T0, k0 = ev.design.T, ev.design.k
     lo, mid, hi = ev.point(T0 / LOCAL, k0), ev.point(T0, k0), ev.point(T0 * LOCAL, k0)
     if not mid.stable:
         return _unstable("T")
@@ -242,7 +244,7 @@ def claim_k(ev: Evaluator, grid: dict) -> dict:
     if ev.order != 2:
         return {"id": "k", "applicable": False, "holds_at_design": None,
                 "message": "filter (21) has no damping k"}  # fmt: skip
-    T0, k0 = ev.model.spec.gains["T"], ev.model.spec.gains["k"]
+    T0, k0 = ev.design.T, ev.design.k
     lo, mid, hi = ev.point(T0, k0 / LOCAL), ev.point(T0, k0), ev.point(T0, k0 * LOCAL)
     if not mid.stable:
         return _unstable("k")
@@ -336,13 +338,13 @@ def claim_filter(model, ev: Evaluator) -> dict:
     smaller u_n transient than (21).  The spec's filter is compared with the other one, tuned
     to the same ``error_paper``: for an order-2 spec, (21) with the matching T; for an order-1
     spec, (24) with k = 1 (critically damped) and the matching T."""
-    g = model.spec.gains
-    mine = ev.point(g["T"], g["k"])
+    design = ev.design
+    mine = ev.point(design.T, design.k)
     if not mine.stable:
         return _unstable("filter")
-    other_order = 1 if g["order"] == 2 else 2
+    other_order = 1 if design.order == 2 else 2
     k_other = None if other_order == 1 else 1.0
-    spec2 = dataclasses.replace(model.spec, gains=dict(g, order=other_order, k=k_other))
+    spec2 = dataclasses.replace(model.spec, gains=dict(model.spec.gains, order=other_order, k=k_other))
     other_model = build_model(spec2)
     ev2 = Evaluator(other_model, ev.freqs, ev.sigma0)
     target = mine.error_paper
@@ -350,20 +352,20 @@ def claim_filter(model, ev: Evaluator) -> dict:
     def f(logT):
         return ev2.point(math.exp(logT), k_other).error_paper - target
 
-    if target >= 1.0 and g["order"] == 2:
+    if target >= 1.0 and design.order == 2:
         return {"id": "filter", "claim": "at equal estimation error, filter (24) has a smaller u_n transient than (21)",
                 "applicable": True, "holds_at_design": False, "filter_24": mine.as_dict(), "filter_21": None,
                 "message": f"DOES NOT HOLD: at the disturbance frequencies (24) has |E| = {_fmt(target)} >= 1 -- "
                            "w_hat is no estimate there, the error is at least w itself -- while (21) keeps |E| < 1 "
                            "at every T"}  # fmt: skip
-    lo, hi = math.log(g["T"] * 1e-3), math.log(g["T"] * 1e3)
+    lo, hi = math.log(design.T * 1e-3), math.log(design.T * 1e3)
     if not (target < 1.0 and f(lo) < 0 < f(hi)):
         return {"id": "filter", "applicable": False, "holds_at_design": None,
                 "message": f"no {'(21)' if other_order == 1 else '(24)'} filter reaches the design's estimation "
                            f"error {_fmt(target)} at the disturbance frequencies"}  # fmt: skip
     T2 = math.exp(brentq(f, lo, hi, xtol=1e-12))
     theirs = ev2.point(T2, k_other)
-    ours_24 = g["order"] == 2
+    ours_24 = design.order == 2
     p24, p21 = (mine, theirs) if ours_24 else (theirs, mine)
     holds = p24.stable and (not p21.stable or p24.un_peak < p21.un_peak)
     eq24 = f"(24) T = {_fmt(p24.T)}, k = {_fmt(p24.k)}"

@@ -34,8 +34,28 @@ import sympy as sp
 
 from ..model import Model
 from ..numeric.error_loop import error_loop
-from ..symbolic import Clamp
+from ..symbolic import Clamp, Sig
 from ..symbolic.filters import s, transfer
+
+__all__ = [
+    "OUTPUTS",
+    "LinearLoop",
+    "SymbolicLoop",
+    "error_jacobian",
+    "error_tf",
+    "estimator_expr",
+    "estimator_matrices",
+    "estimator_off_feedback",
+    "estimator_ss",
+    "estimator_tf",
+    "filter_expr",
+    "filter_ss",
+    "filter_tf",
+    "linear_loop",
+    "operating_point",
+    "rational_tf",
+    "sigma0_default",
+]  # fmt: skip
 
 #: names of the linear loop's outputs (rows of :attr:`LinearLoop.out`)
 OUTPUTS = ("e1", "e2", "sigma", "w_hat", "u_n", "tau")
@@ -70,7 +90,7 @@ def rational_tf(expr, values: dict) -> ct.TransferFunction:
 
 def filter_expr(model: Model):
     """``Gf(s)`` of the law (21) or (24), symbolic."""
-    return model.parts.info["filter"].gf
+    return model.parts.record.filter.gf
 
 
 def filter_tf(model: Model, values=None) -> ct.TransferFunction:
@@ -133,7 +153,7 @@ def estimator_ss(model: Model, values=None) -> ct.StateSpace:
 def filter_ss(model: Model, values=None) -> ct.StateSpace:
     """The realised filter ``Gf`` alone (input ``v = rho sigma - u_n``, output ``w_hat``)."""
     values = values or model.param_values
-    return ct.ss(*(_numeric(M, values) for M in model.parts.info["realization"]))
+    return ct.ss(*(_numeric(M, values) for M in model.parts.record.realization))
 
 
 # --------------------------------------------------------------------------- the linear loop
@@ -186,10 +206,12 @@ class LinearLoop:
         return self._split
 
     def plant(self) -> ct.StateSpace:
+        """The double integrator (4) from tau to (e1, e2), continuous."""
         Ap, Bp, *_ = self.split()
         return ct.ss(Ap, Bp, np.eye(2), np.zeros((2, 1)))
 
     def controller(self) -> ct.StateSpace:
+        """The linearised law with its estimator, from (e1, e2) to tau, continuous."""
         _, _, Ak, Bk, Ck, Dk = self.split()
         return ct.ss(Ak, Bk, Ck, Dk)
 
@@ -257,6 +279,7 @@ class LinearLoop:
         return x0
 
     def poles(self) -> np.ndarray:
+        """The closed loop's poles: the eigenvalues of :attr:`A`."""
         return np.linalg.eigvals(self.A)
 
 
@@ -266,9 +289,9 @@ class SymbolicLoop:
     instead of re-deriving it."""
 
     def __init__(self, model: Model, e2_point: float | None = None):
-        info = model.parts.info
+        rec = model.parts.record
         self.model = model
-        self.exact = info["p"] == info["q"]
+        self.exact = rec.p == rec.q
         X, Xdot = error_loop(model)
         e1, e2 = model.e1, model.e2
         if X[:2] != [e1, e2] or sp.expand(Xdot[0] - e2) != 0:
@@ -294,7 +317,7 @@ class SymbolicLoop:
         self.e2_default = float(e2_point) if not self.exact else 0.0
         self.point = point
         self.X = X
-        J = sp.Matrix([[sp.diff(f, x) for x in X] for f in Xdot]).subs(point)
+        J = _jacobian(X, Xdot).subs(point)
         rows = {k: sp.Matrix([[sp.diff(ex, x) for x in X]]).subs(point) for k, ex in exprs.items()}
         self.params = [p.symbol for p in model.params]
         args = self.params + [self.E2]
@@ -319,22 +342,57 @@ class SymbolicLoop:
 def sigma0_default(model: Model) -> float:
     """The largest ``|sigma(e(0))|`` over the spec's ``[check] initial_errors``."""
     m = model
-    a = m.parts.info["p"] / m.parts.info["q"]
-    return max(abs(e1 + np.sign(e2) * abs(e2) ** a) for e1, e2 in m.spec.check.initial_errors)
+    a = m.parts.record.p / m.parts.record.q
+    beta = float(m.gain_record.beta)  # sigma = e1 + beta e2^(p/q)
+    return max(abs(e1 + beta * np.sign(e2) * abs(e2) ** a) for e1, e2 in m.spec.check.initial_errors)
 
 
 def operating_point(model: Model) -> float | None:
     """``e2*`` of the frozen linearisation (``None`` for p = q); see the module docstring."""
-    info = model.parts.info
-    if info["p"] == info["q"]:
+    rec = model.parts.record
+    if rec.p == rec.q:
         return None
     given = model.spec.analysis.operating_e2
     if given is not None:
         return given
-    a = info["p"] / info["q"]
-    return max(max(abs(e1) ** (1 / a), abs(e2)) for e1, e2 in model.spec.check.initial_errors)
+    a = rec.p / rec.q
+    beta = float(model.gain_record.beta)  # on sigma = 0: |e2| = |e1/beta|^(q/p)
+    return max(max(abs(e1 / beta) ** (1 / a), abs(e2)) for e1, e2 in model.spec.check.initial_errors)
 
 
 def linear_loop(model: Model, e2_point: float | None = None) -> LinearLoop:
     """The linearised loop at the spec's values, at the default point unless ``e2_point``."""
     return SymbolicLoop(model, e2_point if e2_point is not None else operating_point(model)).at()
+
+
+def _jacobian(X, Xdot) -> sp.Matrix:
+    return sp.Matrix([[sp.diff(f, x) for x in X] for f in Xdot])
+
+
+def error_jacobian(model: Model, point: dict | None = None):
+    """``(X, J)``: the nominal error loop's state (:func:`designer.numeric.error_loop`) and the
+    Jacobian of its rates at ``point`` (``{state: value}``; default the origin), symbolic in the
+    parameters -- the whole loop where the law is linear (PID, NTSM+UDE with p = q)."""
+    X, Xdot = error_loop(model)
+    return X, _jacobian(X, Xdot).subs(point if point is not None else {x: 0 for x in X})
+
+
+def estimator_off_feedback(model: Model) -> tuple[float, float] | None:
+    """``(k_e1, k_e2)`` of ``tau = -k_e1 e1 - k_e2 e2``: the law's virtual control with the
+    estimator off (``ude_enable = 0``) and every signed power of e2 read as e2 itself, at the
+    spec's values -- for the NTSM+UDE law ``e2^(p/q) ~ e2^(2-p/q) ~ e2`` gives ``k_e1 = rho``,
+    ``k_e2 = q/p + rho``.  None where tau is then not linear in (e1, e2) alone (a sign, a state of
+    the law, a power of e1)."""
+    e1, e2 = model.e1, model.e2
+    tau = model.expand(model.sym("tau"), keep={e1, e2}).subs(model.sym("ude_enable"), 0)
+    frozen = sp.expand(tau.replace(lambda x: isinstance(x, Sig) and x.args[0] == e2, lambda x: e2).subs(model.param_values))
+    try:
+        poly = sp.Poly(frozen, e1, e2)
+    except sp.PolynomialError:
+        return None
+    if poly.total_degree() > 1 or poly.free_symbols - {e1, e2}:
+        return None
+    coeff = {m: c for m, c in zip(poly.monoms(), poly.coeffs())}
+    if coeff.get((0, 0), 0) != 0 or not all(c.is_number for c in coeff.values()):
+        return None
+    return -float(coeff.get((1, 0), 0)), -float(coeff.get((0, 1), 0))

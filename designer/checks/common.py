@@ -108,7 +108,7 @@ def _alone(model: Model, amplitude: float, w: float, seconds: float):
     ``samples``)."""
     ts = model.spec.sample_time
     fn, z0 = model_function(model)
-    j = [o for o, _, _ in discrete_system(model).outputs].index("y_hat")
+    j = [o.name for o in discrete_system(model).outputs].index("y_hat")
     n = int(round(seconds / ts))
     t = np.arange(n) * ts
     inputs = np.zeros((n, 6))
@@ -131,6 +131,12 @@ def high_gain_response(ts: float, eps: float, alpha1: float, alpha2: float, w: f
     return complex(np.linalg.solve(z * np.eye(2) - (np.eye(2) + ts * A), ts * B)[1])
 
 
+#: (dif)'s bounds in the loop when ``[requirements]`` states none: the velocity estimate's error
+#: RMS at most half the velocity's, and its least-squares gain on the true velocity within 20 %
+#: of 1 (a velocity estimated 28 % low damps the loop as a 28 % smaller gain would)
+DIF_DEFAULTS = {"max_velocity_error_ratio": 0.5, "max_velocity_bias": 0.2}
+
+
 def differentiator_check(model: Model, battery: Battery | None = None) -> CheckResult:
     """(dif): the differentiator, measured alone and in the closed loop.
 
@@ -142,8 +148,9 @@ def differentiator_check(model: Model, battery: Battery | None = None) -> CheckR
     the generated observer must be the designed linear filter.  In the loop (with a [simulation]
     scenario): the scenario on the nominal plant with the sensing path -- the spec's sensor
     noise and, with [io], the ADC -- and once without the noise; over the second half
-    RMS(y_hat - y)/RMS(y), the slope of y_hat on y, and TV(u) per second.  Graded against
-    ``[requirements] max_velocity_error_ratio`` when stated.
+    RMS(y_hat - y)/RMS(y), the slope of y_hat on y, and TV(u) per second.  Graded, in both runs,
+    against ``[requirements] max_velocity_error_ratio`` (the ratio) and ``max_velocity_bias``
+    (|slope - 1|), each defaulting to :data:`DIF_DEFAULTS` when not stated.
     """
     d = model.spec.differentiator
     ts = model.spec.sample_time
@@ -172,7 +179,8 @@ def differentiator_check(model: Model, battery: Battery | None = None) -> CheckR
         data = {"max_velocity_error": meas, "L_Ts": scale}
     data["kind"] = d.kind
     loop = differentiator_in_loop(battery) if battery is not None else None
-    limit = model.spec.requirements.max_velocity_error_ratio
+    req = model.spec.requirements
+    limit = req.max_velocity_error_ratio
     violated = False
     if loop is not None:
         data["closed_loop"] = loop
@@ -183,13 +191,28 @@ def differentiator_check(model: Model, battery: Battery | None = None) -> CheckR
                 parts.append(f"{label}: RMS(y_hat - y)/RMS(y) = {r['velocity_error_ratio']:.3g}, y_hat ~ "
                              f"{r['slope']:.3g} y, TV(u) {r['tv_u_per_s']:.3g}/s")  # fmt: skip
         msg += "; in the loop (the [simulation] scenario on the nominal plant, second half) " + "; ".join(parts)
-        worst = max(r["velocity_error_ratio"] for r in (loop.get("noise"), loop.get("no_noise")) if r is not None)
-        if limit is not None:
-            violated = not worst <= limit
-            msg += f"; required max_velocity_error_ratio <= {limit:g}: {'VIOLATED' if violated else 'met'}"
-    elif limit is not None:
+        runs = [r for r in (loop.get("noise"), loop.get("no_noise")) if r is not None]
+        worst = max(r["velocity_error_ratio"] for r in runs)
+        # a slope that cannot be computed (y = 0 throughout) is no evidence of an unbiased estimate
+        bias = max(abs(r["slope"] - 1.0) if math.isfinite(r["slope"]) else math.inf for r in runs)
+        graded = []
+        for name, value, stated in (("max_velocity_error_ratio", worst, limit),
+                                    ("max_velocity_bias", bias, req.max_velocity_bias)):  # fmt: skip
+            bound = DIF_DEFAULTS[name] if stated is None else stated
+            met = value <= bound
+            violated = violated or not met
+            graded.append(f"{'|slope - 1|' if name == 'max_velocity_bias' else 'ratio'} {value:.3g} against "
+                          f"{name} <= {bound:g} ({'stated' if stated is not None else 'default'}): "
+                          f"{'met' if met else 'VIOLATED'}")  # fmt: skip
+        data["thresholds"] = {"max_velocity_error_ratio": limit if limit is not None else
+                              DIF_DEFAULTS["max_velocity_error_ratio"],
+                              "max_velocity_bias": req.max_velocity_bias if req.max_velocity_bias is not None else
+                              DIF_DEFAULTS["max_velocity_bias"]}  # fmt: skip
+        msg += "; worst of the runs: " + "; ".join(graded)
+    elif limit is not None or req.max_velocity_bias is not None:
         return CheckResult("dif", title, "warning", status="unproven",
-                           message=f"UNPROVEN: max_velocity_error_ratio needs a [simulation] scenario to measure; {msg}",
+                           message=f"UNPROVEN: max_velocity_error_ratio and max_velocity_bias need a [simulation] "
+                                   f"scenario to measure; {msg}",
                            data=data)  # fmt: skip
     if not ok or violated:
         return CheckResult("dif", title, "error", "VIOLATED: " + msg, data, status="violated")

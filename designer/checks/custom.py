@@ -182,7 +182,7 @@ def lyapunov_branches(expr, variables):
 def lyapunov_check(model) -> CheckResult:
     """c.V (module docstring)."""
     title = "Lyapunov candidate V' <= 0"
-    V_text = model.parts.info["lyapunov"]
+    V_text = model.parts.record.lyapunov
     variables, tau, rates = _loop(model)
     V = model.expand(V_text, keep=set(variables))
     foreign = _foreign(V, variables, model) + _foreign(tau, variables, model)
@@ -227,7 +227,7 @@ def lyapunov_check(model) -> CheckResult:
 
 
 def _gain_names(model) -> set:
-    d = model.parts.info["definition"]
+    d = model.parts.record.definition
     return {n for n, _ in d.gains}
 
 
@@ -238,6 +238,6 @@ def custom_checks(model, verdict=None) -> list[CheckResult]:
     names = {s.name for s in model.parts.signals}
     if "sigma" in names:
         out.append(sigma_derivative(model))
-    if model.parts.info.get("lyapunov") is not None:
+    if model.parts.record.lyapunov is not None:
         out.append(lyapunov_check(model))
     return out

@@ -7,10 +7,12 @@ fr             Gf bandwidth, estimation error |E(jw)| at the disturbance        
                frequencies (paper's E and the linearised loop), u_n transient,    departs > 10 % in the
                w_hat overshoot, Euler vs continuous estimator at Ts               passband; proven
 m              p = q: margins of the linear loop (continuous, sampled, sampled +  p = q: error unstable
-               one-sample delay), proven.  Otherwise the measured loop at gain    sampled, proven;
-               factors x0.5 and x2 and one extra sample of delay (or the          otherwise warning
-               [requirements] margins), with the frozen linear margins beside     when a point fails,
-                                                                                  measured
+               one-sample delay), proven.  Always the measured loop at gain       sampled, proven;
+               factors x0.5 and x2 and one extra sample of delay (or the          error when a measured
+               [requirements] margins: 0 dB / 0 s drop a point), with the frozen  point fails (the
+               linear margins beside                                              nominal world's
+                                                                                  defaults unless
+                                                                                  relaxed), measured
 df             describing-function limit cycles, simulated from the prediction    error: a predicted
                                                                                   cycle sustains;
                                                                                   measured
@@ -28,6 +30,7 @@ import math
 
 from ..analysis import core, describing
 from ..analysis.requirements import requirement_figures
+from ..measured.battery import cycle_bound
 from ..measured.robustness import margin_points, measured_robustness
 from .results import CheckResult
 
@@ -121,6 +124,9 @@ def stability_margins(model, res, battery, points=None) -> CheckResult:
             txt += "; " + pts_txt
         if not ok_sampled:
             return CheckResult("m", title, "error", "UNSTABLE: " + txt, data, status="violated")
+        if points is not None and not all(points.values()):
+            return CheckResult("m", title, "error", "MARGIN: the measured loop does not hold at every point: " + txt,
+                               data, status="violated")  # fmt: skip
         if not ok_delay:
             return CheckResult("m", title, "warning", "UNSTABLE with a one-sample delay: " + txt, data, status="violated")
         return CheckResult("m", title, "pass", txt, data, status="proven")
@@ -134,8 +140,10 @@ def stability_margins(model, res, battery, points=None) -> CheckResult:
                            status="unproven")  # fmt: skip
     if all(points.values()):
         return CheckResult("m", title, "pass", pts_txt + lin, data, status="measured")
-    return CheckResult("m", title, "warning", "MARGIN: " + pts_txt + " -- the loop does not hold at every point" + lin,
-                       data, status="violated")  # fmt: skip
+    relax = ("" if req.min_gain_margin_db is not None or req.min_delay_margin_s is not None else
+             " (the default points: [requirements] min_gain_margin_db and min_delay_margin_s relax them, 0 drops one)")
+    return CheckResult("m", title, "error", "MARGIN: " + pts_txt + " -- the loop does not hold at every point" + relax
+                       + lin, data, status="violated")  # fmt: skip
 
 
 def describing_function_cycles(model, results, battery=None, hb=None) -> CheckResult:
@@ -148,62 +156,88 @@ def describing_function_cycles(model, results, battery=None, hb=None) -> CheckRe
     cs = model.spec.check
     scale = max(max(abs(a), abs(b)) for a, b in cs.initial_errors)
     tol = cs.tolerance * scale  # below this (l.sim) calls a run converged
-    accept = model.spec.requirements.max_limit_cycle_amplitude
-    lsim = next((r for r in results if r.id == "l.sim"), None)
     # with a [differentiator] (l.sim) measures another loop: the estimated velocity and the ADC
     other_loop = battery is not None and battery.spec.differentiator is not None
-    if other_loop:
-        lsim = None
-    sim_cycles = [r for r in (lsim.data.get("runs", []) if lsim else []) if r["kind"] == "limit cycle"]
-    stable = [c for c in hb["cycles"] if c["stable"]]
-    unstable = [c for c in hb["cycles"] if not c["stable"]]
-    big = [c for c in stable if c["e1_amplitude"] >= tol]
-    small = [c for c in stable if c["e1_amplitude"] < tol]
-    parts = []
-    sev, status = "pass", "measured"
-    for c in big:
-        cmp = describing.compare(model, {"cycles": [c]}, cs.duration)[0]
-        sm = cmp["simulated"]
-        pred = f"predicted e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz (e2 {_f(c['e2_amplitude'])})"
-        if sm["kind"] == "limit cycle":
-            accepted = accept is not None and sm["e1_amplitude"] <= accept
-            if not accepted:
-                sev, status = "error", "violated"
-            parts.append(
-                f"LIMIT CYCLE{' (accepted by max_limit_cycle_amplitude)' if accepted else ''}: {pred}; simulated from "
-                f"it: {_f(sm['e1_amplitude'])} at {_f(sm['frequency_hz'])} Hz (amplitude {cmp['amplitude_error']:+.1%}, "
-                f"frequency {cmp['frequency_error']:+.1%})"
-            )
-        else:
-            parts.append(f"the prediction does not sustain: {pred}, but the loop started on it {sm['kind']}")
-    ends = [r["amplitude"] for r in (lsim.data.get("runs", []) if lsim else []) if r["kind"] in ("converged", "decaying")]
-    for c in small:
-        seen = f"; (l.sim)'s runs end at |e1| {_f(min(ends))}..{_f(max(ends))}" if ends else ""
-        parts.append(
-            f"a stable cycle of e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz is predicted, below "
-            f"the convergence tolerance {_f(tol)} of (l.sim): negligible{seen}"
-        )
-    for c in unstable:
-        parts.append(
-            f"an unstable cycle at e1 amplitude {_f(c['e1_amplitude'])} ({_f(c['frequency_hz'])} Hz): a threshold "
-            "between decaying and growing oscillations"
-        )
+    runs = _lsim_runs(results, other_loop)
+    big, small, unstable = _split_cycles(hb["cycles"], tol)
+    accept, _ = cycle_bound(model.spec)  # the same absolute bound (l.sim) judges a cycle by
+    parts, sev, status = _predicted_cycles(model, big, accept, cs.duration)
+    ends = [r["amplitude"] for r in runs if r["kind"] in ("converged", "decaying")]
+    parts += [_negligible_cycle(c, tol, ends) for c in small]
+    parts += [_threshold_cycle(c) for c in unstable]
     if other_loop:
         parts.append("the describing function is of the law with an exact velocity; (l.sim) measures the loop with "
                      "the differentiator and the sensing path, which the one-harmonic picture does not model")
     if not big:
-        if sim_cycles:
-            if sev == "pass":
-                sev = "warning"
-            amps = ", ".join(f"{_f(r['amplitude'])} at {_f(r['frequency_hz'])} Hz" for r in sim_cycles)
-            parts.append(f"DISAGREE: no significant cycle predicted, but (l.sim) measures limit cycles ({amps}): the "
-                         "one-harmonic picture misses them")  # fmt: skip
-        elif not other_loop:
-            parts.insert(0, "no limit cycle predicted above the convergence tolerance and none in (l.sim): they agree")
+        sev = _agreement(parts, sev, [r for r in runs if r["kind"] == "limit cycle"], other_loop)
     lo, hi = hb["amplitude_range"]
     msg = "; ".join(parts) + f" (harmonic balance over e2 amplitudes {_f(lo)}..{_f(hi)})"
     data = {"cycles": core.jsonable(hb["cycles"]), "tolerance": tol}
     return CheckResult("df", title, sev, msg, data, status=status)
+
+
+def _lsim_runs(results, other_loop) -> list:
+    """The runs of check (l.sim) among ``results`` (none when it measures ``other_loop``)."""
+    lsim = next((r for r in results if r.id == "l.sim"), None)
+    return [] if other_loop or not lsim else lsim.data.get("runs", [])
+
+
+def _split_cycles(cycles, tol):
+    """``(big, small, unstable)``: the stable cycles at or above the convergence tolerance
+    ``tol`` and below it, and the unstable ones."""
+    stable = [c for c in cycles if c["stable"]]
+    return ([c for c in stable if c["e1_amplitude"] >= tol], [c for c in stable if c["e1_amplitude"] < tol],
+            [c for c in cycles if not c["stable"]])  # fmt: skip
+
+
+def _predicted_cycles(model, big, accept, duration):
+    """``(parts, severity, status)`` of the significant stable cycles predicted, each simulated
+    from the prediction: one that sustains is an error unless ``accept`` (max_limit_cycle_amplitude)
+    allows its amplitude."""
+    parts, sev, status = [], "pass", "measured"
+    for c in big:
+        cmp = describing.compare(model, {"cycles": [c]}, duration)[0]
+        sm = cmp["simulated"]
+        pred = f"predicted e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz (e2 {_f(c['e2_amplitude'])})"
+        if sm["kind"] != "limit cycle":
+            parts.append(f"the prediction does not sustain: {pred}, but the loop started on it {sm['kind']}")
+            continue
+        accepted = accept is not None and sm["e1_amplitude"] <= accept
+        if not accepted:
+            sev, status = "error", "violated"
+        parts.append(
+            f"LIMIT CYCLE{' (within the cycle bound ' + _f(accept) + ')' if accepted else ''}: {pred}; simulated from "
+            f"it: {_f(sm['e1_amplitude'])} at {_f(sm['frequency_hz'])} Hz (amplitude {cmp['amplitude_error']:+.1%}, "
+            f"frequency {cmp['frequency_error']:+.1%})"
+        )
+    return parts, sev, status
+
+
+def _negligible_cycle(c, tol, ends) -> str:
+    """A stable cycle predicted below the convergence tolerance ``tol`` (``ends``: the final
+    amplitudes of (l.sim)'s converging runs)."""
+    seen = f"; (l.sim)'s runs end at |e1| {_f(min(ends))}..{_f(max(ends))}" if ends else ""
+    return (f"a stable cycle of e1 amplitude {_f(c['e1_amplitude'])} at {_f(c['frequency_hz'])} Hz is predicted, below "
+            f"the convergence tolerance {_f(tol)} of (l.sim): negligible{seen}")  # fmt: skip
+
+
+def _threshold_cycle(c) -> str:
+    """An unstable cycle predicted: the amplitude between decay and growth."""
+    return (f"an unstable cycle at e1 amplitude {_f(c['e1_amplitude'])} ({_f(c['frequency_hz'])} Hz): a threshold "
+            "between decaying and growing oscillations")  # fmt: skip
+
+
+def _agreement(parts, sev, sim_cycles, other_loop) -> str:
+    """With no significant cycle predicted: whether (l.sim)'s measured limit cycles ``sim_cycles``
+    agree, added to ``parts``; the severity after it."""
+    if sim_cycles:
+        amps = ", ".join(f"{_f(r['amplitude'])} at {_f(r['frequency_hz'])} Hz" for r in sim_cycles)
+        parts.append(f"DISAGREE: no significant cycle predicted, but (l.sim) measures limit cycles ({amps}): the "
+                     "one-harmonic picture misses them")  # fmt: skip
+        return "warning" if sev == "pass" else sev
+    if not other_loop:
+        parts.insert(0, "no limit cycle predicted above the convergence tolerance and none in (l.sim): they agree")
+    return sev
 
 
 LABELS = {
@@ -224,7 +258,7 @@ def requirement_checks(model, res, battery=None, measured=None, results=()) -> l
     out = []
     figures = requirement_figures(model, res, battery, measured, results)
     for name, limit in model.spec.requirements.stated().items():
-        if name == "max_velocity_error_ratio":
+        if name in ("max_velocity_error_ratio", "max_velocity_bias"):
             continue  # judged by (dif), on the differentiator's own measurement
         label, op = LABELS[name]
         fig = figures.get(name)

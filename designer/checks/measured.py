@@ -10,10 +10,20 @@ l.sim      (a): regulation from every ``[check]`` initial error, w = 0,  a run d
                                                                          ``[requirements]
                                                                          max_limit_cycle_amplitude``
                                                                          does not accept
-est        (b) the fundamental of w - w_hat and of e1 under w = A sin    a forced run diverges
-           wt, (c) a step in w, (d) the [simulation] scenario on the
-           nominal plant, beside the linear figures
+est        (b) the fundamental of w - w_hat and of e1 under w = A sin    a forced run diverges or
+           wt, (c) a step in w, (d) the [simulation] scenario on the     faults; a law with an
+           nominal plant, beside the linear figures                      estimate: a relative
+                                                                         estimation error at or
+                                                                         above
+                                                                         :data:`EST_DEFAULT_LIMIT`
+                                                                         (the estimator does worse
+                                                                         than none, w_hat = 0), or
+                                                                         above ``[requirements]
+                                                                         max_estimation_error_ratio``
 =========  ============================================================  =========================
+
+Every figure of e1 is the plant's x - x_d; a run in which the controller faulted is an error
+whatever the plant did.
 """
 
 from __future__ import annotations
@@ -22,7 +32,15 @@ import math
 
 from .results import CheckResult
 
-__all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check"]
+__all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check", "combine_worlds", "EST_DEFAULT_LIMIT"]
+
+#: (est)'s pass threshold on a relative estimation error (|w - w_hat|/A at a test frequency, max
+#: |w - w_hat| / max |w| in the scenario) when [requirements] states none: at 1 the estimate is no
+#: better than w_hat = 0
+EST_DEFAULT_LIMIT = 1.0
+#: severities from the best to the worst (the worst world decides a combined result)
+_RANK = {"pass": 0, "warning": 1, "error": 2}
+
 
 def _f(x):
     if x is None:
@@ -54,7 +72,7 @@ class LoopVerdict:
         for label, runs in self.groups:
             head = f"{label}: " if label else ""
             parts.append(head + "; ".join(f"{r.label}: {r.describe()}" for r in runs))
-        world = "the generated step on the nominal plant, forward Euler at Ts, w = 0"
+        world = f"the generated step on {self.battery.world.description}, w = 0"
         if self.battery.spec.differentiator is not None:
             world += ", the differentiator on the measured position" + (" through the ADC" if self.battery.spec.io else "")
         txt = f"{world}; {cs.duration:g} s, tolerance {cs.tolerance:g}*|e(0)|: " + " | ".join(parts)
@@ -62,11 +80,10 @@ class LoopVerdict:
             amps = [r.amplitude for r in self.noise]
             txt += (f" | with the spec's sensor noise (not judged: no run converges below it) |e1| ends at "
                     f"{_f(min(amps))}..{_f(max(amps))}")  # fmt: skip
-        accept = self.battery.cycle_accept
-        if accept is not None and self.largest_sustained:
-            ok = self.largest_sustained <= accept
+        if self.largest_sustained:
+            ok = self.largest_sustained <= self.battery.cycle_accept
             txt += (f"; the largest sustained |e1| {_f(self.largest_sustained)} is {'within' if ok else 'above'} "
-                    f"[requirements] max_limit_cycle_amplitude = {_f(accept)}")  # fmt: skip
+                    f"the cycle bound: {self.battery.cycle_basis}")  # fmt: skip
         return txt
 
 
@@ -80,15 +97,17 @@ def loop_check(verdict: LoopVerdict) -> CheckResult:
     runs = verdict.runs
     b = verdict.battery
     data = {"runs": [r.as_dict() for r in runs], "holds": verdict.holds,
-            "largest_sustained_amplitude": verdict.largest_sustained}  # fmt: skip
+            "largest_sustained_amplitude": verdict.largest_sustained, "cycle_bound": b.cycle_accept,
+            "cycle_bound_basis": b.cycle_basis}  # fmt: skip
     if not verdict.holds:
         kinds = sorted({r.kind for r in runs if b.verdict(r) == "fails"})
         return CheckResult("l.sim", "closed loop, measured", "error", f"{' / '.join(kinds).upper()}: " + verdict.text(),
                            data, status="violated")  # fmt: skip
     if any(b.verdict(r) == "chatters" for r in runs):
         return CheckResult("l.sim", "closed loop, measured", "warning",
-                           "CHATTERING above the tolerance (a switching law at fixed Ts cannot settle below its "
-                           "sampled band; max_limit_cycle_amplitude accepts it): " + verdict.text(), data,
+                           "CHATTERING above the tolerance and the cycle bound (a switching law at fixed Ts cannot "
+                           "settle below its sampled band; max_limit_cycle_amplitude accepts it): " + verdict.text(),
+                           data,
                            status="measured")  # fmt: skip
     return CheckResult("l.sim", "closed loop, measured", "pass", verdict.text(), data, status="measured")
 
@@ -98,8 +117,15 @@ def estimation_check(battery, measured, linear=None) -> CheckResult:
     parts = []
     lin = {round(e["omega"], 12): e for e in (linear or {}).get("estimation_error_gain", [])}
     finite = True
+    faults = 0
+    req = battery.spec.requirements.max_estimation_error_ratio
+    limit = EST_DEFAULT_LIMIT if req is None else req
+    relative = []  # (what, relative estimation error)
     for s in measured["sinusoids"]:
         finite = finite and s["finite"]
+        faults += s.get("fault_samples", 0)
+        if battery.has_estimate:
+            relative.append((f"|w - w_hat|/A at {_f(s['omega'])} rad/s", s["measured_gain"]))
         w = s["omega"]
         txt = f"w = {_f(w)} rad/s, A = {_f(s['amplitude'])}: |e1|/A {_f(s['e1_gain'])}"
         if battery.has_estimate:
@@ -110,6 +136,8 @@ def estimation_check(battery, measured, linear=None) -> CheckResult:
                 txt += f" (linear |E| {_f(e['gain'])}: measured x{_f(ratio)})"
         parts.append(txt)
     st = measured["step"]
+    faults += st.get("fault_samples", 0)
+    finite = finite and st.get("finite", True)
     step = f"step of {_f(st['amplitude'])} in w: max |e1| {_f(st['max_abs_e1'])}"
     if "w_hat_overshoot" in st:
         step += f", w_hat overshoot {_f(100 * st['w_hat_overshoot'])} %"
@@ -121,14 +149,59 @@ def estimation_check(battery, measured, linear=None) -> CheckResult:
     sc = measured["scenario"]
     if sc is not None:
         finite = finite and sc["finite"]
-        txt = f"the [simulation] scenario on the nominal plant, second half: max |e1| {_f(sc['max_abs_e1'])}"
+        faults += sc.get("fault_samples", 0)
+        txt = f"the [simulation] scenario on this world, second half: max |e1| {_f(sc['max_abs_e1'])}"
         if sc.get("estimation_error_scenario") is not None:
             txt += f", max |w - w_hat| / max |w| = {_f(sc['estimation_error_scenario'])}"
+            relative.append(("max |w - w_hat| / max |w| in the scenario", sc["estimation_error_scenario"]))
         parts.append(txt)
-    msg = ("measured on the generated step and the nominal plant, after the transient, fundamental over 3 periods: "
-           + "; ".join(parts))  # fmt: skip
-    data = {"sinusoids": measured["sinusoids"], "step": st, "scenario": sc}
+    msg = (f"measured on the generated step and {battery.world.description}, after the transient, fundamental "
+           "over 3 periods: " + "; ".join(parts))  # fmt: skip
+    basis = ("[requirements] max_estimation_error_ratio" if req is not None
+             else "the default: at 1 the estimate does no better than w_hat = 0")  # fmt: skip
+    worst = max(relative, key=lambda r: r[1], default=None)
+    data = {"sinusoids": measured["sinusoids"], "step": st, "scenario": sc, "fault_samples": faults,
+            "relative_error_limit": limit if battery.has_estimate else None,
+            "worst_relative_error": worst[1] if worst else None}  # fmt: skip
+    title = "disturbance response, measured"
     if not finite:
-        return CheckResult("est", "disturbance response, measured", "error", "DIVERGES under a disturbance: " + msg,
-                           data, status="violated")  # fmt: skip
-    return CheckResult("est", "disturbance response, measured", "pass", msg, data, status="measured")
+        return CheckResult("est", title, "error", "DIVERGES under a disturbance: " + msg, data, status="violated")
+    if faults:
+        return CheckResult("est", title, "error", f"FAULTS: the controller faulted on {faults} samples of the "
+                           "disturbance runs (it computed no u there): " + msg, data, status="violated")  # fmt: skip
+    if worst is not None:
+        # the default bound is strict (an error equal to 1 is no estimate); a stated one is inclusive
+        bad = not (worst[1] < limit if req is None else worst[1] <= limit)
+        bound = f"{worst[0]} = {_f(worst[1])}, pass {'below' if req is None else 'at most'} {_f(limit)} ({basis})"
+        if bad:
+            return CheckResult("est", title, "error", f"ESTIMATION ERROR: {bound}; " + msg, data, status="violated")
+        msg += f"; worst relative estimation error: {bound}"
+    else:
+        msg += "; pass: every run bounded, no fault (the law has no estimate to grade)"
+    return CheckResult("est", title, "pass", msg, data, status="measured")
+
+
+def combine_worlds(results) -> CheckResult:
+    """One check's results on every declared world, ``[(world, CheckResult)]`` with the nominal world
+    first, as one result: it passes only when every world's does; its severity and status are the
+    worst world's (the first of the worst, so the nominal world where it ties), its message names
+    that world, and its data are the nominal world's (what the other checks read) plus ``worlds``
+    (each world's name, description, values, severity, status, message and data) and
+    ``worst_world``."""
+    (w0, r0), *_ = results
+    worst_world, worst = max(results, key=lambda wr: _RANK[wr[1].severity])  # max keeps the first of equals
+    if _RANK[worst.severity] == _RANK[r0.severity]:
+        worst_world, worst = w0, r0
+    per = [{**w.as_dict(), "severity": r.severity, "status": r.status, "message": r.message, "data": r.data}
+           for w, r in results]  # fmt: skip
+    data = {**r0.data, "worlds": per, "worst_world": worst_world.name}
+    if len(results) == 1:
+        return CheckResult(r0.id, r0.title, r0.severity, r0.message, data, status=r0.status, assumes=r0.assumes)
+    names = [w.name for w, _ in results]
+    failing = [w.name for w, r in results if r.severity != "pass"]
+    if not failing:
+        head = f"holds in all {len(names)} declared worlds ({', '.join(names)}); nominal: "
+        return CheckResult(r0.id, r0.title, "pass", head + r0.message, data, status=r0.status)
+    head = (f"{worst.severity.upper()} in {len(failing)} of the {len(names)} declared worlds ({', '.join(failing)}); "
+            f"worst world '{worst_world.name}' ({worst_world.description}): ")  # fmt: skip
+    return CheckResult(r0.id, r0.title, worst.severity, head + worst.message, data, status=worst.status)

@@ -4,7 +4,9 @@ Identities in e2 are proven on the three sign cases e2 = t > 0, e2 = -t < 0 and 
 every real root resolves to an ordinary power of the positive symbol t; derivatives with
 respect to e2 are taken on each branch, never through a derivative rule of the signed power,
 so the proofs do not rest on the code's own definitions.  The paper's equations are written out
-here independently of the law module and compared with what the law module built.
+here independently of the law module and compared with what the law module built -- with the
+surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper, whose (5) is beta = 1) kept as a
+positive symbol, so that each proof holds for every beta > 0.
 """
 
 from __future__ import annotations
@@ -15,9 +17,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from ..analysis.transfer import estimator_matrices
+from ..analysis.transfer import error_jacobian, estimator_matrices
 from ..model import Model, build_model
-from ..numeric.error_loop import error_loop
 from ..symbolic import rpow
 from ..symbolic.filters import Filter, s, transfer
 from ..symbolic.lti import euler_step_bound, euler_step_bound_numeric, hurwitz_conditions
@@ -26,7 +27,7 @@ from ..symbolic.proof import branches as _branches
 from ..symbolic.proof import same as _same
 from ..symbolic.serial import dumps, loads
 from ..util.cache import json_cached
-from .results import CheckResult, by_proof
+from .results import W_HAT_EXACT, CheckResult, by_proof
 
 
 # --------------------------------------------------------------------------- helpers
@@ -41,6 +42,7 @@ class _Ctx:
     q: int
     a: sp.Rational
     rho: sp.Symbol
+    beta: sp.Expr  # the surface gain (a positive symbol; the paper's beta = 1)
     e1: sp.Symbol
     e2: sp.Symbol
     t: sp.Symbol
@@ -52,22 +54,23 @@ class _Ctx:
 
 
 def _ctx(model):
-    info = model.parts.info
+    rec = model.parts.record
     e1, e2 = model.e1, model.e2
     sig = model.sym("sigma")
     return _Ctx(
         model=model,
-        p=info["p"],
-        q=info["q"],
-        a=sp.Rational(info["p"], info["q"]),
-        rho=info["rho"],
+        p=rec.p,
+        q=rec.q,
+        a=sp.Rational(rec.p, rec.q),
+        rho=rec.rho,
+        beta=rec.beta,
         e1=e1,
         e2=e2,
         t=sp.Symbol("t", positive=True),
         sigma_e=model.expand(sig, keep={e1, e2}),
         u_eq_sigma=model.expand(model.sym("u_eq"), keep={e1, e2, sig}),
         u_eq_e=model.expand(model.sym("u_eq"), keep={e1, e2}),
-        filt=info["filter"],
+        filt=rec.filter,
         values=model.param_values,
     )
 
@@ -93,11 +96,11 @@ def sigma_dot_is_6(c):
     """(b): sigma' of (5) is (6)."""
     tau, w = sp.Symbol("tau", real=True), sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, tau + w, c.t)
-    paper6 = c.e2 + c.a * rpow(c.e2, c.p - c.q, c.q) * (tau + w)
+    paper6 = c.e2 + c.beta * c.a * rpow(c.e2, c.p - c.q, c.q) * (tau + w)
     ok = _same(got, _branches(paper6, c.e2, c.t))
     msg = (
-        f"d/dt (e1 + e2^({c.p}/{c.q})) = e2 + ({c.p}/{c.q}) e2^({c.p - c.q}/{c.q}) (tau + w) "
-        "on e2 > 0, e2 < 0 and e2 = 0"
+        f"d/dt (e1 + beta e2^({c.p}/{c.q})) = e2 + beta ({c.p}/{c.q}) e2^({c.p - c.q}/{c.q}) (tau + w) "
+        "on e2 > 0, e2 < 0 and e2 = 0, for every beta > 0 (the paper's (6): beta = 1)"
     )
     return by_proof("b", "sigma' of (5) is (6)", ok, msg, "sigma' differs from (6)")
 
@@ -106,9 +109,10 @@ def sigma_dot_is_9(c):
     """(c): with (7)-(8), sigma' is (9)."""
     u_n, w = sp.Symbol("u_n", real=True), sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e + u_n + w, c.t)
-    paper9 = -c.a * rpow(c.e2, c.p - c.q, c.q) * (c.rho * c.sigma_e - u_n - w)
+    paper9 = -c.beta * c.a * rpow(c.e2, c.p - c.q, c.q) * (c.rho * c.sigma_e - u_n - w)
     ok = _same(got, _branches(paper9, c.e2, c.t))
-    msg = "with tau = u_eq + u_n and the law's u_eq, sigma' = -(p/q) e2^(p/q-1) (rho sigma - u_n - w)"
+    msg = ("with tau = u_eq + u_n and the law's u_eq = -(q/(beta p)) e2^(2-p/q) - rho sigma, sigma' = -beta (p/q) "
+           "e2^(p/q-1) (rho sigma - u_n - w) for every beta > 0 (the paper's (9): beta = 1)")
     return by_proof("c", "sigma' with (7)-(8) is (9)", ok, msg, "sigma' differs from (9)")
 
 
@@ -117,13 +121,13 @@ def reaching_17(c):
     w = sp.Symbol("w", real=True)
     got = _along(c.sigma_e, c.e1, c.e2, c.u_eq_e - w + w, c.t)  # u_n = -w_hat = -w
     got = {k: c.sigma_e.subs(c.e2, v) * got[k] for k, v in (("+", c.t), ("-", -c.t), ("0", 0))}
-    paper17 = -c.a * c.rho * rpow(c.e2, c.p - c.q, c.q) * c.sigma_e**2
+    paper17 = -c.beta * c.a * c.rho * rpow(c.e2, c.p - c.q, c.q) * c.sigma_e**2
     ok17 = _same(got, _branches(paper17, c.e2, c.t))
     # e2^((p-q)/q) as the real root (e2^(1/q))^(p-q): even power of a real number when p-q is even
     root = rpow(c.e2, 1, c.q) ** (c.p - c.q)
     even = (c.p - c.q) % 2 == 0
     nonneg = even and _same(_branches(root, c.e2, c.t), _branches(sp.Abs(c.e2) ** sp.Rational(c.p - c.q, c.q), c.e2, c.t))
-    ok = ok17 and nonneg
+    ok = ok17 and nonneg and c.beta.is_positive is True
     if not ok:
         return by_proof("d", "reaching condition (17)", False, "", "sigma sigma' does not reduce to (17) with a non-negative factor")
     zero = (
@@ -133,15 +137,17 @@ def reaching_17(c):
     )
     return by_proof(
         "d", "reaching condition (17)", True,
-        f"assuming w_hat = w (12): sigma sigma' = -({c.p} rho/{c.q}) |e2|^({c.p - c.q}/{c.q}) sigma^2 <= 0, "
-        f"since p - q = {c.p - c.q} is even{zero}; (12) itself is not given by the estimator, see (h) and (l)",
+        f"if ŵ = w (w_hat = w, (12)): sigma sigma' = -beta ({c.p} rho/{c.q}) |e2|^({c.p - c.q}/{c.q}) sigma^2 <= 0, "
+        f"since p - q = {c.p - c.q} is even and beta > 0{zero}; (12) itself is not given by the estimator, see (h) "
+        "and (l)",
+        assumes=(W_HAT_EXACT,),
     )  # fmt: skip
 
 
 def e2_zero_not_attractor(c):
     """(e): e2 = 0 is not an attractor off the surface, (18)-(19)."""
     sig = c.model.sym("sigma")
-    paper18 = -sp.Rational(c.q, c.p) * rpow(c.e2, 2 * c.q - c.p, c.q) - c.rho * sig
+    paper18 = -sp.Rational(c.q, c.p) / c.beta * rpow(c.e2, 2 * c.q - c.p, c.q) - c.rho * sig
     ok18 = _same(_branches(c.u_eq_sigma, c.e2, c.t), _branches(paper18, c.e2, c.t))
     at0 = sp.simplify(c.u_eq_sigma.subs(c.e2, 0))
     ok19 = sp.simplify(at0 + c.rho * sig) == 0
@@ -153,10 +159,11 @@ def e2_zero_not_attractor(c):
     if sp.simplify(lim_p - lim_m) == 0:
         return by_proof(
             "e", "e2 = 0 is not an attractor (18)-(19)", True,
-            "assuming w_hat = w: e2' = -(q/p) e2^(2-p/q) - rho sigma (18) is continuous at e2 = 0 where it is "
-            "-rho sigma (19), so sigma*e2' = -rho sigma^2 < 0 in a vicinity of e2 = 0: trajectories cross it",
+            "if ŵ = w (w_hat = w, (12)): e2' = -(q/(beta p)) e2^(2-p/q) - rho sigma (18) is continuous at e2 = 0 where it "
+            "is -rho sigma (19), so sigma*e2' = -rho sigma^2 < 0 in a vicinity of e2 = 0: trajectories cross it",
+            assumes=(W_HAT_EXACT,),
         )  # fmt: skip
-    band = sp.simplify(sp.Rational(c.q, c.p) / c.rho)
+    band = sp.simplify(sp.Rational(c.q, c.p) / (c.beta * c.rho))
     return by_proof(
         "e", "e2 = 0 is not an attractor (18)-(19)", False, "", fails="warning", failure=
         f"p/q = 2: e2' jumps at e2 = 0 from {lim_m} to {lim_p}; for |sigma| < {band} = {_fmt(band.subs(c.values))} "
@@ -167,7 +174,7 @@ def e2_zero_not_attractor(c):
 def finite_time_20(c):
     """(f): on sigma = 0 the time from e1(0) to the origin is (20)."""
     e1, t = c.e1, c.t
-    e2_on = -rpow(e1, c.q, c.p)  # the surface solved for e2
+    e2_on = -rpow(e1, c.q, c.p) / c.beta ** sp.Rational(c.q, c.p)  # the surface solved for e2: -(e1/beta)^(q/p)
     on_surface = all(sp.simplify(v) == 0 for v in _branches(c.sigma_e.subs(c.e2, e2_on), e1, t).values())
     odd = sp.simplify(e2_on.subs(e1, -t) + e2_on.subs(e1, t)) == 0
     E, x = sp.Symbol("E", positive=True), sp.Symbol("xi", positive=True)
@@ -179,17 +186,19 @@ def finite_time_20(c):
             "p = q: on sigma = 0, e1' = -e1 decays exponentially; the origin is not reached in finite time and (20) "
             "does not apply" if ok else "the motion on sigma = 0 is not e1' = -e1",
         )  # fmt: skip
-    # e1' = e2 = -e1^(q/p) < 0 for e1 = xi > 0: t_s = integral_0^E d xi / xi^(q/p)
+    # e1' = e2 = -(e1/beta)^(q/p) < 0 for e1 = xi > 0: t_s = integral_0^E d xi / (xi/beta)^(q/p)
     speed = -e2_on.subs(e1, x)
     ts = sp.simplify(sp.integrate(1 / speed, (x, 0, E)))
-    paper20 = sp.Rational(c.p, c.p - c.q) * E ** (1 - sp.Rational(c.q, c.p))
+    paper20 = c.beta ** sp.Rational(c.q, c.p) * sp.Rational(c.p, c.p - c.q) * E ** (1 - sp.Rational(c.q, c.p))
     ok = on_surface and odd and sp.simplify(ts - paper20) == 0
     if not ok:
         return by_proof("f", "finite time on the surface (20)", False, "", "the reaching time on sigma = 0 differs from (20)")
+    at_one = float((c.beta ** sp.Rational(c.q, c.p) * sp.Rational(c.p, c.p - c.q)).subs(c.values))
     return by_proof(
         "f", "finite time on the surface (20)", True,
-        f"on sigma = 0, e1' = -e1^({c.q}/{c.p}); integrating gives t_s = {c.p}/{c.p - c.q} |e1(t_r)|^(1 - {c.q}/{c.p}) "
-        f"(= {_fmt(sp.Rational(c.p, c.p - c.q))} s for |e1| = 1), odd in e1",
+        f"on sigma = 0, e1' = -(e1/beta)^({c.q}/{c.p}); integrating gives t_s = beta^({c.q}/{c.p}) {c.p}/{c.p - c.q} "
+        f"|e1(t_r)|^(1 - {c.q}/{c.p}) (the paper's (20) at beta = 1; = {_fmt(at_one)} s for |e1| = 1 at the spec's "
+        "beta), odd in e1",
     )  # fmt: skip
 
 
@@ -249,7 +258,7 @@ def estimator_classical_is_gf(c):
 
 def estimator_14(c):
     """(g): (14) from (13); (23) for (21), (26) for (24); the generated estimator realises it."""
-    if c.model.parts.info["estimator"] == "classical":
+    if c.model.parts.record.estimator == "classical":
         return estimator_classical_is_gf(c)
     G, u_n, sig = sp.Symbol("G"), sp.Symbol("u_n"), sp.Symbol("sigma")
     sol = sp.solve(sp.Eq(u_n, -c.rho * G * sig + G * u_n), u_n)
@@ -354,7 +363,7 @@ def _euler_structure(c) -> dict:
     closed = {"any": 2 * T} if c.filt.order == 1 else {"k<=1": 2 * k * T, "k>1": 2 * T / (k + sp.sqrt(k**2 - 1))}
     # the realised estimator with u_n = -w_hat fed back (estimator on); the classical UDE has no
     # such inner loop, its states are Gf's own
-    if c.model.parts.info["estimator"] == "classical":
+    if c.model.parts.record.estimator == "classical":
         *_, A_est = _classical_estimator(c)
     else:
         _, A_est = _realised_estimator(c)
@@ -382,11 +391,11 @@ def euler_estimator(c, structure=None):
     est_poles = [complex(p) for p in np.linalg.eigvals(np.array(A_est.subs(c.values), dtype=float))]
     est_bound = euler_step_bound_numeric(est_poles)
     # and the generated discrete filter itself: spectral radius of I + Ts*A of the realisation
-    A = m.parts.info["realization"][0]
+    A = m.parts.record.realization[0]
     rad = max(abs(np.linalg.eigvals(np.eye(A.shape[0]) + ts * np.array(A.subs(c.values), dtype=float))))
     ok = agrees and ts < bound and ts < est_bound and rad < 1
     est = f"Ts < {_fmt(est_bound)} s" if math.isfinite(est_bound) else "any Ts (integrator)"
-    inner = "with u_n = -w_hat fed back" if m.parts.info["estimator"] == "paper" else "(Gf's poles, no inner loop)"
+    inner = "with u_n = -w_hat fed back" if m.parts.record.estimator == "paper" else "(Gf's poles, no inner loop)"
     msg = (
         f"Gf{label}: Ts < {closed} = {_fmt(bound)} s; realised estimator {inner} (poles "
         f"{', '.join(_fmt(p.real) for p in est_poles)}): {est}; Ts = {ts:g} s, |eig(I + Ts A)| = {rad:.6f}"
@@ -398,14 +407,6 @@ def euler_estimator(c, structure=None):
 
 
 # --------------------------------------------------------------------------- (l)
-def linear_loop(model):
-    """Jacobian of the nominal error loop at the origin (exact for p = q, where it is linear)."""
-    X, Xdot = error_loop(model)
-    J = sp.Matrix([[sp.diff(f, x) for x in X] for f in Xdot])
-    zero = {x: 0 for x in X}
-    return X, sp.simplify(J.subs(zero))
-
-
 def _pq_counterpart(model):
     spec = model.spec
     gains = dict(spec.gains, p=1, q=1)
@@ -417,7 +418,8 @@ def _loop_structure(c) -> dict:
     polynomial and Routh-Hurwitz conditions, and which of them hold for every positive gain."""
     m = c.model
     lin_model = m if c.p == c.q else _pq_counterpart(m)
-    X, J = linear_loop(lin_model)
+    X, J = error_jacobian(lin_model)  # at the origin: exact for p = q, where the loop is linear
+    J = sp.simplify(J)
     char = sp.factor((s * sp.eye(len(X)) - J).det())
     conds = []
     for factor, _ in sp.factor_list(char, s)[1]:  # Hurwitz iff every factor is
@@ -458,7 +460,7 @@ def closed_loop_with_estimator(c, verdict=None, structure=None):
         )
         return by_proof("l", "closed loop with the estimator", ok, msg, "UNSTABLE: " + msg, data)
     why = ("the paper's (17) assumes w_hat = w although (11) makes w_hat an integral of sigma (14)"
-           if m.parts.info["estimator"] == "paper" else "(17) assumes w_hat = w, true only up to (1 - Gf) w")
+           if m.parts.record.estimator == "paper" else "(17) assumes w_hat = w, true only up to (1 - Gf) w")
     counterpart = f"the p = q counterpart, {char}: {cond_txt}, {'stable' if stable_ct and stable_dt else 'UNSTABLE'}"
     head = (f"p != q: no proof (the loop is nonlinear and not differentiable at e2 = 0, and {why}); "
             f"for orientation, {counterpart}")  # fmt: skip

@@ -16,18 +16,25 @@ status             meaning
 Severity ``error`` is a violated condition, an unstable or cycling loop, a violated
 requirement (generate refuses); ``warning`` asks for attention; ``pass`` is allowed only with
 ``proven``, ``measured`` or ``not_applicable`` -- an unproven claim is at best a warning.
+
+A **conditional** proof -- exact, but under a hypothesis the design does not guarantee (the
+reaching condition (17) assumes w_hat = w) -- keeps ``proven`` and lists its hypotheses in
+``assumes`` (JSON ``"assumes": [...]``, empty for an unconditional result); its message states
+them ("if w_hat = w").  A claim built on it is ``conditional``, never ``verified``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results"]
+__all__ = ["CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results", "W_HAT_EXACT"]
 
 SEVERITIES = ("pass", "warning", "error")
 STATUSES = ("proven", "measured", "unproven", "violated", "not_applicable")
 #: the statuses a passing check may have
 EARNED = ("proven", "measured", "not_applicable")
+#: the hypothesis of the paper's reaching and crossing arguments (12): the estimate is exact
+W_HAT_EXACT = "w_hat = w"
 
 
 @dataclass
@@ -38,8 +45,11 @@ class CheckResult:
     message: str
     data: dict = field(default_factory=dict)
     status: str = ""
+    #: the hypotheses a proof rests on that the design does not guarantee (empty: unconditional)
+    assumes: tuple = ()
 
     def __post_init__(self):
+        self.assumes = tuple(self.assumes)
         if self.severity not in SEVERITIES:
             raise ValueError(f"check {self.id}: severity {self.severity!r}")
         if self.status not in STATUSES:
@@ -50,19 +60,21 @@ class CheckResult:
     @classmethod
     def from_dict(cls, d: dict) -> "CheckResult":
         """The inverse of :meth:`as_dict` (a cached result)."""
-        return cls(d["id"], d["title"], d["severity"], d["message"], d["data"], status=d["status"])
+        return cls(d["id"], d["title"], d["severity"], d["message"], d["data"], status=d["status"],
+                   assumes=tuple(d.get("assumes", ())))  # fmt: skip
 
     def as_dict(self):
         """The result as JSON-ready values (``designer check --json``'s entry)."""
         return {"id": self.id, "title": self.title, "severity": self.severity, "status": self.status,
-                "message": self.message, "data": self.data}  # fmt: skip
+                "assumes": list(self.assumes), "message": self.message, "data": self.data}  # fmt: skip
 
 
-def by_proof(cid, title, ok, message, failure=None, data=None, fails="error") -> CheckResult:
+def by_proof(cid, title, ok, message, failure=None, data=None, fails="error", assumes=()) -> CheckResult:
     """The result of an exact argument: ``pass``/``proven`` when ``ok``, else ``fails``/``violated``
-    with ``failure`` (default: the message) as the message."""
+    with ``failure`` (default: the message) as the message.  ``assumes``: the hypotheses of a
+    conditional proof (the message must state them)."""
     if ok:
-        return CheckResult(cid, title, "pass", message, data or {}, status="proven")
+        return CheckResult(cid, title, "pass", message, data or {}, status="proven", assumes=assumes)
     return CheckResult(cid, title, fails, message if failure is None else failure, data or {}, status="violated")
 
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from ..analysis.transfer import error_jacobian
 from ..symbolic import Sig
 from ..symbolic.filters import s
 from ..symbolic.lti import euler_step_bound_numeric, hurwitz_conditions
 from ..symbolic.proof import abs_bound, along, branches, quadrant_derivative, same
-from .ntsm_ude import linear_loop
 from .results import CheckResult, by_proof
 
 
@@ -93,7 +93,7 @@ def fosm_checks(model, verdict=None):
         _sigma_dot_check(model, "sm.a", "sigma' = (1 - beta) e2 - rho sign(sigma) + w",
                          lambda sig, w: (1 - beta) * e2 - rho * sp.sign(sig) + w),  # fmt: skip
     ]
-    b = dict((p.name, p.value) for p in model.params)["beta"]
+    b = model.gain_record.beta
     if b == 1.0:
         out.append(_reach(model, "sm.b", "rho", ""))
     else:
@@ -116,7 +116,7 @@ def ntsmc_checks(model, verdict=None):
                          exponents=("beta",)),  # fmt: skip
         _reach(model, "sm.b", "rho", "beta |e2|^(beta-1) "),
     ]
-    b = sp.Rational(repr(dict((p.name, p.value) for p in model.params)["beta"]))
+    b = sp.Rational(repr(model.gain_record.beta))
     ts = _finite_time(1 / b)
     out.append(surface_motion(
         model, "sm.c", -Sig(e1, 1 / b),
@@ -129,7 +129,8 @@ def ntsmc_checks(model, verdict=None):
 # --------------------------------------------------------------------------- PID
 def linear_loop_check(model):
     """A linear law: the loop's characteristic polynomial and Routh-Hurwitz, and Euler at Ts."""
-    X, J = linear_loop(model)  # the loop is linear: its Jacobian is the loop
+    X, J = error_jacobian(model)  # the loop is linear: its Jacobian at the origin is the loop
+    J = sp.simplify(J)
     char = sp.factor((s * sp.eye(len(X)) - J).det())
     conds = []
     for factor, _ in sp.factor_list(char, s)[1]:
@@ -169,7 +170,7 @@ def ftsmc_checks(model, verdict=None):
     w_hat = model.expand(model.sym("w_hat"), keep={zsym}).subs({zsym: Zs, zd: Zd})
     tf = sp.simplify(w_hat.subs(Zs, W / s) / W)
     ok_tf = sp.simplify(tf - 1 / (h * s + 1)) == 0
-    hv = dict((p.name, p.value) for p in model.params)["h"]
+    hv = model.gain_record.h
     ts = model.spec.sample_time
     ok = ok_int and ok_tf and ts < 2 * hv
     return [
@@ -214,16 +215,16 @@ def cftc_checks(model, verdict=None):
         ),  # fmt: skip
     ]
     D, why = disturbance_bound(model)
-    v = dict((p.name, p.value) for p in model.params)
+    v = model.gain_record
     if D is None:
         out.append(CheckResult("sm.b", "practical sliding band", "warning", f"UNPROVEN: cannot bound sigma: {why}",
                                status="unproven"))  # fmt: skip
     else:
         # k1 s + k2 s^p = D has one positive root: the band the reaching law cannot enter below
-        lo, hi = 0.0, max(D / v["k1"], (D / v["k2"]) ** (1 / v["power"]))
+        lo, hi = 0.0, max(D / v.k1, (D / v.k2) ** (1 / v.power))
         for _ in range(200):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if v["k1"] * mid + v["k2"] * mid ** v["power"] < D else (lo, mid)
+            lo, hi = (mid, hi) if v.k1 * mid + v.k2 * mid ** v.power < D else (lo, mid)
         out.append(by_proof("sm.b", "practical sliding band", True,
                          f"{why}: sigma enters |sigma| <= {hi:.3g} (root of k1 s + k2 s^p = D) in finite time; "
                          "a continuous law reaches a band, not sigma = 0, under a persistent w"))  # fmt: skip

@@ -1,28 +1,40 @@
 """Control laws: symbolic definitions only, one module per law, and their registry.
 
-:data:`LAWS` maps ``controller.law`` to the law object; :data:`VARIANTS` lists the variants the
-comparison simulates, in the paper's order, with the label, colour and line style every figure,
-table and report uses (the paper's colours: proposed blue, FOSM red, NTSMC green, PID magenta,
-FTSMC cyan, CFTC yellow; the classical-UDE variant dashed violet).
+:data:`REGISTRY` is the one place a law is registered: one entry per law -- the module under
+``designer/laws/`` that defines it (its ``LAW``) and the variants the comparison simulates of it
+(none: the law is not compared).  From it :data:`LAWS` maps ``controller.law`` to the law object
+and :data:`VARIANTS` lists the variants in the comparison's order (the paper's), with the label,
+colour and line style every figure, table and report uses (the paper's colours: proposed blue,
+FOSM red, NTSMC green, PID magenta, FTSMC cyan, CFTC yellow; the classical-UDE variant dashed
+violet).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
 
-from .base import Gain, Law, LawContext, LawParts, Param, Signal, State, signal
-from .cftc import LAW as _cftc
-from .custom import LAW as _custom
-from .fosm import LAW as _fosm
-from .ftsmc import LAW as _ftsmc
-from .ntsm_ude import LAW as _ntsm_ude
-from .ntsmc import LAW as _ntsmc
-from .pid import LAW as _pid
+from .base import EstimatorFilter, Gain, Law, LawContext, LawParts, LawRecord, Param, Signal, State, signal
 
-__all__ = ["LAWS", "VARIANTS", "BY_VARIANT", "Variant", "variant_key", "style", "Law", "LawContext", "LawParts",
-           "Param", "Signal", "State", "Gain", "signal"]  # fmt: skip
-
-LAWS = {law.key: law for law in (_ntsm_ude, _fosm, _ntsmc, _pid, _ftsmc, _cftc, _custom)}
+__all__ = [
+    "BY_VARIANT",
+    "LAWS",
+    "REGISTRY",
+    "VARIANTS",
+    "EstimatorFilter",
+    "Gain",
+    "Law",
+    "LawContext",
+    "LawParts",
+    "LawRecord",
+    "Param",
+    "Signal",
+    "State",
+    "Variant",
+    "signal",
+    "style",
+    "variant_key",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -37,15 +49,29 @@ class Variant:
     forced: dict = field(default_factory=dict)
 
 
-VARIANTS = (
-    Variant("ntsm_ude", "ntsm_ude", "NTSM+UDE (proposed)", "blue", forced={"estimator": "paper"}),
-    Variant("ntsm_ude_classical", "ntsm_ude", "NTSM + classical UDE", "#6a5acd", "--", {"estimator": "classical"}),
-    Variant("fosm", "fosm", "FOSM", "red"),
-    Variant("ntsmc", "ntsmc", "NTSMC", "green"),
-    Variant("pid", "pid", "PID", "magenta"),
-    Variant("ftsmc", "ftsmc", "FTSMC", "cyan"),
-    Variant("cftc", "cftc", "CFTC", "#e6c200"),  # yellow, darkened enough to read on white
+#: the registry, one entry per law in the comparison's order: the law's module under designer/laws/
+#: (it defines ``LAW``) and the variants the comparison simulates of it
+REGISTRY = (
+    ("ntsm_ude", Variant("ntsm_ude", "ntsm_ude", "NTSM+UDE (proposed)", "blue", forced={"estimator": "paper"}),
+     Variant("ntsm_ude_classical", "ntsm_ude", "NTSM + classical UDE", "#6a5acd", "--", {"estimator": "classical"})),
+    ("fosm", Variant("fosm", "fosm", "FOSM", "red")),
+    ("ntsmc", Variant("ntsmc", "ntsmc", "NTSMC", "green")),
+    ("pid", Variant("pid", "pid", "PID", "magenta")),
+    ("ftsmc", Variant("ftsmc", "ftsmc", "FTSMC", "cyan")),
+    ("cftc", Variant("cftc", "cftc", "CFTC", "#e6c200")),  # yellow, darkened enough to read on white
+    ("custom",),  # a law written in the spec: never a variant of the comparison
 )
+
+
+def _law(module: str) -> Law:
+    law = importlib.import_module(f"{__name__}.{module}").LAW
+    if not isinstance(law, Law) or law.key != module:
+        raise TypeError(f"designer.laws.{module}.LAW must be a Law whose key is {module!r}")
+    return law
+
+
+LAWS = {law.key: law for law in (_law(module) for module, *_ in REGISTRY)}
+VARIANTS = tuple(v for _, *variants in REGISTRY for v in variants)
 BY_VARIANT = {v.key: v for v in VARIANTS}
 
 

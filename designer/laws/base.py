@@ -15,15 +15,29 @@ Each gain is declared once, as a :class:`Gain`; parsing the spec, the run-time p
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
-from functools import lru_cache
+import math
+from dataclasses import dataclass, field, make_dataclass
+from functools import cache, lru_cache
 
 import sympy as sp
 
 from ..errors import SpecError
 from ..util.toml_table import Table
 
-__all__ = ["Gain", "Param", "Signal", "State", "LawParts", "LawContext", "Law", "signal", "GAIN_MIN", "GAIN_MAX"]
+__all__ = [
+    "GAIN_MAX",
+    "GAIN_MIN",
+    "EstimatorFilter",
+    "Gain",
+    "Law",
+    "LawContext",
+    "LawParts",
+    "LawRecord",
+    "Param",
+    "Signal",
+    "State",
+    "signal",
+]  # fmt: skip
 
 #: every gain's magnitude lies within [GAIN_MIN, GAIN_MAX] (besides its own bounds): far beyond any
 #: design a fixed-step loop can run, and products of a few gains stay finite in double precision
@@ -111,15 +125,59 @@ class State:
     next: sp.Expr | None = None
 
 
+@dataclass(frozen=True)
+class LawRecord:
+    """The law-specific objects a law's own checks and analysis read (the NTSM+UDE law's surface
+    exponents and filter, a custom law's definition): each law that has any subclasses this with
+    typed fields, so a reader names an attribute, never a string key."""
+
+
 @dataclass
 class LawParts:
+    """What :meth:`Law.build` contributes to the model: parameters, signals and states, the
+    extra outputs, structural constants (``#define``) and the law's own :class:`LawRecord`."""
+
     title: str
     params: list[Param]
     signals: list[Signal]
     states: list[State]
     outputs: list[str]  # extra signal names to expose in the output struct
     constants: dict = field(default_factory=dict)  # structural integers (e.g. p, q) -> #define
-    info: dict = field(default_factory=dict)  # law-specific objects the checks read
+    record: LawRecord | None = None  # law-specific objects its checks and analysis read
+
+
+@dataclass(frozen=True)
+class EstimatorFilter:
+    """The low-pass filter through which a law estimates the disturbance, at the spec's numbers:
+    ``1/(T s + 1)`` (``order = 1``) or ``1/(T^2 s^2 + 2 k T s + 1)`` (``order = 2``), with the
+    names of the run-time parameters that set ``T`` and ``k``.
+
+    The measured code asks it for the filter's slowest time constant and for the run-time
+    parameters of another (T, k) -- it never spells a gain's name itself."""
+
+    order: int
+    T: float
+    k: float | None
+    T_name: str
+    k_name: str | None = None
+
+    @property
+    def time_constant(self) -> float:
+        """The slowest time constant of the filter, s: ``T`` for order 1; for order 2 the larger
+        of the two real ones, ``T/(k - sqrt(k^2 - 1))`` (k >= 1), or ``T/k`` (the envelope, k < 1)."""
+        if self.order == 1:
+            return self.T
+        k = self.k
+        # T/(k - sqrt(k^2 - 1)) written without the cancellation (it is 0 in floats for a large k)
+        return self.T * (k + math.sqrt(k * k - 1.0)) if k >= 1.0 else self.T / k
+
+    def params(self, T: float | None = None, k: float | None = None) -> dict:
+        """``{run-time parameter: value}`` that sets the filter's ``T`` and (order 2) ``k``; a
+        value not given is left out (the design's own is kept)."""
+        out = {} if T is None else {self.T_name: float(T)}
+        if k is not None and self.k_name is not None:
+            out[self.k_name] = float(k)
+        return out
 
 
 @dataclass(frozen=True)
@@ -204,9 +262,22 @@ class Law:
             raise KeyError(name)
         return ("controller", name)
 
+    #: the tables of the spec the law's gains sit in (key paths; :meth:`key_path` places each gain)
+    gain_tables: tuple[tuple[str, ...], ...] = (("controller",),)
+
     def to_table(self, values: dict) -> dict:
         """The ``[controller]`` table (without ``law``) whose :meth:`parse` gives ``values`` back."""
         return {g.name: values[g.name] for g in self.gains if values.get(g.name) is not None}
+
+    def gain_record(self, values: dict):
+        """``values`` (what :meth:`parse` returned) as a frozen record with one attribute per key:
+        code outside the law reads ``record.rho``, never ``values["rho"]``."""
+        return _record_type(type(self).__name__, tuple(values))(**values)
+
+    def estimator_filter(self, values: dict) -> EstimatorFilter | None:
+        """The filter through which the law estimates the disturbance, at ``values``; None for a
+        law without one."""
+        return None
 
     def parse_compare(self, table: Table) -> dict:
         """Gains for the comparison: the table's keys over :attr:`defaults`, validated by parse."""
@@ -246,13 +317,29 @@ class Law:
         """Every name the law itself uses: gains, signals and states of every configuration."""
         return _internal_names(self)
 
+    def constant_names(self) -> frozenset:
+        """The names of the structural ``#define`` s the law's parts ask for (``P``, ``Q``: the
+        header's ``<NAME>_P``), over every configuration."""
+        return frozenset(n for parts in _configuration_parts(self) for n in parts.constants)
+
+
+@cache
+def _record_type(law_class: str, names: tuple):
+    """The frozen record class of a law's gains ``names`` (one per law and set of names)."""
+    return make_dataclass(f"{law_class}Gains", list(names), frozen=True)
+
+
+@lru_cache(maxsize=None)
+def _configuration_parts(law: Law) -> tuple:
+    """The law built in every configuration, with and without saturation (built once)."""
+    return tuple(law.build(LawContext.generic(sat, aw), values) for values in law.configurations()
+                 for sat, aw in ((True, True), (False, False)))  # fmt: skip
+
 
 @lru_cache(maxsize=None)
 def _internal_names(law: Law) -> frozenset:
     out = set(law.gain_names)
-    for values in law.configurations():
-        for sat, aw in ((True, True), (False, False)):
-            parts = law.build(LawContext.generic(sat, aw), values)
-            out |= {p.name for p in parts.params} | {s.name for s in parts.signals} | {s.name for s in parts.states}
+    for parts in _configuration_parts(law):
+        out |= {p.name for p in parts.params} | {s.name for s in parts.signals} | {s.name for s in parts.states}
     return frozenset(out)
 

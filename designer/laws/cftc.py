@@ -37,7 +37,7 @@ class Cftc(Law):
             "virtual control -(gamma beta)^-1 e2^(2-gamma) - k1 sigma - k2 sigma^power",
         )
         return LawParts(title=self.describe(values), params=self.params(values), signals=[sigma, tau], states=[],
-                        outputs=["tau"], info={})  # fmt: skip
+                        outputs=["tau"])  # fmt: skip
 
 
 LAW = Cftc()

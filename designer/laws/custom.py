@@ -14,13 +14,13 @@ A gain's symbol carries the sign of its value (positive, negative): the proofs o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .base import Law, LawParts, Param, State, signal
+from .base import Law, LawParts, LawRecord, Param, State, signal
 
-__all__ = ["CustomDefinition", "CustomLaw", "LAW", "gain_symbol"]
+__all__ = ["LAW", "CustomDefinition", "CustomLaw", "CustomRecord", "gain_symbol"]
 
 
 def gain_symbol(name: str, value: float) -> sp.Symbol:
@@ -35,12 +35,17 @@ def gain_symbol(name: str, value: float) -> sp.Symbol:
 @dataclass(frozen=True)
 class CustomDefinition:
     """The structure of a custom law: its gains' names and signs, its states (name, rate, init)
-    and signals (name, expression), in the spec's order, and an optional Lyapunov candidate."""
+    and signals (name, expression), in the spec's order, and an optional Lyapunov candidate.
+
+    ``texts`` keeps each expression as the spec wrote it, ``((key path under [controller], text),
+    ...)`` -- ``("signals", name)``, ``("states", name, "rate")``, ``("lyapunov", "V")`` -- so that
+    :meth:`CustomLaw.to_table` gives the spec's own text back; it is not part of the structure."""
 
     gains: tuple  # (name, sign) with sign in (-1, 0, 1)
     states: tuple  # (name, rate: sp.Expr, init: float)
     signals: tuple  # (name, expr: sp.Expr)
     lyapunov: sp.Expr | None = None
+    texts: tuple = field(default=(), compare=False)
 
     def __repr__(self):  # the structure key of the proof cache: exact, assumptions included
         return "CustomDefinition(" + repr((self.gains, [(n, sp.srepr(r), i) for n, r, i in self.states],
@@ -53,6 +58,15 @@ class CustomDefinition:
         return tuple(n for n, _ in self.gains) + tuple(n for n, _, _ in self.states) + tuple(n for n, _ in self.signals)
 
 
+@dataclass(frozen=True)
+class CustomRecord(LawRecord):
+    """What the custom law's checks read (:attr:`LawParts.record`): the definition and its Lyapunov
+    candidate over the context's symbols (None when the spec gives none)."""
+
+    definition: CustomDefinition
+    lyapunov: sp.Expr | None
+
+
 class CustomLaw(Law):
     """A law whose gains, states and signals the spec writes (module docstring)."""
 
@@ -62,6 +76,7 @@ class CustomLaw(Law):
     defaults = {}
     #: the gains' values are numbers; the definition is the structure
     structural = ("definition",)
+    gain_tables = (("controller", "gains"),)
 
     def parse(self, table):  # pragma: no cover - the spec layer parses a custom law (designer.spec.custom)
         """A custom law is parsed by :func:`designer.spec.custom.parse_custom`, with the expression parser."""
@@ -70,6 +85,33 @@ class CustomLaw(Law):
     def configurations(self) -> list[dict]:
         """None: a custom law's names are the spec's own (checked against the interface there)."""
         return []
+
+    def to_table(self, values: dict) -> dict:
+        """The ``[controller]`` tables (without ``law``) that :func:`designer.spec.custom.parse_custom`
+        reads back to ``values``: the gains at ``values``' numbers, the states, signals and Lyapunov
+        candidate as the spec wrote them.
+
+        Raises
+        ------
+        ValueError
+            The definition was not read from a spec (it has no texts to write).
+        """
+        d: CustomDefinition = values["definition"]
+        texts = dict(d.texts)
+        wanted = [("signals", n) for n, _ in d.signals] + [("states", n, "rate") for n, _, _ in d.states]
+        wanted += [("lyapunov", "V")] if d.lyapunov is not None else []
+        missing = [".".join(k) for k in wanted if k not in texts]
+        if missing:
+            raise ValueError(f"the custom law's definition has no spec text for {', '.join(missing)}")
+        table = {}
+        if d.gains:
+            table["gains"] = {n: values[n] for n, _ in d.gains}
+        if d.states:
+            table["states"] = {n: {"rate": texts[("states", n, "rate")], "init": init} for n, _, init in d.states}
+        table["signals"] = {n: texts[("signals", n)] for n, _ in d.signals}
+        if d.lyapunov is not None:
+            table["lyapunov"] = {"V": texts[("lyapunov", "V")]}
+        return table
 
     def symbols(self, values: dict) -> dict:
         """``{gain name: symbol}`` with the sign of each value."""
@@ -97,9 +139,9 @@ class CustomLaw(Law):
         states = [State(n, r(n), sp.Float(init), f"custom state {n}", rate=rate.xreplace(rename))
                   for n, rate, init in d.states]  # fmt: skip
         outputs = [n for n, _ in d.signals if n not in ("sigma", "w_hat")]
+        lyapunov = None if d.lyapunov is None else d.lyapunov.xreplace(rename)
         return LawParts(title=self.describe(values), params=self.params(values), signals=signals, states=states,
-                        outputs=outputs, info={"definition": d,
-                                               "lyapunov": None if d.lyapunov is None else d.lyapunov.xreplace(rename)})  # fmt: skip
+                        outputs=outputs, record=CustomRecord(d, lyapunov))  # fmt: skip
 
 
 LAW = CustomLaw()

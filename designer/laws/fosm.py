@@ -25,7 +25,7 @@ class Fosm(Law):
         sigma = signal("sigma", ctx.e1 + ctx.e2, "sliding variable e1 + e2")
         tau = signal("tau", -beta * ctx.e2 - rho * sp.sign(sigma.symbol), "virtual control -beta e2 - rho sign(sigma)")
         return LawParts(title=self.describe(values), params=self.params(values), signals=[sigma, tau], states=[],
-                        outputs=["tau"], info={"rho": rho, "beta": beta})  # fmt: skip
+                        outputs=["tau"])  # fmt: skip
 
 
 LAW = Fosm()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..symbolic import Select, Sig
-from .base import Gain, Law, LawParts, State, signal
+from .base import EstimatorFilter, Gain, Law, LawParts, State, signal
 
 
 class Ftsmc(Law):
@@ -54,8 +54,11 @@ class Ftsmc(Law):
                 State("zd", zd, sp.S.Zero, "low-pass of z", rate=(z.symbol - zd) / h),
             ],
             outputs=["u_n", "tau"],
-            info={"h": h},
         )
+
+    def estimator_filter(self, values):
+        """The compensator's low-pass: w_hat = w/(h s + 1), a first-order filter of time constant h."""
+        return EstimatorFilter(1, values["h"], None, "h")
 
 
 LAW = Ftsmc()

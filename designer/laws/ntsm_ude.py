@@ -1,8 +1,12 @@
 """NTSM+UDE: the paper's continuous nonsingular terminal sliding mode law with the UDE.
 
-Sliding surface (5) ``sigma = e1 + e2^(p/q)``, equivalent control (8)
-``u_eq = -(q/p) e2^(2-p/q) - rho sigma``, and ``tau = u_eq + u_n`` (7) with ``u_n = -w_hat``
-(13).  Two estimators, selected by ``controller.estimator``:
+Sliding surface (5) ``sigma = e1 + beta e2^(p/q)``, equivalent control (8)
+``u_eq = -(q/(beta p)) e2^(2-p/q) - rho sigma``, and ``tau = u_eq + u_n`` (7) with
+``u_n = -w_hat`` (13).  The surface gain ``beta`` (``[controller] beta``, default 1) goes beyond
+the paper, whose surface (5) has none (beta = 1): it scales the sliding motion, e1' = -(e1/beta)^(q/p),
+and so the transient the surface imposes; u_eq still cancels e2 in sigma' exactly, and the sliding
+dynamics (10), rho sigma - u_n = w, do not change -- the estimator's input stays rho sigma - u_n.
+Two estimators, selected by ``controller.estimator``:
 
 ``"paper"`` (default) -- eq. (11), ``w_hat = G_f(s) (rho sigma - u_n)``, realised as the filter
     G_f -- (21) or (24) -- driven by ``v = rho sigma - u_n``.  It approximates w by the sliding
@@ -29,17 +33,68 @@ are compile-time constants (``<NAME>_P``, ``<NAME>_Q``), not run-time parameters
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from math import gcd
 
 import sympy as sp
 
 from ..errors import SpecError
 from ..symbolic import Select, rpow
-from ..symbolic.filters import lowpass, realize, realize_miso, s
-from .base import Gain, Law, LawParts, State, signal
+from ..symbolic.filters import Filter, lowpass, realize, realize_miso, s
+from .base import EstimatorFilter, Gain, Law, LawParts, LawRecord, State, signal
+
+__all__ = ["ESTIMATORS", "LAW", "MAX_PQ", "NtsmUde", "NtsmUdeGains", "NtsmUdeRecord"]
 
 MAX_PQ = 999
 ESTIMATORS = ("paper", "classical")
+
+
+@dataclass(frozen=True)
+class NtsmUdeGains:
+    """The law's parsed gains as a record (:meth:`NtsmUde.gain_record`): ``k`` is None for the
+    first-order filter (21)."""
+
+    p: int
+    q: int
+    rho: float
+    estimator: str
+    order: int
+    T: float
+    k: float | None
+    beta: float = 1.0
+
+
+@dataclass(frozen=True)
+class NtsmUdeRecord(LawRecord):
+    """What the law's checks and analysis read of the built law (:attr:`LawParts.record`).
+
+    Attributes
+    ----------
+    p, q : int
+        The surface exponent p/q of (5), reduced (p, q odd keep the parity facts).
+    rho : sympy.Symbol
+        The reaching gain of (8).
+    filter : designer.symbolic.filters.Filter
+        G_f, (21) or (24), over the gains' symbols.
+    realization : tuple
+        The estimator's state-space matrices ``(A, B, C, D)`` (for the classical estimator B and D
+        are the pairs of its two inputs, e2 and tau).
+    z : tuple of sympy.Symbol
+        The estimator's states.
+    estimator : str
+        ``"paper"`` (eq. (11)) or ``"classical"``.
+    beta : sympy.Symbol
+        The surface gain of sigma = e1 + beta e2^(p/q) (positive; the paper's (5) is beta = 1).
+    """
+
+    p: int
+    q: int
+    rho: sp.Symbol
+    filter: Filter
+    realization: tuple
+    z: tuple
+    estimator: str
+    beta: sp.Expr = sp.S.One
 
 
 class NtsmUde(Law):
@@ -50,14 +105,16 @@ class NtsmUde(Law):
         Gain("rho", "reaching gain rho of (8), 1/s"),
         Gain("T", "filter time constant T of G_f, s"),
         Gain("k", "filter damping k of (24)"),
+        Gain("beta", "surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1)"),
     )
     structural = ("p", "q", "estimator", "order")
+    gain_tables = (("controller",), ("controller", "filter"))
     # no legible Table 1: the compare defaults are the shipped paper example's gains (our choice)
     defaults = {"p": 5, "q": 3, "rho": 150.0, "filter": {"order": 2, "T": 0.02, "k": 2.0}}
 
     @property
     def gain_names(self):
-        return ("p", "q", "rho", "T", "k", "estimator")
+        return ("p", "q", "rho", "T", "k", "estimator", "beta")
 
     def parse(self, t):
         p = t.integer("p", ge=1, le=MAX_PQ)
@@ -69,6 +126,7 @@ class NtsmUde(Law):
         if not q <= p <= 2 * q:
             raise SpecError(t.key("p"), f"p/q must satisfy 1 <= p/q <= 2, got {p}/{q} = {p / q:.4g}")
         rho = self.gains[0].parse(t)
+        beta = self.gains[3].parse(t) if t.has("beta") else 1.0  # the paper's surface (5)
         estimator = t.string("estimator", "paper", choices=ESTIMATORS)
         f = t.table("filter")
         order = f.integer("order")
@@ -81,7 +139,7 @@ class NtsmUde(Law):
         elif f.has("k"):
             raise SpecError(f.key("k"), "only a second-order filter (order = 2) has a damping k")
         f.finish()
-        return {"p": p, "q": q, "rho": rho, "estimator": estimator, "order": order, "T": T, "k": k}
+        return {"p": p, "q": q, "rho": rho, "estimator": estimator, "order": order, "T": T, "k": k, "beta": beta}
 
     #: the gains that live in the ``filter`` sub-table of ``[controller]``
     filter_keys = ("order", "T", "k")
@@ -93,8 +151,16 @@ class NtsmUde(Law):
 
     def to_table(self, values):
         filt = {n: values[n] for n in self.filter_keys if values.get(n) is not None}
-        top = {n: values[n] for n in ("p", "q", "rho", "estimator") if values.get(n) is not None}
+        top = {n: values[n] for n in ("p", "q", "rho", "beta", "estimator") if values.get(n) is not None}
         return {**top, "filter": filt}
+
+    def gain_record(self, values) -> NtsmUdeGains:
+        """The parsed gains as a :class:`NtsmUdeGains`."""
+        return NtsmUdeGains(**values)
+
+    def estimator_filter(self, values) -> EstimatorFilter:
+        """G_f at the spec's numbers: (21) with ``T``, or (24) with ``T`` and ``k``."""
+        return EstimatorFilter(values["order"], values["T"], values.get("k"), "T", "k" if values["order"] == 2 else None)
 
     def symbols(self, values):
         sym = super().symbols(values)
@@ -105,7 +171,8 @@ class NtsmUde(Law):
     def describe(self, g):
         filt = f"filter (21), T = {g['T']:g} s" if g["order"] == 1 else f"filter (24), T = {g['T']:g} s, k = {g['k']:g}"
         est = "" if g["estimator"] == "paper" else ", classical UDE estimator"
-        return f"NTSM+UDE, p/q = {g['p']}/{g['q']}, rho = {g['rho']:g}, {filt}{est}"
+        beta = "" if g.get("beta", 1.0) == 1.0 else f", beta = {g['beta']:g}"
+        return f"NTSM+UDE, p/q = {g['p']}/{g['q']}{beta}, rho = {g['rho']:g}, {filt}{est}"
 
     def configurations(self):
         base = self.default_gains()
@@ -119,11 +186,13 @@ class NtsmUde(Law):
         d = gcd(p, q)
         p, q = p // d, q // d
         sym = self.symbols(g)
-        rho, T, k = sym["rho"], sym["T"], sym.get("k")
+        rho, T, k, beta = sym["rho"], sym["T"], sym.get("k"), sym["beta"]
         params = self.params(g)
         filt = lowpass(g["order"], T, k)
-        sigma = signal("sigma", e1 + rpow(e2, p, q), "sliding variable (5)")
-        u_eq = signal("u_eq", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - rho * sigma.symbol, "equivalent control (8)")
+        sigma = signal("sigma", e1 + beta * rpow(e2, p, q), "sliding variable (5), with the surface gain beta")
+        # -(q/(beta p)) e2^(2-p/q): cancels e2 in sigma' = e2 + beta (p/q) e2^(p/q-1) (tau + w) for every beta
+        u_eq_e2 = -sp.Rational(q, p) / beta * rpow(e2, 2 * q - p, q)
+        u_eq = signal("u_eq", u_eq_e2 - rho * sigma.symbol, "equivalent control (8)")
         if g["estimator"] == "paper":
             A, B, C, D = realize(filt.gf)
             z = [sp.Symbol(f"zf{i}", real=True) for i in range(A.shape[0])]
@@ -136,10 +205,9 @@ class NtsmUde(Law):
                 # while u is not saturated; during saturation it gives the inner loop a restoring
                 # term instead of integrating sigma without bound (back-calculation anti-windup).
                 # rho sigma - (tau_applied - u_eq) = (rho sigma + u_eq) - tau_applied, and by (8)
-                # rho sigma + u_eq = -(q/p) e2^(2-p/q): written so, the two large terms never
-                # cancel in floating point.
-                v = signal("v", -sp.Rational(q, p) * rpow(e2, 2 * q - p, q) - ctx.tau_applied,
-                           "estimator input rho*sigma - u_n(applied) of (11)")  # fmt: skip
+                # rho sigma + u_eq = -(q/(beta p)) e2^(2-p/q): written so, the two large terms
+                # never cancel in floating point.
+                v = signal("v", u_eq_e2 - ctx.tau_applied, "estimator input rho*sigma - u_n(applied) of (11)")
             else:
                 v = signal("v", rho * sigma.symbol - u_n.symbol, "estimator input rho*sigma - u_n of (11)")
             rates = A * zv + B * v.symbol
@@ -169,8 +237,7 @@ class NtsmUde(Law):
             states=states,
             outputs=["u_eq", "u_n", "tau"],
             constants={"P": g["p"], "Q": g["q"]},
-            info={"p": p, "q": q, "rho": rho, "filter": filt, "realization": realization, "z": z,
-                  "estimator": g["estimator"]},  # fmt: skip
+            record=NtsmUdeRecord(p, q, rho, filt, realization, tuple(z), g["estimator"], beta),
         )
 
 

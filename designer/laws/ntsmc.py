@@ -29,7 +29,7 @@ class Ntsmc(Law):
         tau = signal("tau", -Sig(ctx.e2, 2 - beta) / beta - rho * sp.sign(sigma.symbol),
                      "virtual control -e2^(2-beta)/beta - rho sign(sigma)")  # fmt: skip
         return LawParts(title=self.describe(values), params=self.params(values), signals=[sigma, tau], states=[],
-                        outputs=["tau"], info={"rho": rho, "beta": beta})  # fmt: skip
+                        outputs=["tau"])  # fmt: skip
 
 
 LAW = Ntsmc()

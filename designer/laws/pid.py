@@ -32,7 +32,7 @@ class Pid(Law):
             # would push u_raw further past the limit (d tau/dt = -ki e1, d u_raw/d tau = 1/g)
             rate = Select(Positive(-ctx.windup * ctx.g * ctx.e1), 0, ctx.e1)
         return LawParts(title=self.describe(values), params=self.params(values), signals=[tau],
-                        states=[State("zi", zi, sp.S.Zero, "integral of e1", rate=rate)], outputs=["tau"], info={})  # fmt: skip
+                        states=[State("zi", zi, sp.S.Zero, "integral of e1", rate=rate)], outputs=["tau"])  # fmt: skip
 
 
 LAW = Pid()

@@ -80,6 +80,11 @@ class Model:
     def param_values(self) -> dict:
         return {p.symbol: p.value for p in self.params}
 
+    @property
+    def gain_record(self):
+        """The spec's gains as the law's record (:meth:`designer.laws.Law.gain_record`): ``.rho``, ``.T``."""
+        return self.law.gain_record(self.spec.gains)
+
     def structure(self) -> str:
         """The design's structure, without its numbers: the law with its structural gains (all of
         them for a law that declares none), the plant expressions and its parameters' signs, the

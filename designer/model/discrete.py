@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ..ir import OutputField
 from ..laws.base import State, signal
 from ..symbolic import Bounded, Clamp, Finite, Select, Sig
 from ..symbolic.names import FAULT_INPUT, FAULT_NUMERIC
@@ -37,18 +38,19 @@ class DiscreteSystem:
     same as one expression per output and next state, for evaluators without branches.
     """
 
-    inputs: list  # (name, symbol, ctype, doc)
+    inputs: list  # the model's Input records
     params: list
     states: list  # State records with ``next`` only (the normal branch)
     signals: list
-    outputs: list  # (field, symbol, doc), normal branch; "fault" last
+    outputs: list[OutputField]  # normal branch; "fault" last
     output_types: dict  # field -> "real" | "int"
     fault: sp.Symbol
     hold: dict  # field -> value on a fault
 
     def select_form(self):
         """(outputs, next states) with the guard as Select: ``fault != 0`` picks the hold."""
-        outs = [Select(self.fault, self.hold[o], sym) if o in self.hold else sym for o, sym, _ in self.outputs]
+        outs = [Select(self.fault, self.hold[o.name], o.symbol) if o.name in self.hold else o.symbol
+                for o in self.outputs]  # fmt: skip
         nexts = [Select(self.fault, st.symbol, st.next) for st in self.states]
         return outs, nexts
 
@@ -141,7 +143,8 @@ def discrete_system(model: Model) -> DiscreteSystem:
         "fault",
         Select(Bounded(model.sym("input_max"), *reals), Select(Finite(*checked, *raw_next), 0, FAULT_NUMERIC),
                FAULT_INPUT),
-        "0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen)",
+        "0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); "
+        "3: init refused the parameters or the build (every sample)",
     )  # fmt: skip
     signals.append(fault)
     u_last = sp.Symbol("u_last", real=True)
@@ -152,16 +155,16 @@ def discrete_system(model: Model) -> DiscreteSystem:
         states.append(State(st.name, st.symbol, st.init, st.doc, next=clamped.symbol))
     states.append(State("u_last", u_last, sp.S.Zero, "last valid u: the output held on a fault", next=model.sym("u")))
     sig = {s.name: s for s in model.signals}
-    outputs = [(o, sig[o].symbol, sig[o].doc) for o in model.outputs]
-    outputs.append(("fault", fault.symbol, fault.doc))
+    outputs = [OutputField(o, sig[o].symbol, sig[o].doc) for o in model.outputs]
+    outputs.append(OutputField("fault", fault.symbol, fault.doc))
     hold = {o: (u_last if o == "u" else sp.S.Zero) for o in model.outputs}
     return DiscreteSystem(
-        inputs=[(i.name, i.symbol, i.ctype, i.doc) for i in model.inputs],
+        inputs=list(model.inputs),
         params=list(model.params),
         states=states,
         signals=signals,
         outputs=outputs,
-        output_types={o: "int" if o == "fault" else "real" for o, _, _ in outputs},
+        output_types={o.name: "int" if o.name == "fault" else "real" for o in outputs},
         fault=fault.symbol,
         hold=hold,
     )

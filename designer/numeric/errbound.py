@@ -36,6 +36,7 @@ no overflow, and C evaluating each printed expression in float without contracti
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import sympy as sp
 
@@ -51,6 +52,15 @@ LIBM = 2.0 * U  # float libm functions: within 2 ulp
 
 def _round(mag):
     return U * mag + TINY
+
+
+def _constant(e):
+    """A number, pi or E as the C spells it: an integer below 2^24 exactly, any other value
+    rounded once (a rational is printed as (p.0f/q.0f): one rounded division)."""
+    v = float(e)
+    if e.is_Rational and not e.is_Integer:
+        return v, _round(abs(v))
+    return v, (0.0 if v == int(v) and abs(v) < 2**24 else _round(abs(v)))
 
 
 def _image(f, v, e):
@@ -74,6 +84,59 @@ def _spow(v, a):
     return math.copysign(abs(v) ** a, v) if v != 0 else 0.0
 
 
+def _libm(fv, img):
+    """``(value, bound)`` of a float libm function: ``img``, the image of the argument's bound,
+    plus the function's own 2 ulp."""
+    return fv, img + LIBM * abs(fv) + TINY
+
+
+def _atan2(args):
+    """atan2 by the angle at the corners of the input rectangle (unbounded when it reaches the
+    origin or the branch cut)."""
+    (y, ey), (x, ex) = args
+    v = math.atan2(y, x)
+    if not (math.isfinite(v) and math.isfinite(ey) and math.isfinite(ex)):
+        return math.nan, math.inf
+    if (abs(x) <= ex and abs(y) <= ey) or (x - ex < 0 and abs(y) <= ey):
+        return v, math.inf  # the rectangle reaches the origin or the branch cut
+    corners = [math.atan2(y + a * ey, x + b * ex) for a in (-1, 1) for b in (-1, 1)]
+    return v, max(abs(c - v) for c in corners) + LIBM * abs(v) + TINY
+
+
+def _lipschitz1(impl, v, ev):
+    return impl(v), ev + LIBM
+
+
+def _monotone(impl, v, ev):
+    return _libm(*_image(impl, v, ev))
+
+
+def _even(impl, v, ev):
+    """Decreasing, then increasing about 0: the magnitudes' image."""
+    lo = 0.0 if abs(v) <= ev else abs(v) - ev
+    try:
+        fv = impl(v)
+    except OverflowError:  # cosh beyond ~710: the double is inf, and so is the bound
+        return math.inf, math.inf
+    try:
+        img = max(abs(impl(abs(v) + ev) - fv), abs(fv - impl(lo)))
+    except OverflowError:
+        img = math.inf
+    return _libm(fv, img)
+
+
+def _tan(impl, v, ev):
+    """Monotone between poles (unbounded across one)."""
+    k_lo, k_hi = math.floor((v - ev) / math.pi + 0.5), math.floor((v + ev) / math.pi + 0.5)
+    if k_lo != k_hi:
+        return impl(v), math.inf
+    return _libm(*_image(impl, v, ev))
+
+
+#: a one-argument catalogue function's ``bound`` -> its rule ``(impl, value, bound) -> (value, bound)``
+_RULES = {"lipschitz1": _lipschitz1, "monotone": _monotone, "even": _even, "tan": _tan}
+
+
 class ErrorBound:
     """Evaluate an IR step in double with error bounds; ``step(inputs) -> {output: (value, bound)}``."""
 
@@ -89,10 +152,10 @@ class ErrorBound:
         kinds = self.ir.kinds
         pmap = {s: self.params[s] for s in self.params}
         syms = {s.name: s for s in kinds}
-        for name, init, _ in self.ir.states:
-            self.state[syms[name]] = self._ev(sp.sympify(init), pmap)
+        for st in self.ir.states:
+            self.state[syms[st.name]] = self._ev(sp.sympify(st.init), pmap)
         # derived values: computed once in float by init/retune, each with its own rounding
-        self.derived = {sym: self._ev(e, pmap) for _, sym, e in self.ir.derived}
+        self.derived = {d.symbol: self._ev(d.expr, pmap) for d in self.ir.derived}
 
     def set_state(self, values: dict):
         """Start the next step from these (double) state values, each rounded to float once."""
@@ -116,10 +179,10 @@ class ErrorBound:
         env.update(self.derived)
         for a in self.ir.body:
             env[a.symbol] = self._ev(a.expr, env)
-        outs = {name: env[sym] for name, sym, _ in self.ir.outputs}
-        updates = {syms[name]: env[sym] for name, sym in self.ir.updates}
+        outs = {o.name: env[o.symbol] for o in self.ir.outputs}
+        updates = {syms[u.state]: env[u.symbol] for u in self.ir.updates}
         if self.ir.guard is not None:
-            fsym, hold = self.ir.guard
+            fsym, hold = self.ir.guard.fault, self.ir.guard.hold
             held = {name: self._ev(sp.sympify(e), env) for name, e in hold.items()}
             fault, certain = env[fsym][0] != 0.0, env[fsym][1] == 0.0
             if not certain:  # float may take the other branch of the guard: either may come out
@@ -137,103 +200,95 @@ class ErrorBound:
     def _ev(self, e, env):
         if e.is_Symbol:
             return env[e]
-        if e.is_Rational and not e.is_Integer:  # printed as (p.0f/q.0f): one rounded division
-            v = float(e)
-            return v, _round(abs(v))
         if e.is_Number or e in (sp.pi, sp.E):
-            v = float(e)
-            return v, (0.0 if v == int(v) and abs(v) < 2**24 else _round(abs(v)))
+            return _constant(e)
         if e.is_Add:
-            vals = [self._ev(a, env) for a in e.args]
-            v = sum(x for x, _ in vals)
-            mag = sum(abs(x) + err for x, err in vals)
-            return v, sum(err for _, err in vals) + (len(vals) - 1) * _round(mag)
+            return self._add(e, env)
         if e.is_Mul:
-            v, err = self._ev(e.args[0], env)
-            for a in e.args[1:]:
-                if a.is_Pow and a.exp == -1:
-                    bv, be = self._ev(a.base, env)
-                    v, err = self._div(v, err, bv, be)
-                    continue
-                bv, be = self._ev(a, env)
-                nv = v * bv
-                err = abs(v) * be + abs(bv) * err + err * be + _round((abs(v) + err) * (abs(bv) + be))
-                v = nv
-            return v, err
+            return self._mul(e, env)
         if e.is_Pow:
             return self._pow(e, env)
-        if isinstance(e, Sig):
-            (v, ev), (a, ea) = self._ev(e.args[0], env), self._ev(e.args[1], env)
-            fv, img = _image(lambda t: _spow(t, a), v, ev)
-            da = abs(fv * math.log(abs(v))) * ea if v != 0 else 0.0  # the exponent's own rounding
-            return fv, img + da + LIBM * abs(fv) + TINY
-        if isinstance(e, sp.Abs):
-            v, ev = self._ev(e.args[0], env)
-            return abs(v), ev
-        if isinstance(e, sp.sign):
-            v, ev = self._ev(e.args[0], env)
-            s = float((v > 0) - (v < 0))
-            return s, (0.0 if abs(v) > ev or ev == 0.0 else 2.0)
-        if isinstance(e, Clamp):
-            (v, ev), (lo, elo), (hi, ehi) = (self._ev(a, env) for a in e.args)
-            return min(max(v, lo), hi), max(ev, elo, ehi)
-        if isinstance(e, Select):
-            c = e.args[0]
-            flag, certain = self._decide(c, env)
-            (a, ea), (b, eb) = self._ev(e.args[1], env), self._ev(e.args[2], env)
-            chosen = (a, ea) if flag else (b, eb)
-            if certain:
-                return chosen
-            return chosen[0], max(ea, eb) + abs(a - b)
-        if isinstance(e, (Finite, Bounded, Positive)):
-            flag, certain = self._decide(e, env)
-            return float(flag), (0.0 if certain else 1.0)
-        if isinstance(e, Cbrt):  # cbrtf in single precision
-            v, ev = self._ev(e.args[0], env)
-            fv, img = _image(math.cbrt, v, ev)
-            return fv, img + LIBM * abs(fv) + TINY
+        for cls, rule in self._NODES:
+            if isinstance(e, cls):
+                return rule(self, e, env)
         f = BY_SYMPY.get(e.func)
         if f is not None and f.printed == "call":
             return self._function(f, [self._ev(a, env) for a in e.args])
         raise ValueError(f"error bound: unsupported node {e.func.__name__}")
 
+    def _add(self, e, env):
+        vals = [self._ev(a, env) for a in e.args]
+        v = sum(x for x, _ in vals)
+        mag = sum(abs(x) + err for x, err in vals)
+        return v, sum(err for _, err in vals) + (len(vals) - 1) * _round(mag)
+
+    def _mul(self, e, env):
+        v, err = self._ev(e.args[0], env)
+        for a in e.args[1:]:
+            if a.is_Pow and a.exp == -1:
+                bv, be = self._ev(a.base, env)
+                v, err = self._div(v, err, bv, be)
+                continue
+            bv, be = self._ev(a, env)
+            nv = v * bv
+            err = abs(v) * be + abs(bv) * err + err * be + _round((abs(v) + err) * (abs(bv) + be))
+            v = nv
+        return v, err
+
+    def _sig(self, e, env):
+        (v, ev), (a, ea) = self._ev(e.args[0], env), self._ev(e.args[1], env)
+        fv, img = _image(lambda t: _spow(t, a), v, ev)
+        da = abs(fv * math.log(abs(v))) * ea if v != 0 else 0.0  # the exponent's own rounding
+        return fv, img + da + LIBM * abs(fv) + TINY
+
+    def _abs(self, e, env):
+        v, ev = self._ev(e.args[0], env)
+        return abs(v), ev
+
+    def _sign(self, e, env):
+        v, ev = self._ev(e.args[0], env)
+        s = float((v > 0) - (v < 0))
+        return s, (0.0 if abs(v) > ev or ev == 0.0 else 2.0)
+
+    def _clamp(self, e, env):
+        (v, ev), (lo, elo), (hi, ehi) = (self._ev(a, env) for a in e.args)
+        return min(max(v, lo), hi), max(ev, elo, ehi)
+
+    def _select(self, e, env):
+        c = e.args[0]
+        flag, certain = self._decide(c, env)
+        (a, ea), (b, eb) = self._ev(e.args[1], env), self._ev(e.args[2], env)
+        chosen = (a, ea) if flag else (b, eb)
+        if certain:
+            return chosen
+        return chosen[0], max(ea, eb) + abs(a - b)
+
+    def _flag(self, e, env):
+        """Finite, Bounded, Positive: 0 or 1, exact when float32 must decide the same."""
+        flag, certain = self._decide(e, env)
+        return float(flag), (0.0 if certain else 1.0)
+
+    def _cbrt(self, e, env):  # cbrtf in single precision
+        v, ev = self._ev(e.args[0], env)
+        fv, img = _image(math.cbrt, v, ev)
+        return fv, img + LIBM * abs(fv) + TINY
+
+    #: node class -> its rule, tried in this order after the arithmetic (a catalogue call last)
+    _NODES: ClassVar[tuple] = ((Sig, _sig), (sp.Abs, _abs), (sp.sign, _sign), (Clamp, _clamp), (Select, _select),
+                               ((Finite, Bounded, Positive), _flag), (Cbrt, _cbrt))  # fmt: skip
+
     def _function(self, f, args):
         """A catalogue function by its float32 rule (module docstring); ``args``: (value, bound)."""
         impl = getattr(math, f.name)
         if f.bound == "atan2":
-            (y, ey), (x, ex) = args
-            v = math.atan2(y, x)
-            if not (math.isfinite(v) and math.isfinite(ey) and math.isfinite(ex)):
-                return math.nan, math.inf
-            if (abs(x) <= ex and abs(y) <= ey) or (x - ex < 0 and abs(y) <= ey):
-                return v, math.inf  # the rectangle reaches the origin or the branch cut
-            corners = [math.atan2(y + a * ey, x + b * ex) for a in (-1, 1) for b in (-1, 1)]
-            return v, max(abs(c - v) for c in corners) + LIBM * abs(v) + TINY
+            return _atan2(args)
         ((v, ev),) = args
         if not (math.isfinite(v) and math.isfinite(ev)):
             return math.nan, math.inf
-        if f.bound == "lipschitz1":
-            return impl(v), ev + LIBM
-        if f.bound == "monotone":
-            fv, img = _image(impl, v, ev)
-        elif f.bound == "even":  # decreasing, then increasing about 0: the magnitudes' image
-            lo = 0.0 if abs(v) <= ev else abs(v) - ev
-            try:
-                fv = impl(v)
-            except OverflowError:  # cosh beyond ~710: the double is inf, and so is the bound
-                return math.inf, math.inf
-            try:
-                img = max(abs(impl(abs(v) + ev) - fv), abs(fv - impl(lo)))
-            except OverflowError:
-                img = math.inf
-        elif f.bound == "tan":  # monotone between poles
-            k_lo, k_hi = math.floor((v - ev) / math.pi + 0.5), math.floor((v + ev) / math.pi + 0.5)
-            if k_lo != k_hi:
-                return impl(v), math.inf
-            fv, img = _image(impl, v, ev)
-        else:
+        rule = _RULES.get(f.bound)
+        if rule is None:
             raise ValueError(f"error bound: no rule {f.bound!r} for {f.name}")
-        return fv, img + LIBM * abs(fv) + TINY
+        return rule(impl, v, ev)
 
     def _decide(self, c, env):
         """(flag, certain): the double decision, and whether float32 must take the same one."""

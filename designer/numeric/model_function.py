@@ -32,13 +32,7 @@ def model_function(model: Model, magnitudes: bool = False):
     output (:func:`designer.casadi_bridge.to_casadi_magnitude`), the scale of the comparison.
     """
     ds = discrete_system(model)
-    ins = [i.symbol for i in model.inputs]
-    zs = [st.symbol for st in ds.states]
-    zx = ca.SX.sym("z", max(len(zs), 1))
-    ux = ca.SX.sym("in", len(ins))
-    env = {s: ux[i] for i, s in enumerate(ins)}
-    env.update({s: zx[i] for i, s in enumerate(zs)})
-    env.update({p.symbol: ca.DM(p.value) for p in ds.params})
+    zx, ux, env = _arguments(model, ds)
     menv = {s: ca.fabs(v) for s, v in env.items()}
     for sig in ds.signals:
         env[sig.symbol] = to_casadi(sig.expr, env)
@@ -51,16 +45,35 @@ def model_function(model: Model, magnitudes: bool = False):
     znext = ca.vertcat(*nxt) if nxt else zx
     res = [znext, ca.vertcat(*outs)]
     if magnitudes:
-        mn = [to_casadi_magnitude(e, env, menv) for e in sel_next]
-        mo = [to_casadi_magnitude(e, env, menv) for e in sel_outs]
-        res += [ca.vertcat(*mn) if mn else ca.DM.zeros(zx.shape[0]), ca.vertcat(*mo)]
-        # the arguments of every discontinuous decision, with their magnitudes: where one is
-        # within rounding of its threshold, two correct evaluation orders may decide differently
-        margins = [(to_casadi(m, env), to_casadi_magnitude(m, env, menv)) for m in decisions(ds)]
-        margins = margins or [(ca.DM(1.0), ca.DM(1.0))]
-        res += [ca.vertcat(*[a for a, _ in margins]), ca.vertcat(*[b for _, b in margins])]
+        res += _magnitudes(ds, env, menv, sel_outs, sel_next, zx.shape[0])
     f = ca.Function("model_step", [zx, ux], res)
     return f, (np.array(z0) if z0 else np.zeros(1))
+
+
+def _arguments(model: Model, ds):
+    """``(z, inputs, env)``: the casadi arguments of the step (``z`` at least one element long)
+    and the environment of the inputs, states and parameters."""
+    ins = [i.symbol for i in model.inputs]
+    zs = [st.symbol for st in ds.states]
+    zx = ca.SX.sym("z", max(len(zs), 1))
+    ux = ca.SX.sym("in", len(ins))
+    env = {s: ux[i] for i, s in enumerate(ins)}
+    env.update({s: zx[i] for i, s in enumerate(zs)})
+    env.update({p.symbol: ca.DM(p.value) for p in ds.params})
+    return zx, ux, env
+
+
+def _magnitudes(ds, env, menv, sel_outs, sel_next, nz) -> list:
+    """The magnitude outputs of :func:`model_function`: of the next states (``nz`` zeros when
+    there are none) and the outputs, then the decisions' arguments and their magnitudes."""
+    mn = [to_casadi_magnitude(e, env, menv) for e in sel_next]
+    mo = [to_casadi_magnitude(e, env, menv) for e in sel_outs]
+    res = [ca.vertcat(*mn) if mn else ca.DM.zeros(nz), ca.vertcat(*mo)]
+    # the arguments of every discontinuous decision, with their magnitudes: where one is
+    # within rounding of its threshold, two correct evaluation orders may decide differently
+    margins = [(to_casadi(m, env), to_casadi_magnitude(m, env, menv)) for m in decisions(ds)]
+    margins = margins or [(ca.DM(1.0), ca.DM(1.0))]
+    return res + [ca.vertcat(*[a for a, _ in margins]), ca.vertcat(*[b for _, b in margins])]
 
 
 def decisions(ds):

@@ -4,7 +4,7 @@ Check (g0) asks whether f is defined and g does not vanish wherever the controll
 the box |x|, |y| <= input_max, at the spec's parameter values:
 
 * :func:`enclosure` -- an interval containing every value of the expression over the box
-  (mpmath's interval arithmetic, outward rounded): ``0`` outside it *proves* g != 0 there;
+  (:mod:`designer.symbolic.intervals`, outward rounded): ``0`` outside it *proves* g != 0 there;
 * :func:`scan` -- the expression on a grid over the box (evaluated by casadi, as IEEE doubles,
   the way the generated C computes it): a non-finite value, an exact zero or a change of sign
   between neighbours is a counterexample; so is a zero the grid steps over without a change of
@@ -19,10 +19,10 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-import mpmath
 import numpy as np
 import sympy as sp
 
+from ..symbolic.intervals import enclosure  # the one interval evaluator (the spec's [uncertainty] uses it too)
 from .casadi_bridge import to_casadi
 
 __all__ = ["enclosure", "scan", "Finding", "GRID_POINTS", "FLOAT32_ROUNDING"]
@@ -35,54 +35,6 @@ GRID_POINTS = 401
 TOUCH_TOLERANCE = 1e3 * 2.0**-52
 #: local minima of |expr| on the grid searched for a touching zero, smallest first
 TOUCH_STARTS = 8
-
-_IV_FUNCS = {sp.sin: mpmath.iv.sin, sp.cos: mpmath.iv.cos, sp.exp: mpmath.iv.exp}
-
-
-def enclosure(expr: sp.Expr, box: dict) -> tuple[float, float] | None:
-    """``(lo, hi)`` enclosing ``expr`` over ``box`` (symbol -> (lo, hi)); None when the expression
-    uses what the interval arithmetic here does not cover, or may be undefined on the box."""
-    iv = mpmath.iv
-
-    def ev(e):
-        if e.is_Symbol:
-            lo, hi = box[e]
-            return iv.mpf([lo, hi])
-        if e.is_Rational:
-            return iv.mpf(e.p) / e.q
-        if e.is_Number or e is sp.pi:
-            v = float(e)
-            return iv.mpf([math.nextafter(v, -math.inf), math.nextafter(v, math.inf)])
-        if e.is_Add:
-            out = ev(e.args[0])
-            for a in e.args[1:]:
-                out = out + ev(a)
-            return out
-        if e.is_Mul:
-            out = ev(e.args[0])
-            for a in e.args[1:]:
-                out = out * ev(a)
-            return out
-        if e.is_Pow and e.exp.is_Integer:
-            b, n = ev(e.base), int(e.exp)
-            if n < 0 and b.a <= 0 <= b.b:
-                raise ValueError("a division by an interval holding 0")
-            return b**n
-        if isinstance(e, sp.Abs):
-            a = ev(e.args[0])
-            lo = 0 if a.a <= 0 <= a.b else min(abs(a.a), abs(a.b))
-            return iv.mpf([lo, max(abs(a.a), abs(a.b))])
-        f = _IV_FUNCS.get(e.func)
-        if f is not None:
-            return f(ev(e.args[0]))
-        raise ValueError(f"no interval rule for {e.func}")
-
-    try:
-        r = ev(sp.sympify(expr))  # at mpmath.iv's own precision (53 bits), rounded outward
-        lo, hi = float(r.a), float(r.b)
-    except (ValueError, ZeroDivisionError, OverflowError, TypeError, ArithmeticError):
-        return None
-    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else None
 
 
 @dataclass
@@ -126,49 +78,84 @@ def scan(expr: sp.Expr, symbols, box: dict, points: int = GRID_POINTS, signs: bo
     narrower type holds them (:data:`FLOAT32_ROUNDING`), below ``tiny`` 0 and above ``huge`` infinite."""
     axes = [np.linspace(box[s][0], box[s][1], points) for s in symbols]
     if not sp.sympify(expr).free_symbols & set(symbols):  # a constant: one evaluation says it all
-        with np.errstate(all="ignore"):
-            value = float(ca.Function("c", [], [to_casadi(expr, {})])()["o0"])
-        if rounding is not None:
-            value = math.copysign(math.inf, value) if abs(value) > rounding[1] else 0.0 if abs(value) < rounding[0] \
-                else value  # fmt: skip
-        corner = tuple(float(a[0]) for a in axes)
-        if not math.isfinite(value):
-            return Finding("undefined", corner, value=value)
-        return Finding("zero", corner) if signs and value == 0 else None
-    mesh = np.meshgrid(*axes, indexing="ij")
-    flat = np.vstack([m.ravel() for m in mesh])
+        return _scan_constant(expr, axes, signs, rounding)
     xs = ca.SX.sym("p", len(symbols))
     f = ca.Function("f", [xs], [to_casadi(expr, {s: xs[i] for i, s in enumerate(symbols)})])
+    vals = _grid_values(f, axes, rounding)
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        idx = _first(bad)
+        return Finding("undefined", _point(axes, idx), value=float(vals[idx]))
+    if poles:
+        found = _pole(f, xs, axes, vals, box, symbols)
+        if found is not None:
+            return found
+    if not signs:
+        return None
+    found = _zero_or_sign_change(vals, axes)
+    if found is not None:
+        return found
+    return _touch(f, axes, np.abs(vals), box, symbols)
+
+
+def _first(mask) -> tuple:
+    """The grid index of the first true entry of ``mask``."""
+    return tuple(int(i[0]) for i in np.nonzero(mask))
+
+
+def _point(axes, idx) -> tuple:
+    """The coordinates of the grid index ``idx``."""
+    return tuple(float(a[i]) for a, i in zip(axes, idx))
+
+
+def _scan_constant(expr, axes, signs, rounding) -> Finding | None:
+    """:func:`scan` of an expression free of the axes: one evaluation, reported at the box's corner."""
+    with np.errstate(all="ignore"):
+        value = float(ca.Function("c", [], [to_casadi(expr, {})])()["o0"])
+    if rounding is not None:
+        value = math.copysign(math.inf, value) if abs(value) > rounding[1] else 0.0 if abs(value) < rounding[0] \
+            else value  # fmt: skip
+    corner = tuple(float(a[0]) for a in axes)
+    if not math.isfinite(value):
+        return Finding("undefined", corner, value=value)
+    return Finding("zero", corner) if signs and value == 0 else None
+
+
+def _grid_values(f, axes, rounding):
+    """``f`` on the grid of ``axes`` (one array dimension per axis), as ``rounding`` holds them."""
+    mesh = np.meshgrid(*axes, indexing="ij")
+    flat = np.vstack([m.ravel() for m in mesh])
     with np.errstate(all="ignore"):
         vals = np.asarray(f.map(flat.shape[1])(flat)).reshape(mesh[0].shape)
         if rounding is not None:
             tiny, huge = rounding
             vals = np.where(np.abs(vals) > huge, np.sign(vals) * np.inf, np.where(np.abs(vals) < tiny, 0.0, vals))
-    bad = ~np.isfinite(vals)
-    if bad.any():
-        idx = tuple(int(i[0]) for i in np.nonzero(bad))
-        return Finding("undefined", tuple(float(a[i]) for a, i in zip(axes, idx)), value=float(vals[idx]))
-    if poles:
-        with np.errstate(all="ignore"):
-            inv = ca.Function("inv", [xs], [1 / f(xs)])
-            found = _touch(inv, axes, np.abs(1 / vals), box, symbols)
-        if found is not None:
-            return Finding("pole", found.at, value=float(f(np.array(found.at))))
-    if not signs:
+    return vals
+
+
+def _pole(f, xs, axes, vals, box, symbols) -> Finding | None:
+    """A pole of ``f`` between grid points: a zero of 1/f touched (``vals``: f on the grid)."""
+    with np.errstate(all="ignore"):
+        inv = ca.Function("inv", [xs], [1 / f(xs)])
+        found = _touch(inv, axes, np.abs(1 / vals), box, symbols)
+    if found is None:
         return None
+    return Finding("pole", found.at, value=float(f(np.array(found.at))))
+
+
+def _zero_or_sign_change(vals, axes) -> Finding | None:
+    """An exact zero on the grid, else the first change of sign between neighbours along an axis."""
     zero = vals == 0
     if zero.any():
-        idx = tuple(int(i[0]) for i in np.nonzero(zero))
-        return Finding("zero", tuple(float(a[i]) for a, i in zip(axes, idx)))
+        return Finding("zero", _point(axes, _first(zero)))
     sgn = np.sign(vals)
     for axis in range(vals.ndim):
         change = np.diff(sgn, axis=axis) != 0
         if change.any():
-            idx = tuple(int(i[0]) for i in np.nonzero(change))
+            idx = _first(change)
             nxt = tuple(i + (1 if k == axis else 0) for k, i in enumerate(idx))
-            return Finding("sign change", tuple(float(a[i]) for a, i in zip(axes, idx)),
-                           tuple(float(a[i]) for a, i in zip(axes, nxt)))  # fmt: skip
-    return _touch(f, axes, np.abs(vals), box, symbols)
+            return Finding("sign change", _point(axes, idx), _point(axes, nxt))
+    return None
 
 
 def _touch(f, axes, mag, box, symbols) -> Finding | None:

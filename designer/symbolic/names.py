@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["INPUTS", "BASE_OUTPUTS", "LOG_COLUMNS", "FAULT_INPUT", "FAULT_NUMERIC", "STEP_NAMES", "WORLD_NAMES", "TEST_SIGNALS",
-           "LOOP_KNOBS", "GENERATED_PATTERN", "C_KEYWORDS", "PY_KEYWORDS", "C_HEADERS"]  # fmt: skip
+__all__ = ["INPUTS", "BASE_OUTPUTS", "LOG_COLUMNS", "FAULT_INPUT", "FAULT_NUMERIC", "FAULT_CONFIG", "CONFIG_FAULT_FIELD",
+           "STEP_NAMES", "WORLD_NAMES", "TEST_SIGNALS",
+           "LOOP_KNOBS", "GENERATED_PATTERN", "C_KEYWORDS", "PY_KEYWORDS", "C_HEADERS", "HEADER_CONSTANTS"]  # fmt: skip
 
 #: the inputs of CONTRACT section 3, in order: (name, "real" | "int", doc)
 INPUTS = (
@@ -28,10 +29,19 @@ LOG_COLUMNS = ("t", "x", "y", "xd", "xd_dot", "xd_ddot", "w", "ude_enable", "x_m
 #: fault codes of the output field ``fault`` (0: none)
 FAULT_INPUT = 1  # an input is garbage: x, y, xd, xd_dot or xd_ddot is NaN, infinite or beyond input_max
 FAULT_NUMERIC = 2  # a non-finite intermediate: an output or a next state would be NaN or infinite
+#: the controller cannot run at all: init was given parameters outside their rules
+#: (designer.symbolic.rules), or the build lets a NaN compare equal to itself -- every step faults
+FAULT_CONFIG = 3
+#: the state field that holds FAULT_CONFIG (or 0): set by init, cleared by a retune that succeeds
+CONFIG_FAULT_FIELD = "config_fault"
+#: the structural constants every controller header defines besides its law's own
+#: (:meth:`designer.laws.base.Law.constant_names`), as ``<NAME>_<constant>``: the default of
+#: ``params->input_max``
+HEADER_CONSTANTS = ("INPUT_MAX",)
 
 #: names the step, its structs and its checks use besides the inputs, outputs and the law's own
 STEP_NAMES = ("Ts", "u_min", "u_max", "state_max", "input_max", "tau", "u_eq", "u_n", "v", "w", "fault", "u_last", "u_out",
-              "ude_on", "params", "state", "in", "out", "t", "s", "y_hat")  # fmt: skip
+              "ude_on", "params", "state", "in", "out", "t", "s", "y_hat", CONFIG_FAULT_FIELD)  # fmt: skip
 
 #: run-time knobs of the simulated world's disturbance, (name, default, doc): the spec's w
 #: scaled, plus the test signals the measured battery injects (a sinusoid and a step)
