@@ -18,7 +18,7 @@ from sympy.printing.precedence import PRECEDENCE, precedence
 
 from ..symbolic import Bounded, Finite, Positive, catalogue
 
-__all__ = ["StepPrinter", "C_FUNCS", "zero_sum"]
+__all__ = ["C_FUNCS", "StepPrinter", "TimeTerms", "zero_sum"]
 
 #: name the printer calls -> C name (double; float variants append 'f'): the catalogue's
 #: functions and the three the lowering itself uses
@@ -40,9 +40,19 @@ class StepPrinter(CodePrinter):
         self.hp = helpers_prefix
         self.helpers_used: set[str] = set()
 
+    #: a :class:`TimeTerms` collecting the subexpressions of the time alone, or None (print all inline)
+    time_terms = None
+
     def code(self, expr) -> str:
         """The expression as target-language text (unsupported nodes raise: strict mode)."""
         return self._print(sp.sympify(expr))
+
+    def _print(self, expr, **kwargs) -> str:
+        if self.time_terms is not None:
+            name = self.time_terms.claim(expr, self)
+            if name is not None:
+                return name
+        return super()._print(expr, **kwargs)
 
     # --- spelling hooks -------------------------------------------------------------------
     def literal(self, value: float) -> str:
@@ -71,6 +81,10 @@ class StepPrinter(CodePrinter):
 
     def conjunction(self, tests: list) -> str:
         """The printed tests all hold (short-circuit and)."""
+        raise NotImplementedError
+
+    def disjunction(self, tests: list) -> str:
+        """One of the printed tests holds (short-circuit or)."""
         raise NotImplementedError
 
     def helper(self, name: str, *args: str) -> str:
@@ -183,9 +197,17 @@ class StepPrinter(CodePrinter):
         v, lo, hi = (self._print(a) for a in expr.args)
         return self.helper("clamp", v, lo, hi)
 
+    #: ``(test, names)``: a Select on one of the parameters ``names`` takes its first branch only
+    #: where the printed ``test`` holds as well (the closed loop's quiet lanes, which know every such
+    #: parameter is 0, then hold no call of the branch); None: every Select as written
+    quiet = None
+
     def _print_Select(self, expr):
         c, a, b = expr.args
-        return "(" + self.cond(self.condition(c), self._print(a), self._print(b)) + ")"
+        test = self.condition(c)
+        if self.quiet is not None and isinstance(c, sp.Symbol) and c.name in self.quiet[1]:
+            test = "(" + self.conjunction([self.quiet[0], test]) + ")"
+        return "(" + self.cond(test, self._print(a), self._print(b)) + ")"
 
     def condition(self, c) -> str:
         """A boolean test: Finite and Positive print as tests, anything else as "non-zero"."""
@@ -204,6 +226,54 @@ class StepPrinter(CodePrinter):
     _print_Positive = _print_Finite
     _print_Step = _print_Finite  # a reference's step(a) is Positive(a) (sympy dispatches by name first)
     _print_Bounded = _print_Finite
+
+
+class TimeTerms:
+    """The subexpressions of the time alone in what printers print, each printed once apart.
+
+    The closed loop's batch entry advances many runs at one time: what the world's rates take
+    from the time alone (the spec's disturbance w(t), never a parameter or a state) is computed
+    once per stage time for all of them.  A printer whose ``time_terms`` is set hands every node
+    it is about to print to :meth:`claim`: the first node met on the way down whose free symbols
+    are the time alone -- the largest such subtree -- is printed by that printer with the terms
+    off into :attr:`lines` and replaced by ``spell(i)``.  The parent prints exactly as before
+    around the name, and the term exactly as it would have inline, so the arithmetic is the same
+    IEEE operations in the same order either way.
+
+    Parameters
+    ----------
+    t : sympy.Symbol
+        The time.
+    spell : callable
+        ``i -> text``: how the code reads term ``i`` (e.g. ``tt->tv0``).
+    """
+
+    def __init__(self, t, spell):
+        self.t, self.spell = t, spell
+        self._names: dict = {}
+        #: ``(index, printed expression, the expression)`` of each term, in the order met
+        self.lines: list = []
+
+    def claim(self, expr, printer):
+        """The name of ``expr``'s term when it is one (printed by ``printer`` the first time),
+        else None: print it as usual."""
+        if not isinstance(expr, sp.Expr) or expr.is_Relational or expr.free_symbols != {self.t} or not _costly(expr):
+            return None  # a test stays where its branch is; +, - and * of t cost no more than a name
+        name = self._names.get(expr)
+        if name is None:
+            printer.time_terms = None
+            try:
+                code = printer.code(expr)
+            finally:
+                printer.time_terms = self
+            self.lines.append((len(self.lines), code, expr))
+            name = self._names[expr] = self.spell(len(self.lines) - 1)
+        return name
+
+
+def _costly(expr) -> bool:
+    """``expr`` calls a function or raises to a power that is not a small integer."""
+    return bool(expr.atoms(sp.Function)) or any(not (p.exp.is_Integer and abs(int(p.exp)) <= 4) for p in expr.atoms(sp.Pow))
 
 
 def zero_sum(args, zero):

@@ -8,20 +8,11 @@ templates costs a tenth of a second that every ``designer check`` would otherwis
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
 
 import jinja2
 
 from ..util.cc import cache_dir
-
-
-def templates_dir() -> Path:
-    """templates/ ships inside the wheel as designer/templates; in a checkout it is top level."""
-    here = Path(__file__).resolve().parent.parent
-    for cand in (here / "templates", here.parent / "templates"):
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("designer: templates/ not found next to the package")
+from ..util.templates import templates_dir  # the generators' lookup (export/ imports it from here)
 
 
 def _bytecode_cache() -> jinja2.BytecodeCache | None:

@@ -3,15 +3,19 @@ behind the FMI API.
 
 Every parameter of the generated ``<name>_params_t`` is an FMI parameter: ``Ts`` is fixed (it is
 the communication step the FMU accepts, a whole multiple of it per doStep), every gain, limit and
-nominal plant parameter tunable -- set in step mode, the next doStep calls ``<name>_retune`` first,
-as the C's own contract asks.  The inputs are those of ``<name>_in_t`` (``ude_enable`` a Boolean),
+nominal plant parameter tunable.  A setter's values are held to the spec's rules by the C itself:
+before the run ``<name>_params_check``, in step mode ``<name>_retune`` at once (as the C's own
+contract asks of a running controller); a value either refuses is discarded -- every value of that
+call restored -- and the setter returns an error.  The inputs are those of ``<name>_in_t`` (``ude_enable`` a Boolean),
 the outputs all of ``<name>_out_t``, with no direct feedthrough at a communication point: the
 outputs after doStep(t_k, Ts) are those of the sample at t_k.
 """
 
 from __future__ import annotations
 
-from .._version import __version__
+from ..codegen.c import BACKEND as C
+from ..model.rules import param_rules
+from ..symbolic.rules import rule_texts
 from ..verification import Generated
 from .variables import FmuModel, Variable, number_variables, spec_units, unit_of
 
@@ -37,25 +41,26 @@ def controller_model(gen: Generated, units: dict[str, str] | None = None) -> Fmu
     units = spec_units(spec) if units is None else dict(units)
     real = ir.dtype
     out = []
-    for pname, value, doc in ir.params:
-        fixed = pname == "Ts"
-        out.append(Variable(pname, "Real", "parameter", "fixed" if fixed else "tunable", float(value), doc,
-                            f"m->p.{pname}", real, unit_of(pname, units), "exact", retune=not fixed))  # fmt: skip
-    for iname, ctype, doc in ir.inputs:
-        if ctype == "int":  # the estimator switch: a Boolean in FMI, 0/1 in the C
-            out.append(Variable(iname, "Boolean", "input", "discrete", True, doc, f"m->in.{iname}", "int"))
+    for p in ir.params:
+        fixed = p.name == "Ts"
+        out.append(Variable(p.name, "Real", "parameter", "fixed" if fixed else "tunable", float(p.value), p.doc,
+                            f"m->p.{p.name}", real, unit_of(p.name, units), "exact", retune=True))  # fmt: skip
+    for i in ir.inputs:
+        if i.ctype == "int":  # the estimator switch: a Boolean in FMI, 0/1 in the C
+            out.append(Variable(i.name, "Boolean", "input", "discrete", True, i.doc, f"m->in.{i.name}", "int"))
         else:
-            out.append(Variable(iname, "Real", "input", "discrete", 0.0, doc, f"m->in.{iname}", real,
-                                unit_of(iname, units)))  # fmt: skip
-    for oname, _, doc in ir.outputs:
-        if ir.output_types.get(oname) == "int":
-            out.append(Variable(oname, "Integer", "output", "discrete", 0, doc, f"m->out.{oname}", "int",
+            out.append(Variable(i.name, "Real", "input", "discrete", 0.0, i.doc, f"m->in.{i.name}", real,
+                                unit_of(i.name, units)))  # fmt: skip
+    for o in ir.outputs:
+        if ir.output_types.get(o.name) == "int":
+            out.append(Variable(o.name, "Integer", "output", "discrete", 0, o.doc, f"m->out.{o.name}", "int",
                                 initial="exact"))  # fmt: skip
         else:
-            out.append(Variable(oname, "Real", "output", "discrete", 0.0, doc, f"m->out.{oname}", real,
-                                unit_of(oname, units), "exact"))  # fmt: skip
+            out.append(Variable(o.name, "Real", "output", "discrete", 0.0, o.doc, f"m->out.{o.name}", real,
+                                unit_of(o.name, units), "exact"))  # fmt: skip
     stop = spec.simulation.duration if spec.simulation is not None else DEFAULT_STOP
-    files = {n: gen.files[n] for n in (f"{name}.h", f"{name}.c")}
+    header = C.file("header", name)
+    files = {n: gen.files[n] for n in (header, C.file("source", name))}
     return FmuModel(
         identifier=name,
         model_name=name,
@@ -65,10 +70,12 @@ def controller_model(gen: Generated, units: dict[str, str] | None = None) -> Fmu
         variables=number_variables(out),
         sources=files,
         model_template=CONTROLLER_TEMPLATE,
-        context={"name": name, "header": f"{name}.h"},
+        context={"name": name, "header": header,
+                 # the text of each field's rule, for the message of a refused value
+                 "rules": list(rule_texts(param_rules(gen.model), [p.name for p in ir.params]).items())},
         sample_time=float(spec.sample_time),
         stop_time=float(stop),
         spec_sha256=spec.sha256,
-        meta={"version": __version__, "name": name, "spec_sha256": spec.sha256},
+        meta=spec.meta,
         units=units,
     )

@@ -7,10 +7,9 @@ import uuid
 
 from .._version import __version__
 from ..errors import DesignerError
+from ..spec.load import FMI_VERSIONS
 
 __all__ = ["token", "binary_dir", "FMI_VERSIONS"]
-
-FMI_VERSIONS = (2, 3)
 
 #: (system, machine) -> the platform folder of binaries/ in FMI 2 and FMI 3
 _PLATFORMS = {

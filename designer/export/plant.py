@@ -2,7 +2,7 @@
 pneumatic rig), the reference x_d(t), the sensing path and the estimator switch -- so that a
 controller FMU and this one close the loop ``designer simulate`` runs.
 
-Its expressions are printed from the same lowered systems (:func:`designer.ir.build_scenario`),
+Its expressions are printed from the same lowered systems (:func:`designer.lowering.build_scenario`),
 by the same C printer, as the engine's ``<name>_sim.c``, and the sample is the engine's: at
 sample k the outputs are the reference at t_k = k Ts, the measured position (sensor, noise, ADC
 and the [io] map where the spec has them) and velocity; doStep(t_k, Ts) applies the held input u
@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .._version import __version__
 from ..codegen.c import CPrinter
 from ..codegen.view import parts_context, sim_parts, step_view
 from ..errors import DesignerError
-from ..ir import build_scenario
+from ..ir import ParamField
+from ..lowering import build_scenario
 from ..verification import Generated
 from .variables import FmuModel, Variable, number_variables, spec_units, unit_of
 
@@ -47,14 +47,14 @@ def _views(scenario):
     return parts_context(sim_parts(scenario), view)
 
 
-def _params(scenario):
-    """(name, value, doc) of the world parameters the printed parts and the sample read: the
-    engine's world minus what only its lumped-w column and early stop use."""
-    others = {n for ir in (scenario.plant_ir, scenario.plant_rates_ir, scenario.observe_ir, scenario.sensor_ir)
-              if ir is not None for n, _, _ in ir.params} | {"plant_substeps", "plant_rk4"}  # fmt: skip
-    lumped_only = {n for n, _, _ in scenario.lumped_ir.params} - others
+def _params(scenario) -> list[ParamField]:
+    """The world parameters the printed parts and the sample read: the engine's world minus what
+    only its lumped-w column and early stop use."""
+    others = {p.name for ir in (scenario.plant_ir, scenario.plant_rates_ir, scenario.observe_ir, scenario.sensor_ir)
+              if ir is not None for p in ir.params} | {"plant_substeps", "plant_rk4"}  # fmt: skip
+    lumped_only = {p.name for p in scenario.lumped_ir.params} - others
     drop = _ENGINE_ONLY | lumped_only | (set() if scenario.io is not None else {"sensing"})
-    return [(n, float(v), d) for n, v, d in scenario.world_params if n not in drop]
+    return [ParamField(p.name, float(p.value), p.doc) for p in scenario.world_params if p.name not in drop]
 
 
 def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel:
@@ -79,10 +79,12 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
         raise DesignerError(f"the plant of {spec.name} needs helpers the plant FMU lacks: {', '.join(sorted(unknown))}")
     params = _params(sc)
     # initial-state parameters and the step and delay line are read once: fixed, not tunable
-    fixed = {"Ts", "delay_samples", "plant_substeps", "plant_rk4"} | {s.name for _, e, _ in sc.plant_ir.states for s in sp.sympify(e).free_symbols}
+    initial = {s.name for st in sc.plant_ir.states for s in sp.sympify(st.init).free_symbols}
+    fixed = {"Ts", "delay_samples", "plant_substeps", "plant_rk4"} | initial
     ident = f"{spec.name}_plant"
-    out = [Variable(n, "Real", "parameter", "fixed" if n in fixed else "tunable", v, d, f"m->pp.{n}",
-                    unit=unit_of(n, units), initial="exact") for n, v, d in params]  # fmt: skip
+    out = [Variable(p.name, "Real", "parameter", "fixed" if p.name in fixed else "tunable", p.value, p.doc,
+                    f"m->pp.{p.name}", unit=unit_of(p.name, units), initial="exact", retune=True)
+           for p in params]  # fmt: skip
     off = spec.simulation.estimator_off_at
     out.append(Variable("estimator_off_at", "Real", "parameter", "tunable", NEVER if off is None else float(off),
                         "ude_enable is true while t < estimator_off_at", "m->estimator_off_at",
@@ -103,8 +105,8 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
                         unit=unit_of("x", units), initial="calculated"))  # fmt: skip
     context = dict(
         ctx,
-        params=params,
-        state_fields=[(n, d) for n, _, d in sc.plant_ir.states],
+        params=[(p.name, p.value, p.doc) for p in params],
+        state_fields=[(st.name, st.doc) for st in sc.plant_ir.states],
         io=sc.io is not None,
         valve=sc.valve,
         max_delay=sc.max_delay,
@@ -126,6 +128,6 @@ def plant_model(gen: Generated, units: dict[str, str] | None = None) -> FmuModel
         sample_time=float(spec.sample_time),
         stop_time=float(spec.simulation.duration),
         spec_sha256=spec.sha256,
-        meta={"version": __version__, "name": spec.name, "spec_sha256": spec.sha256},
+        meta=spec.meta,
         units=units,
     )

@@ -21,8 +21,9 @@ class Variable:
     """One scalar variable of an FMU.
 
     ``type`` is the FMI 2 spelling (``Real``, ``Integer``, ``Boolean``); ``ref`` the C lvalue the
-    wrapper reads and writes (``m->p.rho``), of C type ``ctype``; ``retune``: a change in step mode
-    calls ``<name>_retune`` before the next sample.
+    wrapper reads and writes (``m->p.rho``), of C type ``ctype``; ``retune``: a setter's change is
+    validated by the model part's ``model_tuned`` (the controller's ``<name>_params_check``, in step
+    mode ``<name>_retune`` at once), and discarded with every value of that call when refused.
     """
 
     name: str

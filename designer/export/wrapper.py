@@ -50,6 +50,7 @@ def _accessors(model: FmuModel, fmi: int) -> list[dict]:
         vars_ = [v for v in variables if v.type in types]
         settable = [v for v in vars_ if v.causality in ("parameter", "input")]
         out.append({"type": fmi_type, "ctype": ctype, "vars": vars_, "settable": settable,
+                    "tunes": any(v.retune for v in settable),  # the setter validates (model_tuned)
                     "uses_model": any(v.ref.startswith("m->") for v in vars_)})  # fmt: skip
     return out
 

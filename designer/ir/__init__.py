@@ -1,8 +1,13 @@
-"""Lowering: symbolic systems become one discrete step each -- the form every printer reads."""
+"""The intermediate representation: the records of a lowered step and of the lowered world.
 
-from .io import IoSystems, build_io, reference_ir
-from .lower import Assign, StepIR, lower, lower_system
-from .world import MAX_DELAY, Scenario, build_scenario
+Records only -- the form every printer and every numeric evaluation of the generated step
+reads.  Writing them from a spec is :mod:`designer.lowering`'s work; this package imports
+nothing else of designer, so the backends (:mod:`designer.codegen`) see none of the spec, the
+model or the laws.
+"""
 
-__all__ = ["StepIR", "Assign", "lower", "lower_system", "Scenario", "build_scenario", "MAX_DELAY", "IoSystems",
-           "build_io", "reference_ir"]  # fmt: skip
+from .step import Assign, Constant, Derived, Guard, InputField, OutputField, ParamField, StateField, StepIR, Update
+from .world import IoSystems, Scenario
+
+__all__ = ["StepIR", "Assign", "InputField", "ParamField", "StateField", "OutputField", "Constant", "Update",
+           "Derived", "Guard", "Scenario", "IoSystems"]  # fmt: skip

@@ -1,24 +1,9 @@
-"""The simulated world of a spec's [simulation] section, as symbolic systems.
+"""The lowered world: the [simulation] section's systems and the [io] maps, each one step.
 
-Each piece is lowered through the same IR and printers as the controller:
-
-* ``reference``: x_d(t) and its first two derivatives, differentiated symbolically;
-* ``observe``: the true position and velocity in the controller's frame, from the plant state;
-* ``plant``: the true plant advanced by one forward-Euler step of Ts (what the plant FMU
-  steps), either the nominal form x' = y, y' = f(x, y) + g(x, y) u + w with the *true* f, g and parameters
-  ([simulation.plant], which may differ from the nominal ones the controller compensates), or
-  the pneumatic rig of :mod:`designer.plants.pneumatic` driven by the valve volts.  Its external
-  disturbance is ``dist_scale * w(t, x, y) + test_amp * sin(test_omega * t) + test_step *
-  [t > test_step_time]``: the spec's w and the measured battery's test signals
-  (:data:`designer.symbolic.names.TEST_SIGNALS`), all run-time parameters of one compiled loop;
-* ``plant_rates``: the same plant's state derivatives (and w_ext, acc) at (t, state, u), from
-  which the loops integrate the plant between samples with the controller's u held: the run-time
-  world parameters ``plant_substeps`` steps of forward Euler (``plant_rk4`` = 0) or of classical
-  RK4 per sample ([simulation] plant_solver, plant_substeps), w evaluated at the stage times;
-* ``lumped``: the disturbance w as the design model (1) sees it, acc - f_nom - g_nom u, which
-  is what w_hat estimates (it includes every model error, not only the external w);
-* with [io], ``sensor``: the position sensor's volts (noise and ADC quantisation are added by
-  the loop), and the controller-side maps of :mod:`designer.ir.io`.
+Records only; :func:`designer.lowering.build_scenario` and :func:`designer.lowering.build_io`
+write them from a spec.  The printers read the lowered steps and the scalars; the symbolic
+pieces (the plant's states and signals, the position, the maps' expressions) are for the
+simulation's RK4 reference, which integrates the same plant in casadi.
 """
 
 from __future__ import annotations
@@ -27,18 +12,31 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from ..laws.base import Param, Signal, State
-from ..model.world import disturbance_with_tests
-from ..plants import build_pneumatic
-from ..spec import Spec
-from ..symbolic.names import LOOP_KNOBS
-from .io import IoSystems, build_io, reference_ir
-from .lower import StepIR, lower_system
+from .step import ParamField, StepIR
+
+__all__ = ["Scenario", "IoSystems"]
+
+
+@dataclass
+class IoSystems:
+    """The code's boundary on the rig ([io]): sensor volts -> metres, u -> valve volts, x_d(t)."""
+
+    position_ir: StepIR  # volts -> x
+    valve_ir: StepIR  # u -> valve volts
+    reference_ir: StepIR  # t -> (xd, xd_dot, xd_ddot)
+    params: list  # the designer.laws.base.Param records of the maps (io_<name>)
+    position_expr: sp.Expr  # x over the symbol volts and the io params
+    valve_expr: sp.Expr  # valve volts over the symbol u and the io params
+    sample_time: float  # Ts of the fixed-rate entry
+    valve_volts_min: float
+    valve_volts_max: float
+    differentiator: bool  # the controller estimates the velocity itself
 
 
 @dataclass
 class Scenario:
-    spec: Spec
+    """The simulated world of one spec: reference, plant, observation, lumped w, sensor."""
+
     reference_ir: StepIR
     observe_ir: StepIR
     plant_ir: StepIR
@@ -48,137 +46,14 @@ class Scenario:
     io: IoSystems | None
     t: sp.Symbol
     u: sp.Symbol  # the plant's input (u, or the valve volts with [io])
-    states: list  # State records of the plant (continuous rates)
+    states: list  # the designer.laws.base.State records of the plant (continuous rates)
     signals: list  # the plant's signals (for the RK4 reference)
     position: sp.Expr  # observe: x in the controller's frame, over the plant state
     velocity: sp.Expr
     xd: tuple  # (x_d, x_d', x_d'') as expressions of t
-    params: list  # Param records of the true plant
+    params: list  # the designer.laws.base.Param records of the true plant
+    max_delay: int  # the longest extra delay on u the loop's buffer holds, samples
     valve: bool = False  # the plant's input is the valve volts of [io] (the pneumatic rig)
-    max_delay: int = 8192  # the longest extra delay on u the loop's buffer holds, samples
-    world_params: list = field(default_factory=list)  # (name, value, doc): the loop's run-time world
+    world_params: list[ParamField] = field(default_factory=list)  # the loop's run-time world
     seed: int = 1  # of the sensor noise
     plant_rates_ir: StepIR | None = None  # the plant's rates, one output per state (named as the state)
-
-
-def _world_params(sc: "Scenario") -> list:
-    """(name, value, doc) of the simulated world: plant, nominal model, [io], noise, ADC, knobs."""
-    seen, out = set(), []
-    irs = [sc.plant_ir, sc.lumped_ir] + ([sc.sensor_ir] if sc.sensor_ir else [])
-    for ir in irs:
-        for n, v, d in ir.params:
-            if n not in seen:
-                seen.add(n)
-                out.append((n, v, d))
-    if sc.io is not None:
-        for p in sc.io.params:
-            if p.name not in seen:
-                seen.add(p.name)
-                out.append((p.name, p.value, p.doc))
-    spec = sc.spec
-    out.append(("noise", spec.simulation.sensor_noise, "RMS sensor noise (V with [io], else m)"))
-    out.append(("plant_substeps", float(spec.simulation.plant_substeps), "plant solver steps per sample (u held)"))
-    out.append(("plant_rk4", 1.0 if spec.simulation.plant_solver == "rk4" else 0.0,
-                "plant solver: 1 classical RK4, 0 forward Euler"))
-    out += list(LOOP_KNOBS)
-    if spec.io is not None:
-        out += [("adc_levels", float(2 ** spec.io.adc_bits), "ADC levels, 2^adc_bits"),
-                ("adc_volts_min", spec.io.adc_volts_min, "ADC range, V"),
-                ("adc_volts_max", spec.io.adc_volts_max, "ADC range, V")]  # fmt: skip
-    return out
-
-
-def _sig(name, expr, doc):
-    return Signal(name, sp.Symbol(name, real=True), expr, doc)
-
-
-#: the longest extra delay the loop's buffer holds, samples (Scenario.max_delay)
-MAX_DELAY = Scenario.max_delay
-
-
-def build_scenario(spec) -> Scenario:
-    sim = spec.simulation
-    if sim is None:
-        raise ValueError("the spec has no [simulation] section")
-    t = sim.t
-    ts = sp.Symbol("Ts", positive=True)
-    u = sp.Symbol("u", real=True)
-    x, y = sp.Symbol("x", real=True), sp.Symbol("y", real=True)
-    params = [Param("Ts", ts, spec.sample_time, "sample time: the controller's period, the plant's u held over it, s"),
-              Param("x0", sp.Symbol("x0", real=True), sim.x0, "initial position (controller frame)"),
-              Param("y0", sp.Symbol("y0", real=True), sim.y0, "initial velocity")]  # fmt: skip
-    io = build_io(spec) if spec.io is not None else None
-    w_expr, test_params = disturbance_with_tests(sim.disturbance, t)
-    params += test_params
-    if sim.plant_model == "pneumatic":
-        volts = sp.Symbol("u", real=True)  # the rig's input is the valve command
-        states, signals, rig_params, position, velocity, acc = build_pneumatic(
-            sim.pneumatic, volts, t, w_expr, sp.Float(spec.io.position_offset))
-        params += rig_params
-        w_ext = next(s.symbol for s in signals if s.name == "w_ext")
-    else:
-        params += [Param(n, sim.plant.symbols[n], v, "true plant parameter") for n, v in sim.plant.params.items()]
-        w = _sig("w_ext", w_expr, "external disturbance w(t, x, y) and the test signals")
-        a = _sig("acc", sim.plant.f + sim.plant.g * u + w.symbol, "acceleration of the true plant")
-        states = [State("x", x, params[1].symbol, "position", rate=y),
-                  State("y", y, params[2].symbol, "velocity", rate=a.symbol)]  # fmt: skip
-        signals, position, velocity, acc, w_ext = [w, a], x, y, a.symbol, w.symbol
-    plant_ir = lower_system(
-        name=f"{spec.name}_plant", dtype="double",
-        inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
-        params=params, states=states, signals=signals,
-        outputs=[("w_ext", w_ext, "external disturbance"), ("acc", acc, "acceleration")], constants=[], ts=ts,
-    )  # fmt: skip
-    rates, rate_signals = [], list(signals)
-    taken = {s.symbol for s in signals} | {st.symbol for st in states}
-    for st in states:
-        if st.rate in taken:  # already a state or a named signal
-            rates.append((st.name, st.rate, f"d{st.name}/dt"))
-        else:  # the rig's chambers and spool: d_<state> (no rig parameter has that name)
-            r = _sig(f"d_{st.name}", st.rate, f"d{st.name}/dt")
-            assert r.symbol not in taken, r.name
-            rates.append((st.name, r.symbol, r.doc))
-            rate_signals.append(r)
-    plant_rates_ir = lower_system(
-        name=f"{spec.name}_plant_rates", dtype="double",
-        inputs=[("t", t, "real", "time, s"), ("u", u, "real", "plant input")],
-        params=params, states=states, signals=rate_signals,
-        outputs=rates + [("w_ext", w_ext, "external disturbance"), ("acc", acc, "acceleration")], constants=[], ts=ts,
-        advance=False,
-    )  # fmt: skip
-    pos, vel = _sig("x_true", position, "position, controller frame"), _sig("y_true", velocity, "velocity")
-    observe_ir = lower_system(
-        name=f"{spec.name}_observe", dtype="double", inputs=[], params=params, states=states, signals=[pos, vel],
-        outputs=[("x", pos.symbol, pos.doc), ("y", vel.symbol, vel.doc)], constants=[], ts=ts, advance=False,
-    )  # fmt: skip
-    # the lumped w of (1) relative to the NOMINAL model the controller compensates
-    nom = {n: sp.Symbol(f"nom_{n}", real=True) for n in spec.plant.params}
-    nom_params = [Param(f"nom_{n}", nom[n], v, "nominal plant parameter") for n, v in spec.plant.params.items()]
-    xs, ys, us, accs = (sp.Symbol(n, real=True) for n in ("xm", "ym", "um", "accm"))
-    sub = {spec.plant.symbols[n]: nom[n] for n in spec.plant.params}
-    sub.update({sp.Symbol("x", real=True): xs, sp.Symbol("y", real=True): ys})
-    fn, gn = spec.plant.f.xreplace(sub), spec.plant.g.xreplace(sub)
-    wl = _sig("w_lumped", accs - fn - gn * us, "w of (1): acc - f_nom - g_nom u")
-    lumped_ir = lower_system(
-        name=f"{spec.name}_lumped", dtype="double",
-        inputs=[("xm", xs, "real", "x"), ("ym", ys, "real", "y"), ("um", us, "real", "u"), ("accm", accs, "real", "acc")],
-        params=nom_params, states=[], signals=[wl], outputs=[("w", wl.symbol, wl.doc)], constants=[], ts=ts,
-    )  # fmt: skip
-    sensor_ir = volts = None
-    if io is not None:
-        P = {p.name: p.symbol for p in io.params}
-        volts = _sig("v_sensor",
-                     P["io_sensor_volts_min"] + (xs + P["io_position_offset"])
-                     * (P["io_sensor_volts_max"] - P["io_sensor_volts_min"]) / P["io_stroke"],
-                     "sensor volts of the true position (before noise and ADC)")  # fmt: skip
-        sensor_ir = lower_system(
-            name=f"{spec.name}_sensor", dtype="double", inputs=[("xm", xs, "real", "true x")], params=io.params,
-            states=[], signals=[volts], outputs=[("volts", volts.symbol, volts.doc)], constants=[], ts=ts,
-        )  # fmt: skip
-    xd = (sim.reference, sp.diff(sim.reference, t), sp.diff(sim.reference, t, 2))
-    sc = Scenario(spec, reference_ir(spec.name, sim.reference, t), observe_ir, plant_ir, lumped_ir, sensor_ir,
-                  volts.expr if volts is not None else None, io, t,
-                  u, states, signals, position, velocity, xd, params, valve=sim.plant_model == "pneumatic",
-                  seed=int(sim.seed), plant_rates_ir=plant_rates_ir)  # fmt: skip
-    sc.world_params = _world_params(sc)
-    return sc

@@ -37,7 +37,7 @@ from .report import REL_BOUND, VerifyReport
 from .targets import TARGETS, tools_missing, verify_target
 
 __all__ = ["verify", "VerifyReport", "REL_BOUND", "load_generated", "Generated", "TARGETS", "tools_missing",
-           "open_controller", "load_reference", "CController"]  # fmt: skip
+           "open_controller", "load_reference", "CController", "verify_host"]  # fmt: skip
 
 
 def verify(out_dir, target: str = "host") -> VerifyReport:

@@ -80,7 +80,7 @@ def compare(model: Model, ir: StepIR, ref, seqs, c_outs, target, compiler_desc, 
     fn, _ = model_function(model, magnitudes=True)
     report = VerifyReport(spec.name, target, compiler_desc, spec.precision, [s.name for s in seqs],
                           sum(len(s.inputs) for s in seqs))  # fmt: skip
-    names = [o for o, _, _ in discrete_system(model).outputs]
+    names = [o.name for o in discrete_system(model).outputs]
     rows = {o: Comparison(o) for o in names}
     snames = [st.name for st in discrete_system(model).states]
     for st in snames:

@@ -3,7 +3,7 @@
 The verification sequences drive the step through its inputs, and the fault guard refuses any
 input beyond ``input_max``: the cube root's scaling of arguments above 2^1000 is then out of
 their reach, yet it is code a retuned ``input_max`` runs.  So ``designer verify`` includes the
-verified ``<name>.c`` in a small test file (:func:`designer.codegen.c.generate_helper_test`) and
+verified ``<name>.c`` in a small test file (the C backend's ``helpers_test`` tool) and
 calls each static helper -- ``cbrt``, ``sig``, ``sign``, ``clamp`` -- over arguments spanning the
 doubles (0, -0, subnormals, both scaling thresholds and their neighbours, the largest double,
 infinities, NaN, and a seeded spread over every decade), comparing with the reference's
@@ -18,8 +18,9 @@ import struct
 
 import numpy as np
 
-from .._version import __version__
-from ..codegen import c as cgen
+from ..codegen import Target
+from ..codegen.c import BACKEND as C
+from ..codegen.c import HELPERS
 from .manifest import Generated
 
 __all__ = ["helper_sources", "compare_helpers", "helper_arguments"]
@@ -49,15 +50,16 @@ _SPECIAL = (0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, -5e-324, 1.0, -1.0
 def helper_sources(gen: Generated) -> dict[str, str] | None:
     """The test file and the verified controller sources, or None when the step has no helper."""
     name = gen.spec.name
-    c_text = gen.text(f"{name}.c")
-    helpers = [h for h in cgen.HELPERS if f"{name}_{h}(" in c_text]
+    header, source = C.file("header", name), C.file("source", name)
+    c_text = gen.text(source)
+    helpers = [h for h in HELPERS if f"{name}_{h}(" in c_text]
     if not helpers:
         return None
-    meta = {"version": __version__, "name": name, "spec_sha256": gen.spec.sha256}
     # the controller's text under a name the compiler does not build on its own: only the test
     # file (which includes it) is compiled
-    inc = f"{name}.c.inc"
-    return {f"{name}.h": gen.text(f"{name}.h"), inc: c_text, **cgen.generate_helper_test(name, meta, helpers, inc)}
+    inc = f"{source}.inc"
+    test = C.tool("helpers_test", Target(gen.ir, gen.spec.meta), helpers=helpers, source=inc)
+    return {header: gen.text(header), inc: c_text, **test}
 
 
 def _bits(v: float) -> bytes:
@@ -73,7 +75,7 @@ def compare_helpers(lib_path, ref, name: str, sources: dict) -> list[str]:
     ``"cbrt(1e+301): C 1.2e+100, Python 1.3e+100"``); empty when every bit agrees.  ``sources``
     (from :func:`helper_sources`) names the helpers the test file exports."""
     lib = ctypes.CDLL(str(lib_path))
-    test_text = sources[f"{name}_helpers_test.c"]
+    test_text = sources[C.file("helpers_test", name)]
     args = helper_arguments()
     signed = sorted(set(args + [-a for a in args]))
     exponents = (1.0 / 3.0, 2.0 / 3.0, 5.0 / 3.0, 7.0 / 5.0, 0.5, 1.5, 2.0 / 17.0)

@@ -6,6 +6,7 @@ import ctypes
 
 import numpy as np
 
+from ..codegen.c import BACKEND as C
 from ..codegen.c import struct_types
 from ..ir import StepIR
 from ..util.cc import compile_object, compile_shared, compiler_version
@@ -35,19 +36,27 @@ class CController:
         for f in (self._default, self._init, self._step):
             f.restype = None
         self._default(ctypes.byref(self.params))
-        self.outputs = [n for n, _, _ in ir.outputs]
-        self.input_names = [n for n, _, _ in ir.inputs]
+        self.outputs = [o.name for o in ir.outputs]
+        self.input_names = [i.name for i in ir.inputs]
         self.reset()
 
     def reset(self):
         """The initial state (``<name>_init``) at the current parameters."""
         self._init(ctypes.byref(self.state), ctypes.byref(self.params))
 
-    def retune(self):
-        """After changing self.params: the C's <name>_retune (the derived values)."""
+    def retune(self) -> int:
+        """After changing self.params: the C's <name>_retune -- 0, or the number of the first field
+        it refused (then nothing changed)."""
         fn = getattr(self.lib, f"{self.name}_retune")
-        fn.restype = None
-        fn(ctypes.byref(self.state), ctypes.byref(self.params))
+        fn.restype = ctypes.c_int
+        return int(fn(ctypes.byref(self.state), ctypes.byref(self.params)))
+
+    def params_check(self) -> int:
+        """The C's <name>_params_check of self.params: 0, or the number of the first field outside
+        its rule."""
+        fn = getattr(self.lib, f"{self.name}_params_check")
+        fn.restype = ctypes.c_int
+        return int(fn(ctypes.byref(self.params)))
 
     def step_row(self, row):
         """One ``<name>_step`` on a row ``(x, y, xd, xd_dot, xd_ddot, ude_enable)``; the outputs in order."""
@@ -79,7 +88,7 @@ class CController:
         fresh = self.P()
         self._default(ctypes.byref(fresh))
         real = float if self.ir.dtype == "double" else (lambda v: float(np.float32(v)))
-        return [n for n, v, _ in ir.params if getattr(fresh, n) != real(v)]
+        return [p.name for p in ir.params if getattr(fresh, p.name) != real(p.value)]
 
 
 def verify_host(gen: Generated) -> VerifyReport:
@@ -87,12 +96,12 @@ def verify_host(gen: Generated) -> VerifyReport:
     picked up), load them, drive C, Python and the model with the same sequences, compare."""
     name = gen.spec.name
     seqs = verify_sequences(gen.model, gen.reference)
-    lib = compile_shared({f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": gen.text(f"{name}.c")}, f"{name}.c",
-                         libname=f"lib{name}", cache=False)  # fmt: skip
-    if gen.has(f"{name}_isr.c"):  # the fixed-rate entry builds cleanly too
-        compile_object({n: gen.text(n) for n in (f"{name}.h", f"{name}_isr.h", f"{name}_isr.c")}, f"{name}_isr.c")
+    lib = _controller_library(gen)
+    isr = C.file("isr_source", name)
+    if gen.has(isr):  # the fixed-rate entry builds cleanly too
+        compile_object({n: gen.text(n) for n in (C.file("header", name), C.file("isr_header", name), isr)}, isr)
     cctl = CController(lib, gen.ir)
-    snames = [st for st, _, _ in gen.ir.states]
+    snames = [st.name for st in gen.ir.states]
     runs = [cctl.run_with_states(seq.inputs, snames, seq.states) for seq in seqs]
     report = compare(gen.model, gen.ir, gen.reference, seqs, [o for o, _ in runs], "host", compiler_version(),
                      c_states=[st for _, st in runs], cctl=cctl)  # fmt: skip
@@ -100,7 +109,8 @@ def verify_host(gen: Generated) -> VerifyReport:
     if gen.spec.precision != "float32":
         helpers = helper_sources(gen)
         if helpers is not None:
-            hlib = compile_shared(helpers, f"the helper test of {name}.c", libname=f"lib{name}_helpers", cache=False)
+            hlib = compile_shared(helpers, f"the helper test of {C.file('source', name)}", libname=f"lib{name}_helpers",
+                                  cache=False)  # fmt: skip
             report.helper_mismatch = compare_helpers(hlib, gen.reference, name, helpers)
     return report
 
@@ -109,10 +119,15 @@ def open_controller(out_dir) -> CController:
     """The controller of a generated directory, checked (:func:`~designer.verification.load_generated`),
     compiled with the strict flags and loaded: ``step_row``, ``run``, ``params``, ``state``."""
     gen = load_generated(out_dir)
+    return CController(_controller_library(gen), gen.ir)
+
+
+def _controller_library(gen: Generated):
+    """The verified ``<name>.h``/``<name>.c`` compiled into a shared library (not cached)."""
     name = gen.spec.name
-    lib = compile_shared({f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": gen.text(f"{name}.c")}, f"{name}.c",
-                         libname=f"lib{name}", cache=False)  # fmt: skip
-    return CController(lib, gen.ir)
+    header, source = C.file("header", name), C.file("source", name)
+    return compile_shared({header: gen.text(header), source: gen.text(source)}, source, libname=f"lib{name}",
+                          cache=False)  # fmt: skip
 
 
 def load_reference(out_dir):

@@ -1,13 +1,16 @@
 """A generated directory, read and checked before anything in it is compiled or run.
 
 ``verify`` regenerates the design from the spec stored in the manifest (the very backends
-``generate`` runs, :func:`designer.codegen.artefacts`; no check is run) and holds the directory
-to the result, never to the manifest alone: it refuses a directory whose manifest lacks a file
+``generate`` runs, :func:`designer.codegen.artefacts`; no check is run) -- the C and the Python
+reference, which it runs, and every other registered backend whose files the manifest lists --
+and holds the directory to the result, never to the manifest alone: it refuses a directory whose manifest lacks a file
 the design has or lists another, whose spec does not hash to the recorded ``spec_sha256``, whose
 recorded hashes are not those of the regenerated files (a manifest re-hashed after an edit), or
 whose files differ from the regenerated ones; stale files of an earlier design (a
-``<name>_isr.c`` after ``[io]`` was removed) are refused too, and any other file in DIR is
-ignored.  Only the checked bytes are used afterwards -- written into a private directory to be
+``<name>_isr.c`` after ``[io]`` was removed) are refused too.  The FMUs of ``[export] fmu``, built
+from the checked files, are held to their hashes in the manifest and must ship the verified C
+byte for byte (an edited FMU is refused, and so is an FMU file the manifest does not list); any
+other file in DIR -- no product of generate, a ``build/`` folder of the user's -- is ignored.  Only the checked bytes are used afterwards -- written into a private directory to be
 compiled (DIR is never on an include path), the reference executed from memory.
 
 A manifest that is not what ``generate`` writes -- not a regular file, over
@@ -17,21 +20,25 @@ a key twice, a field of the wrong type, text that is not Unicode -- is refused w
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
 import stat
 import types
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .._version import __version__
-from ..build import MANIFEST, artefact_family, target_of
-from ..codegen import artefacts
+from ..build import MANIFEST, artefact_family, fmu_family, fmu_names, target_of
+from ..codegen import BACKENDS, artefacts
+from ..codegen.python import BACKEND as PY
 from ..errors import DesignerError, SpecError, printable
-from ..ir import StepIR, lower
+from ..ir import StepIR
+from ..lowering import lower
 from ..model import Model, build_model
 from ..spec import MAX_SPEC_BYTES, Spec, parse_spec
 from ..util.files import sha256
@@ -43,7 +50,12 @@ __all__ = ["Generated", "load_generated", "MAX_MANIFEST_BYTES", "MAX_MANIFEST_DE
 MAX_MANIFEST_BYTES = 4 * MAX_SPEC_BYTES + 1024 * 1024
 #: the deepest nesting of arrays and objects a manifest may have (``generate`` writes 4)
 MAX_MANIFEST_DEPTH = 32
+#: the largest FMU read (a controller FMU is tens of kilobytes)
+MAX_FMU_BYTES = 64 * 1024 * 1024
 _HEX64 = re.compile(r"[0-9a-f]{64}\Z")
+#: the backends whose files every verified directory has: the C is compiled and run, the
+#: Python reference run beside it
+REQUIRED_BACKENDS = ("c", "python")
 
 
 @dataclass
@@ -70,7 +82,7 @@ class Generated:
     def reference(self):
         """The Python reference module, executed from its verified text."""
         if self._reference is None:
-            self._reference = load_reference(self.text(f"{self.spec.name}_ref.py"), self.spec.name)
+            self._reference = load_reference(self.text(PY.file("reference", self.spec.name)), self.spec.name)
         return self._reference
 
 
@@ -182,6 +194,40 @@ def _json_kind(v) -> str:
         type(v), type(v).__name__)  # fmt: skip
 
 
+def _checked_fmus(d: Path, mpath: Path, man: dict, spec: Spec, fmus: set, files: dict) -> dict:
+    """``{name: bytes}`` of the FMUs the manifest lists, each the file its hash says and shipping the
+    verified controller sources (``files``) byte for byte; refused otherwise."""
+    asked = set(fmu_names(spec))
+    extra = sorted(printable(n) for n in fmus - asked)
+    if extra:
+        raise DesignerError(f"{_q(mpath)} lists {', '.join(extra)}, which this design does not have ([export] fmu): "
+                            "regenerate the directory")  # fmt: skip
+    out = {}
+    for name in sorted(fmus):
+        digest = man["files"][name]
+        if not isinstance(digest, str) or not _HEX64.match(digest):
+            raise DesignerError(f"{_q(mpath)}: the hash of {name} is not a sha256")
+        data = _read_limited(d / name, MAX_FMU_BYTES)
+        if data is None:
+            raise DesignerError(f"{name} is larger than {MAX_FMU_BYTES} bytes: not the FMU generate wrote")
+        if sha256(data) != digest:
+            raise DesignerError(f"{name} is not the FMU generate wrote (its hash is not the manifest's): it was edited; "
+                                "regenerate the directory")  # fmt: skip
+        try:
+            with zipfile.ZipFile(io.BytesIO(data)) as zf:
+                shipped = {n: zf.read(f"sources/{n}") for n in files if n.endswith((".c", ".h"))
+                           and not n.endswith(("_isr.c", "_isr.h"))}  # fmt: skip
+        except (zipfile.BadZipFile, KeyError, OSError, RuntimeError, ValueError):
+            raise DesignerError(f"{name} is not an FMU of this design (no zip with its sources): it was edited; "
+                                "regenerate the directory") from None
+        differ = sorted(n for n, b in shipped.items() if b != files[n])
+        if differ:
+            raise DesignerError(f"{name} ships a {', '.join(differ)} that is not the verified one: it was edited; "
+                                "regenerate the directory")  # fmt: skip
+        out[name] = data
+    return out
+
+
 def load_generated(out_dir) -> Generated:
     """Read and check ``out_dir`` (module docstring)."""
     d = Path(out_dir)
@@ -204,9 +250,14 @@ def load_generated(out_dir) -> Generated:
     if man["name"] != spec.name:
         raise DesignerError(f"{_q(mpath)}: name {_q(man['name'][:60])} is not the stored spec's {spec.name!r}")
     # what generate writes for this spec: the files the design has, and their bytes
-    regenerated = {n: t.encode("utf-8") for n, t in artefacts(target_of(spec, ir)).items()}
-    expected = set(regenerated)
     listed = set(man["files"]) - {MANIFEST}
+    fmus = listed & fmu_family(spec.name)  # built from the checked files: held to their hashes below
+    listed -= fmus
+    # the backends the directory was generated with: those verify runs, and any other whose files are listed
+    backends = tuple(b for b, backend in BACKENDS.items()
+                     if b in REQUIRED_BACKENDS or listed & set(backend.family(spec.name)))  # fmt: skip
+    regenerated = {n: t.encode("utf-8") for n, t in artefacts(target_of(spec, ir, model), backends).items()}
+    expected = set(regenerated)
     if listed != expected:
         missing, extra = sorted(expected - listed), sorted(printable(n) for n in listed - expected)
         what = "; ".join(x for x in (f"lacks {', '.join(missing)}" if missing else "",
@@ -227,9 +278,12 @@ def load_generated(out_dir) -> Generated:
             raise DesignerError(f"{_q(mpath)}: the hash recorded for {name} is not that of the generated file: the "
                                 "manifest was edited")  # fmt: skip
         files[name] = data
+    files.update(_checked_fmus(d, mpath, man, spec, fmus, files))
     # a file generate writes for some design of this name, but not for this one (an ISR after [io]
-    # was removed): refused; any other file is ignored (nothing in DIR is compiled or imported)
-    stale = sorted(n for n in artefact_family(spec.name) - expected if os.path.lexists(d / n))
+    # was removed, an FMU the manifest does not list): refused; any other file is no product of
+    # generate and is ignored (nothing in DIR is compiled or imported), a build/ folder included
+    family = artefact_family(spec.name) | fmu_family(spec.name)
+    stale = sorted(n for n in family - expected - fmus if os.path.lexists(d / n))
     if stale:
         raise DesignerError(f"{', '.join(stale)} in {_q(d)} is not part of this design (stale from an earlier "
                             "one?): remove it or regenerate into an empty directory")  # fmt: skip

@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 
+from ..codegen.python.load import load_reference
+
 __all__ = ["load_reference", "run_python", "run_python_states", "preset"]
-
-
-def load_reference(text: str, name: str):
-    """The module ``<name>_ref.py`` from its (hash-checked) text -- never imported from a path."""
-    mod = types.ModuleType(f"_designer_ref_{name}")
-    exec(compile(text, f"{name}_ref.py", "exec"), mod.__dict__)  # noqa: S102 - our own generated file, verified
-    return mod
 
 
 def run_python(ref, inputs):

@@ -82,6 +82,33 @@ class VerifyReport:
                 and not self.nominal_faults and not self.params_mismatch and not self.helper_mismatch
                 and self.decision_fraction <= MAX_DECISION_FRACTION)  # fmt: skip
 
+    def failures(self) -> list[str]:
+        """Why the report is not :attr:`ok`, one short phrase per criterion it fails (empty when ok)."""
+        out = []
+        if self.precision == "float32":
+            if not self.max_bound_ratio <= 1.0:
+                out.append(f"float32 C beyond its derived bound (ratio {self.max_bound_ratio:.3g})")
+        elif self.target in ("host", "sanitize"):
+            if self.max_cpy_rel != 0.0:
+                out.append(f"C vs Python max rel {self.max_cpy_rel:.3g}, not 0")
+        elif not self.max_cpy_rel_mag <= REL_BOUND:
+            out.append(f"C vs Python max rel {self.max_cpy_rel_mag:.3g} > {REL_BOUND:g}")
+        if not self.max_cmodel_rel <= REL_BOUND:
+            out.append(f"C vs model max rel {self.max_cmodel_rel:.3g} > {REL_BOUND:g}")
+        if self.nonfinite:
+            out.append(f"non-finite outputs: {', '.join(self.nonfinite)}")
+        if self.mismatched_nonfinite:
+            out.append(f"non-finite values differ between C and Python: {', '.join(self.mismatched_nonfinite)}")
+        if self.nominal_faults:
+            out.append(f"faults on finite inputs within input_max: {'; '.join(self.nominal_faults)}")
+        if self.params_mismatch:
+            out.append(f"params_default differs from the spec in {', '.join(self.params_mismatch)}")
+        if self.helper_mismatch:
+            out.append(f"math helpers differ from the reference: {'; '.join(self.helper_mismatch)}")
+        if not self.decision_fraction <= MAX_DECISION_FRACTION:
+            out.append(f"{100 * self.decision_fraction:.2g} % of the samples at a decision boundary")
+        return out
+
     def as_dict(self):
         """The report as ``designer verify --json`` prints it."""
         return {

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._version import __version__
-from ..codegen import c as cgen
+from ..codegen import Target as PrintTarget
+from ..codegen.c import BACKEND as C
 from ..errors import DesignerError
 from ..ir import StepIR
 from ..util.cc import FLAGS, STRICT, compiler, failure
@@ -81,7 +81,8 @@ def tools_missing(target: str) -> list[str]:
 
 
 def harness_source(ir: StepIR, meta: dict) -> dict[str, str]:
-    return cgen.generate_harness(ir, meta)
+    """The C test harness of the controller printed from ``ir`` (``templates/c/harness.c.jinja``)."""
+    return C.tool("harness", PrintTarget(ir, meta))
 
 
 def build_harness(gen: Generated, target: Target, work) -> tuple[list[str], str]:
@@ -91,8 +92,8 @@ def build_harness(gen: Generated, target: Target, work) -> tuple[list[str], str]
     spec = gen.spec
     name = spec.name
     work = Path(work)
-    meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-    sources = {f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": gen.text(f"{name}.c"), **harness_source(gen.ir, meta)}
+    header, source, harness = C.file("header", name), C.file("source", name), C.file("harness", name)
+    sources = {header: gen.text(header), source: gen.text(source), **harness_source(gen.ir, spec.meta)}
     for fname, text in sources.items():
         (work / fname).write_text(text, encoding="utf-8")
     cc = target.cc or compiler()
@@ -103,7 +104,7 @@ def build_harness(gen: Generated, target: Target, work) -> tuple[list[str], str]
     static = bool(target.sysroot) and (Path(target.sysroot) / "lib" / "libc.a").is_file()
     exe = work / f"{name}_harness_{target.key}"
     cmd = [cc, *HARNESS_CFLAGS, *target.extra_flags, *(["-static"] if static else []),
-           "-o", str(exe), str(work / f"{name}_harness.c"), str(work / f"{name}.c"), "-lm"]  # fmt: skip
+           "-o", str(exe), str(work / harness), str(work / source), "-lm"]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise failure(f"the harness for --target {target.key}", res.stderr)
@@ -177,7 +178,7 @@ def _real(v: float) -> str:
 def encode_sequences(ir: StepIR, seqs) -> str:
     """The harness input for ``seqs``: R before every sequence, one S line per row (after an X
     line setting the state, for a sequence that sets it), Q."""
-    kinds = [c for _, c, _ in ir.inputs]
+    kinds = [i.ctype for i in ir.inputs]
     lines = []
     for seq in seqs:
         lines.append("R")
@@ -192,7 +193,7 @@ def encode_sequences(ir: StepIR, seqs) -> str:
 
 def decode_outputs(ir: StepIR, text: str, counts) -> list[np.ndarray]:
     """Output lines back into one array per sequence (``counts`` rows each)."""
-    names = [n for n, _, _ in ir.outputs]
+    names = [o.name for o in ir.outputs]
     types = {n: ir.output_types.get(n, "real") for n in names}
     parse = [int if types[o] == "int" else float.fromhex for o in names]
     lines = text.splitlines()

@@ -1,4 +1,4 @@
-"""C99 backend: ``<name>.h`` and ``<name>.c`` (CONTRACT section 3).
+"""C99 backend: ``<name>.h`` and ``<name>.c`` (CONTRACT section 3), the fixed-rate entry and the tools' files.
 
 Config: the element type (``double``, or ``float`` for ``precision = "float32"``), which also
 selects the f-suffixed literals and the float math functions.  No heap, no recursion, no
@@ -7,13 +7,28 @@ globals: every value that persists lives in the caller's ``<name>_state_t``.
 
 from __future__ import annotations
 
+import ctypes
+
 from ...ir import IoSystems, Scenario, StepIR
+from ...symbolic.names import CONFIG_FAULT_FIELD, FAULT_CONFIG
+from ...symbolic.rules import rule_texts
+from ..printer import TimeTerms
 from ..render import preamble_lines, render
-from ..view import parts_context, sim_parts, step_view
+from ..view import fixed_params, output_code, param_checks, parts_context, sim_parts, step_view
+from .layout import struct_types
 from .printer import CPrinter
 
 __all__ = ["generate", "generate_isr", "generate_harness", "generate_eva_driver", "generate_soak", "generate_sim",
-           "generate_helper_test", "generate_sensing", "HELPERS"]  # fmt: skip
+           "generate_helper_test", "generate_sensing", "generate_batch", "HELPERS", "FILES", "IO_ROLES", "TOOLS",
+           "BATCH_LANES", "SIM_NSTATS"]  # fmt: skip
+
+#: role -> file name over ``{name}``: a design's C files (CONTRACT section 3)
+FILES = {"header": "{name}.h", "source": "{name}.c", "isr_header": "{name}_isr.h", "isr_source": "{name}_isr.c"}
+#: the fixed-rate entry's files: only for a spec with [io]
+IO_ROLES = ("isr_header", "isr_source")
+#: role -> file name over ``{name}`` of the tools' files (printed on request, never part of a design)
+TOOLS = {"sim": "{name}_sim.c", "harness": "{name}_harness.c", "eva": "{name}_eva.c", "soak": "{name}_soak.c",
+         "helpers_test": "{name}_helpers_test.c", "sensing": "{name}_sensing.c", "batch": "{name}_sim_batch.c"}  # fmt: skip
 
 HEADER_TEMPLATE = "c/header.h.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
@@ -25,37 +40,73 @@ HELPER_TEST_TEMPLATE = "c/helpers_test.c.jinja"
 HELPERS = ("cbrt", "sig", "sign", "clamp")
 SOAK_TEMPLATE = "c/soak.c.jinja"
 SENSING_TEMPLATE = "c/sensing.c.jinja"
+BATCH_TEMPLATE = "c/batch.c.jinja"
+#: the widths of the batch entry's blocks, widest first: the runs one block advances together, each a
+#: multiple of every vector width in use (2 doubles with SSE2 or NEON, 4 with AVX2, 8 with AVX-512).
+#: The widest block the runs left fill is taken (32 measured best on the paper example: the calls of
+#: the time alone and the lanes' scalar parts spread over more runs), the narrowest for the rest, so
+#: that a batch of a few runs does not pay for 32
+BATCH_LANES = (32, 8)
+#: the world parameters whose 0 turns off a term that calls libm in every run -- the sensor noise
+#: and the test sinusoid: a batch block whose runs all have them 0 runs "quiet" lanes, which hold no
+#: such call and so run as vector code (the same values: a term that is off computes nothing)
+QUIET_PARAMS = ("noise", "test_amp")
+#: the statistics of a run the closed loop keeps (``<name>_stats_add`` in templates/c/sim.c.jinja)
+SIM_NSTATS = 10
 
 
-def generate(ir: StepIR, meta: dict) -> dict[str, str]:
-    """``<name>.h`` and ``<name>.c``: the controller (CONTRACT section 3)."""
+def _file(role: str, name: str) -> str:
+    return (FILES.get(role) or TOOLS[role]).format(name=name)
+
+
+def generate(ir: StepIR, meta: dict, rules=()) -> dict[str, str]:
+    """``<name>.h`` and ``<name>.c``: the controller (CONTRACT section 3); ``rules`` (of
+    :mod:`designer.symbolic.rules`) are printed into ``<name>_params_check``."""
     real = ir.dtype
     lit = CPrinter({}, "", real).literal
-    ints = {f"in->{n}" for n, c, _ in ir.inputs if c == "int"}
+    ints = {f"in->{i.name}" for i in ir.inputs if i.ctype == "int"}
+    param_ref = lambda n: f"params->{n}"
     view = step_view(
         ir,
         printer_for=lambda names: CPrinter(names, f"{ir.name}_", real, int_names=ints),
         real_type=real,
         input_ref=lambda n: f"in->{n}",
-        param_ref=lambda n: f"params->{n}",
+        param_ref=param_ref,
         state_ref=lambda n: f"state->{n}",
+        copy_ref=lambda n: f"state->{n}",  # the step reads the copies retune validated
     )
+    checks = param_checks(ir, rules, CPrinter({}, f"{ir.name}_", real), param_ref)
     common = dict(
         name=ir.name,
         NAME=ir.name.upper(),
         real=real,
+        checks=checks,
+        fixed=fixed_params(ir, rules),
+        rule_docs=rule_texts(rules, [p.name for p in ir.params]),
+        config_field=CONFIG_FAULT_FIELD,
+        fault_config=FAULT_CONFIG,
         two_pow={k: repr(2.0**k) for k in (-1000, 999, -333, 1000, -999, 333)},  # exact in decimal too
         suffix="f" if real == "float" else "",
-        constants=ir.constants,
-        params=[(n, lit(v), d) for n, v, d in ir.params],
-        state_fields=[(n, d) for n, _, d in ir.states],
-        in_fields=[(n, "int" if c == "int" else real, d) for n, c, d in ir.inputs],
-        out_fields=[(n, "int" if ir.output_types.get(n) == "int" else real, d) for n, _, d in ir.outputs],
+        constants=[(c.name, c.value) for c in ir.constants],
+        params=[(p.name, lit(p.value), p.doc) for p in ir.params],
+        **_fields(ir),
         **view,
     )
     h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)
     c = render(SOURCE_TEMPLATE, preamble=preamble_lines(SOURCE_TEMPLATE, meta), **common)
-    return {f"{ir.name}.h": h, f"{ir.name}.c": c}
+    return {_file("header", ir.name): h, _file("source", ir.name): c}
+
+
+def _fields(ir):
+    """The struct fields of the step's states, inputs and outputs: (name, C type, doc)."""
+    def ctype(kind):
+        return "int" if kind == "int" else ir.dtype
+
+    return dict(
+        state_fields=[(st.name, st.doc) for st in ir.states],
+        in_fields=[(i.name, ctype(i.ctype), i.doc) for i in ir.inputs],
+        out_fields=[(o.name, ctype(ir.output_types.get(o.name)), o.doc) for o in ir.outputs],
+    )
 
 
 def _sim_view(mk, param_ref, state_ref):
@@ -70,9 +121,7 @@ def _interface(ir):
         NAME=ir.name.upper(),
         real=real,
         suffix="f" if real == "float" else "",
-        in_fields=[(n, "int" if c == "int" else real, d) for n, c, d in ir.inputs],
-        out_fields=[(n, "int" if ir.output_types.get(n) == "int" else real, d) for n, _, d in ir.outputs],
-        state_fields=[(n, d) for n, _, d in ir.states],
+        **_fields(ir),
     )
 
 
@@ -80,7 +129,7 @@ def generate_harness(ir, meta) -> dict[str, str]:
     """``<name>_harness.c``: the stdin/stdout test harness (line protocol in the template), from
     the controller's interface alone -- for the sanitizer run and the emulated targets."""
     text = render(HARNESS_TEMPLATE, preamble=preamble_lines(HARNESS_TEMPLATE, meta), **_interface(ir))
-    return {f"{ir.name}_harness.c": text}
+    return {_file("harness", ir.name): text}
 
 
 def generate_helper_test(name: str, meta: dict, helpers, source: str) -> dict[str, str]:
@@ -89,7 +138,7 @@ def generate_helper_test(name: str, meta: dict, helpers, source: str) -> dict[st
     :data:`HELPERS`), for ``designer verify`` to test alone."""
     text = render(HELPER_TEST_TEMPLATE, preamble=preamble_lines(HELPER_TEST_TEMPLATE, meta), name=name,
                   helpers=set(helpers), source=source)  # fmt: skip
-    return {f"{name}_helpers_test.c": text}
+    return {_file("helpers_test", name): text}
 
 
 def generate_eva_driver(ir, meta) -> dict[str, str]:
@@ -97,7 +146,7 @@ def generate_eva_driver(ir, meta) -> dict[str, str]:
     [-INPUT_MAX, INPUT_MAX] (ude_enable over {0, 1}), every state over its guaranteed range
     [-state_max, state_max], the spec's parameters, one call of ``<name>_step``."""
     text = render(EVA_TEMPLATE, preamble=preamble_lines(EVA_TEMPLATE, meta), **_interface(ir))
-    return {f"{ir.name}_eva.c": text}
+    return {_file("eva", ir.name): text}
 
 
 def generate_sim(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[str, str]:
@@ -107,6 +156,7 @@ def generate_sim(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[st
     lit = CPrinter({}, "", "double").literal
     mk = lambda names: CPrinter(names, f"{name}_sim_", "double")  # noqa: E731
     ctx = parts_context(sim_parts(scenario), _sim_view(mk, lambda n: f"pp->{n}", lambda n: f"ps->{n}"))
+    terms = _rates_with_time_terms(scenario, mk, ctx)
     text = render(
         SIM_TEMPLATE,
         preamble=preamble_lines(SIM_TEMPLATE, meta),
@@ -116,15 +166,72 @@ def generate_sim(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[st
         valve=scenario.valve,
         max_delay=scenario.max_delay,
         columns=columns,
-        world_params=[(n, lit(v), d) for n, v, d in scenario.world_params],
-        plant_state_fields=[(n, d) for n, _, d in scenario.plant_ir.states],
+        world_params=[(p.name, lit(p.value), p.doc) for p in scenario.world_params],
+        plant_state_fields=[(st.name, st.doc) for st in scenario.plant_ir.states],
         lumped_used=set(scenario.lumped_ir.used("input")),
         plant_used=set(scenario.plant_ir.used("input")),
         rates_used=set(scenario.plant_rates_ir.used("input")),
-        out_names=[n for n, _, _ in ir.outputs],
+        out_names=[o.name for o in ir.outputs],
+        ring=_ring(scenario.max_delay),
+        nstats=SIM_NSTATS,
+        time_terms=terms,
         **ctx,
     )
-    return {f"{name}_sim.c": text}
+    return {_file("sim", name): text}
+
+
+def _ring(max_delay: int) -> int:
+    """The length of a run's delay line: the smallest power of two that holds ``max_delay``
+    samples (a slot is k masked by length - 1)."""
+    return 1 << max(0, int(max_delay) - 1).bit_length()
+
+
+def _rates_with_time_terms(scenario: Scenario, mk, ctx) -> list:
+    """The plant's rates printed with their subexpressions of the time alone taken out (into
+    ``tt->tv<i>``: :class:`~designer.codegen.printer.TimeTerms`), which ``ctx["plant_rates"]`` and
+    its outputs then read; returns the terms as ``{"name", "code", "doc"}``."""
+    terms = TimeTerms(scenario.t, lambda i: f"tt->tv{i}")
+
+    def printer_for(names):
+        printer = mk(names)
+        printer.time_terms = terms
+        printer.quiet = ("(quiet == 0)", frozenset(QUIET_PARAMS))
+        return printer
+
+    view = step_view(scenario.plant_rates_ir, printer_for, "double", lambda n: n, lambda n: f"pp->{n}",
+                     lambda n: f"ps->{n}", local_ref=lambda n: f"{n}_v")  # fmt: skip
+    ctx["plant_rates"], ctx["plant_rates_out"] = view, output_code(view)
+    ctx["helpers"] = sorted(set(ctx["helpers"]) | set(view["helpers"]))
+    return [{"name": f"tv{i}", "code": code, "doc": str(expr)} for i, code, expr in terms.lines]
+
+
+def generate_batch(scenario: Scenario, ir: StepIR, columns, meta: dict) -> dict[str, str]:
+    """``<name>_sim_batch.c``: the batch entry of the closed loop, blocks of :data:`BATCH_LANES`
+    runs in structure-of-arrays form; it includes ``<name>.c`` and ``<name>_sim.c`` (one
+    translation unit, so the step inlines into the lanes), and the engine's library is built
+    from it alone."""
+    name = ir.name
+    real = ir.dtype
+    _, state, _, _ = struct_types(ir)
+    text = render(
+        BATCH_TEMPLATE,
+        preamble=preamble_lines(BATCH_TEMPLATE, meta),
+        name=name,
+        NAME=name.upper(),
+        lanes=list(BATCH_LANES),
+        source=_file("source", name),
+        sim=_file("sim", name),
+        columns=columns,
+        param_fields=[(p.name, real) for p in ir.params],
+        state_fields=[(f, "int" if t is ctypes.c_int else real) for f, t in state._fields_],
+        state_size=ctypes.sizeof(state),
+        world_fields=[p.name for p in scenario.world_params],
+        plant_state_fields=[st.name for st in scenario.plant_ir.states],
+        ring=_ring(scenario.max_delay),
+        quiet_params=[n for n in QUIET_PARAMS if n in {p.name for p in scenario.world_params}],
+        nstats=SIM_NSTATS,
+    )
+    return {_file("batch", name): text}
 
 
 ISR_H_TEMPLATE = "c/isr.h.jinja"
@@ -150,7 +257,7 @@ def generate_isr(ir: StepIR, meta: dict, io: IoSystems) -> dict[str, str]:
     )
     h = render(ISR_H_TEMPLATE, preamble=preamble_lines(ISR_H_TEMPLATE, meta), **common)
     c = render(ISR_C_TEMPLATE, preamble=preamble_lines(ISR_C_TEMPLATE, meta), **common)
-    return {f"{name}_isr.h": h, f"{name}_isr.c": c}
+    return {_file("isr_header", name): h, _file("isr_source", name): c}
 
 
 def generate_soak(scenario: Scenario, ir: StepIR, meta: dict, columns) -> dict[str, str]:
@@ -159,15 +266,15 @@ def generate_soak(scenario: Scenario, ir: StepIR, meta: dict, columns) -> dict[s
     col = {c: i for i, c in enumerate(columns)}
     text = render(SOAK_TEMPLATE, preamble=preamble_lines(SOAK_TEMPLATE, meta), col=col,
                   seed=scenario.seed, **_interface(ir))  # fmt: skip
-    return {f"{ir.name}_soak.c": text}
+    return {_file("soak", ir.name): text}
 
 
 def generate_sensing(ir: StepIR, meta: dict, sim_source: str, io: bool) -> dict[str, str]:
     """``<name>_sensing.c``: the controller open loop on the reference, through the closed-loop
     world's own sensing path; it includes ``sim_source`` (``<name>_sim.c``'s text under a name the
     compiler does not build on its own).  The step must have the output ``y_hat``."""
-    if "y_hat" not in [n for n, _, _ in ir.outputs]:
+    if "y_hat" not in [o.name for o in ir.outputs]:
         raise ValueError(f"{ir.name}: the sensing driver needs a differentiator (an output y_hat)")
     text = render(SENSING_TEMPLATE, preamble=preamble_lines(SENSING_TEMPLATE, meta), name=ir.name, sim_source=sim_source,
                   io=io)  # fmt: skip
-    return {f"{ir.name}_sensing.c": text}
+    return {_file("sensing", ir.name): text}

@@ -1,11 +1,13 @@
 """The C ABI of a generated controller: ctypes layouts of its four structs, from the IR it was
-printed from (the header's field order: params, states then the derived values, inputs, outputs)."""
+printed from (the header's field order: params; states, the parameters' copies, the derived values
+and the controller's own fault; inputs; outputs)."""
 
 from __future__ import annotations
 
 import ctypes
 
 from ...ir import StepIR
+from ...symbolic.names import CONFIG_FAULT_FIELD
 
 __all__ = ["struct_types", "real_ctype"]
 
@@ -20,9 +22,11 @@ def struct_types(ir: StepIR):
     real = real_ctype(ir)
     ct = lambda kind: ctypes.c_int if kind == "int" else real  # noqa: E731
     mk = lambda n, fields: type(n, (ctypes.Structure,), {"_fields_": fields})  # noqa: E731
-    params = mk("Params", [(n, real) for n, _, _ in ir.params])
-    states = mk("State", [(n, real) for n, _, _ in ir.states] + [(n, real) for n, _, _ in ir.derived]
-                or [("unused", ctypes.c_int)])  # fmt: skip
-    ins = mk("In", [(n, ct(c)) for n, c, _ in ir.inputs])
-    outs = mk("Out", [(n, ct(ir.output_types.get(n, "real"))) for n, _, _ in ir.outputs])
+    params = mk("Params", [(p.name, real) for p in ir.params])
+    # the header's order: the states, the parameters' validated copies, the derived values, the
+    # controller's own fault
+    states = mk("State", [(st.name, real) for st in ir.states] + [(p.name, real) for p in ir.params]
+                + [(d.name, real) for d in ir.derived] + [(CONFIG_FAULT_FIELD, ctypes.c_int)])  # fmt: skip
+    ins = mk("In", [(i.name, ct(i.ctype)) for i in ir.inputs])
+    outs = mk("Out", [(o.name, ct(ir.output_types.get(o.name, "real"))) for o in ir.outputs])
     return params, states, ins, outs

@@ -42,6 +42,9 @@ class CPrinter(StepPrinter):
     def conjunction(self, tests):
         return " && ".join(tests)
 
+    def disjunction(self, tests):
+        return " || ".join(tests)
+
     def cube_root(self, a):
         if self.dtype == "float":
             return f"cbrtf({a})"  # single precision: the float libm function

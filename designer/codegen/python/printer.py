@@ -32,6 +32,9 @@ class PyPrinter(StepPrinter):
     def conjunction(self, tests):
         return " and ".join(tests)
 
+    def disjunction(self, tests):
+        return " or ".join(tests)
+
     def divide(self, num, den, den_expr):
         if den_expr.is_number and den_expr != 0:
             return f"{num}/{den}"

@@ -1,4 +1,4 @@
-"""Lowering: the symbolic model becomes one discrete-time step, the form both printers read.
+"""The lowering of a step: the symbolic model becomes one discrete-time step, a :class:`~designer.ir.StepIR`.
 
 The step follows CONTRACT section 3's timing: at sample k every output is a function of the
 state at k and the inputs at k; then each state advances by one forward-Euler step,
@@ -10,53 +10,21 @@ kinds of names: inputs, params, states and locals.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
 
 import sympy as sp
 
+from ..ir import Assign, Constant, Derived, Guard, InputField, ParamField, StateField, StepIR, Update
 from ..model import Model, discrete_system
 from ..symbolic import Cbrt, Positive, Select, Sig
 
-
-@dataclass(frozen=True)
-class Assign:
-    name: str
-    symbol: sp.Symbol
-    expr: sp.Expr
-    kind: str  # "signal" | "temp" | "next"
-    doc: str = ""
-
-
-@dataclass
-class StepIR:
-    name: str
-    dtype: str  # "double" | "float"
-    inputs: list  # (name, ctype, doc)
-    params: list  # (name, value, doc)
-    states: list  # (name, init expr over params, doc)
-    constants: list  # (name, int value) -- structural #defines
-    body: list[Assign]
-    outputs: list  # (field name, local symbol, doc)
-    updates: list  # (state name, local symbol of the next value)
-    kinds: dict = field(default_factory=dict)  # sympy Symbol -> "input" | "param" | "state" | "local"
-    output_types: dict = field(default_factory=dict)  # output field -> "real" | "int" (default real)
-    #: (fault symbol, {output: value on a fault}): a non-zero fault selects the held outputs and
-    #: keeps the state; None for systems without a guard
-    guard: tuple | None = None
-    #: (name, symbol, expr over params): computed once by init/retune, read by the step
-    derived: list = field(default_factory=list)
-
-    def used(self, kind):
-        """Names of a kind that the body actually reads (only those are copied to locals)."""
-        free = set()
-        for a in self.body:
-            free |= a.expr.free_symbols
-        return [s.name for s, k in self.kinds.items() if k == kind and s in free]
+__all__ = ["lower", "lower_system"]
 
 
 def lower(model: Model) -> StepIR:
     """The controller model as one discrete step (its :func:`~designer.model.discrete_system`)."""
     ds = discrete_system(model)
+    constants = [Constant(n, v) for n, v in sorted(model.parts.constants.items())]
     ir = lower_system(
         name=model.spec.name,
         dtype=model.spec.dtype,
@@ -65,14 +33,14 @@ def lower(model: Model) -> StepIR:
         states=ds.states,
         signals=ds.signals,
         outputs=ds.outputs,
-        constants=sorted(model.parts.constants.items()) + [("INPUT_MAX", model.spec.limits.input_max)],
+        constants=constants + [Constant("INPUT_MAX", model.spec.limits.input_max)],
         ts=model.ts,
         fast_powers=True,
         extra_roots=[ds.fault] + [e for e in ds.hold.values() if isinstance(e, sp.Symbol)],
         precompute=True,
     )
     ir.output_types = ds.output_types
-    ir.guard = (ds.fault, ds.hold)
+    ir.guard = Guard(ds.fault, ds.hold)
     return ir
 
 
@@ -80,13 +48,12 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
                  fast_powers=False, extra_roots=(), precompute=False) -> StepIR:
     """Any system of named signals and states (the controller, or a simulated plant) as one step.
 
-    ``inputs`` are ``(name, symbol, ctype, doc)``; ``params``, ``states``, ``signals`` are the
-    :mod:`designer.laws.base` records; ``outputs`` are ``(field, symbol, doc)``.  With
-    ``advance=False`` the states are only read (an observation of the state), never updated.
+    ``inputs`` are :class:`designer.model.Input` records; ``params``, ``states``, ``signals`` the
+    :mod:`designer.laws.base` records; ``outputs`` :class:`~designer.ir.OutputField` rows and
+    ``constants`` :class:`~designer.ir.Constant` rows.  With ``advance=False`` the states are
+    only read (an observation of the state), never updated.
     """
-    body_exprs = []  # (name, symbol, expr, kind, doc)
-    for s in signals:
-        body_exprs.append((s.name, s.symbol, s.expr, "signal", s.doc))
+    body_exprs = [Assign(s.name, s.symbol, s.expr, "signal", s.doc) for s in signals]
     signal_syms = {s.symbol for s in signals}
     update_syms = []
     for st in (states if advance else []):
@@ -95,7 +62,7 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
             update_syms.append(nxt)
             continue
         sym = sp.Symbol(f"{st.name}_next", real=True)
-        body_exprs.append((sym.name, sym, nxt, "next", f"{st.name} at k+1"))
+        body_exprs.append(Assign(sym.name, sym, nxt, "next", f"{st.name} at k+1"))
         update_syms.append(sym)
 
     if fast_powers:
@@ -103,8 +70,8 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
     derived = []
     if precompute:
         body_exprs, derived = _hoist_params(body_exprs, {p.symbol for p in params})
-    exprs = [e for _, _, e, _, _ in body_exprs]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("cse", real=True), order="canonical")
+    temps, reduced = sp.cse([a.expr for a in body_exprs], symbols=sp.numbered_symbols("cse", real=True),
+                            order="canonical")  # fmt: skip
     temp_deps = {t: e for t, e in temps}
     emitted = set()
     body = []
@@ -116,16 +83,16 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
                 emitted.add(sym)
                 body.append(Assign(sym.name, sym, temp_deps[sym], "temp"))
 
-    for (aname, sym, _, kind, doc), red in zip(body_exprs, reduced):
+    for a, red in zip(body_exprs, reduced):
         emit_temps(red)
-        body.append(Assign(aname, sym, red, kind, doc))
+        body.append(dataclasses.replace(a, expr=red))
 
-    updates = [(st.name, sym) for st, sym in zip(states, update_syms)] if advance else []
-    body = _live(body, {sym for _, sym, _ in outputs} | {sym for _, sym in updates} | set(extra_roots))
+    updates = [Update(st.name, sym) for st, sym in zip(states, update_syms)] if advance else []
+    body = _live(body, {o.symbol for o in outputs} | {u.symbol for u in updates} | set(extra_roots))
 
     kinds = {}
-    for _, sym, _, _ in inputs:
-        kinds[sym] = "input"
+    for i in inputs:
+        kinds[i.symbol] = "input"
     for p in params:
         kinds[p.symbol] = "param"
     for st in states:
@@ -133,15 +100,15 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
     for a in body:
         kinds[a.symbol] = "local"
     free = set().union(*[a.expr.free_symbols for a in body]) if body else set()
-    derived = [d for d in derived if d[1] in free]
-    for _, sym, _ in derived:
-        kinds[sym] = "derived"
+    derived = [d for d in derived if d.symbol in free]
+    for d in derived:
+        kinds[d.symbol] = "derived"
     return StepIR(
         name=name,
         dtype=dtype,
-        inputs=[(n, c, d) for n, _, c, d in inputs],
-        params=[(p.name, p.value, p.doc) for p in params],
-        states=[(st.name, st.init, st.doc) for st in states] if advance else [],
+        inputs=[InputField(i.name, i.ctype, i.doc) for i in inputs],
+        params=[ParamField(p.name, p.value, p.doc) for p in params],
+        states=[StateField(st.name, st.init, st.doc) for st in states] if advance else [],
         constants=list(constants),
         body=body,
         outputs=list(outputs),
@@ -179,8 +146,8 @@ def _hoist_params(body_exprs, params):
             return e.func(*fixed, *rest)
         return e.func(*[walk(a) for a in e.args])
 
-    out = [(n, sym, walk(e), kind, doc) for n, sym, e, kind, doc in body_exprs]
-    return out, [(sym.name, sym, e) for e, sym in table.items()]
+    out = [dataclasses.replace(a, expr=walk(a.expr)) for a in body_exprs]
+    return out, [Derived(sym.name, sym, e) for e, sym in table.items()]
 
 
 def _root(a, d, name):
@@ -191,7 +158,7 @@ def _root(a, d, name):
         n, m = int(d.p), int(d.q)
         root = Cbrt(a) if m == 3 else sp.sqrt(a)
         sym = sp.Symbol(f"{'cbrt' if m == 3 else 'sqrt'}_{name}", real=True)
-        extra = [(sym.name, sym, root, "signal", f"{'cube' if m == 3 else 'square'} root of |{name}|")]
+        extra = [Assign(sym.name, sym, root, "signal", f"{'cube' if m == 3 else 'square'} root of |{name}|")]
         return extra, sym**n, sym ** (m - n)
     return [], sp.Pow(a, d, evaluate=False), None
 
@@ -205,8 +172,8 @@ def _power_families(body_exprs):
     every non-zero v, subnormals included, as d < 1.
     """
     sigs = {}
-    for _, _, e, _, _ in body_exprs:
-        for node in e.atoms(Sig):
+    for a in body_exprs:
+        for node in a.expr.atoms(Sig):
             sigs.setdefault(node.args[0], set()).add(node.args[1])
     replace, new = {}, {}
     for base, exps in sigs.items():
@@ -222,8 +189,8 @@ def _power_families(body_exprs):
             abs_sym = sp.Symbol(f"abs_{name}", real=True)
             r_sym = sp.Symbol(f"pow_{name}", real=True)
             extra, r_expr, low = _root(abs_sym, d, name)
-            new[base] = [(abs_sym.name, abs_sym, sp.Abs(base), "signal", f"|{name}|"), *extra,
-                         (r_sym.name, r_sym, r_expr, "signal", f"|{name}|^({d}): one root for both powers")]  # fmt: skip
+            new[base] = [Assign(abs_sym.name, abs_sym, sp.Abs(base), "signal", f"|{name}|"), *extra,
+                         Assign(r_sym.name, r_sym, r_expr, "signal", f"|{name}|^({d}): one root for both powers")]  # fmt: skip
             replace[Sig(base, 1 + d)] = base * r_sym
             other = Sig(base, b)
             if low is not None:
@@ -237,13 +204,12 @@ def _power_families(body_exprs):
     out = []
     pending = dict(new)
     for base in list(pending):  # inputs and states: the roots go first
-        if not any(sym == base for _, sym, _, _, _ in body_exprs):
+        if not any(a.symbol == base for a in body_exprs):
             out += pending.pop(base)
-    for entry in body_exprs:
-        aname, sym, e, kind, doc = entry
-        out.append((aname, sym, e.xreplace(replace), kind, doc))
-        if sym in pending:
-            out += pending.pop(sym)
+    for a in body_exprs:
+        out.append(dataclasses.replace(a, expr=a.expr.xreplace(replace)))
+        if a.symbol in pending:
+            out += pending.pop(a.symbol)
     return out
 
 
