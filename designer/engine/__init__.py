@@ -1,7 +1,9 @@
-"""The closed-loop engine: a controller and its world as one compiled library, run in C."""
+"""The closed-loop engine: a controller and its world as one compiled library, run in C -- one run
+per call (``CompiledLoop.run``, ``run_stats``) or many (``CompiledLoop.run_batch``)."""
 
-from .compiled import STATS, CompiledLoop
+from .compiled import BATCH_UNIFORM, LANES, PLANT_ERROR, STATS, CompiledLoop, plant_error, run_metrics
 from .loop import BASE_COLUMNS, Loop
 from .sensing import SENSING_COLUMNS, SensingRun
 
-__all__ = ["Loop", "CompiledLoop", "SensingRun", "BASE_COLUMNS", "SENSING_COLUMNS", "STATS"]
+__all__ = ["BASE_COLUMNS", "BATCH_UNIFORM", "LANES", "PLANT_ERROR", "SENSING_COLUMNS", "STATS", "CompiledLoop",
+           "Loop", "SensingRun", "plant_error", "run_metrics"]

@@ -19,11 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .._version import __version__
-from ..codegen import c as cgen
-from ..codegen import python as pygen
+from ..codegen import Target
+from ..codegen.c import BACKEND as C
+from ..codegen.python import BACKEND as PY
 from ..errors import DesignerError
-from ..ir import Scenario, StepIR, build_scenario, lower
+from ..ir import Scenario, StepIR
+from ..lowering import build_scenario, lower
 from ..model import Model, build_model, discrete_system
 from ..spec import Spec
 from ..symbolic.names import LOG_COLUMNS
@@ -54,15 +55,17 @@ class Loop(CompiledLoop):
         self.ir = ir or lower(self.model)
         self.scenario: Scenario = build_scenario(spec)
         ds = discrete_system(self.model)
-        self.columns = BASE_COLUMNS + tuple(o for o, _, _ in ds.outputs)
-        self.meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
+        self.columns = BASE_COLUMNS + tuple(o.name for o in ds.outputs)
+        self.meta = spec.meta
         # compiled from a print without the numbers (every run passes its parameters), so one library
         # serves every retune of a structure -- the cache key is the structure
+        sources, units = self.library_sources()
         super().__init__(
-            name=spec.name, sources=self.print_sources(structural=True), real=self.ir.dtype,
-            param_defaults={n: float(v) for n, v, _ in self.ir.params},
-            world_defaults={n: float(v) for n, v, _ in self.scenario.world_params},
+            name=spec.name, sources=sources, real=self.ir.dtype,
+            param_defaults={p.name: float(p.value) for p in self.ir.params},
+            world_defaults={p.name: float(p.value) for p in self.scenario.world_params},
             columns=self.columns, sample_time=spec.sample_time, seed=int(self.scenario.seed), valve=self.scenario.valve,
+            units=units,
         )  # fmt: skip
         if compile:
             self.compile()
@@ -71,36 +74,48 @@ class Loop(CompiledLoop):
         """The library and the run-time interface alone (no sympy objects): what a sweep ships
         to its workers."""
         return CompiledLoop(self.name, self.sources, self.real, self.param_defaults, self.world_defaults, self.columns,
-                            self.sample_time, self.seed, self.valve, self.lib_path)  # fmt: skip
+                            self.sample_time, self.seed, self.valve, self.lib_path, self.units)  # fmt: skip
+
+    def target(self, structural: bool = False) -> Target:
+        """What the loop's files are printed from: the controller's step, the world and the log's
+        columns (with the fixed-rate entry when the plant takes the valve volts); ``structural``:
+        with every parameter default 0, as :meth:`print_sources` compiles it."""
+        ir, sc = self.ir, self.scenario
+        meta = self.meta
+        if structural:
+            ir = dataclasses.replace(ir, params=[dataclasses.replace(p, value=0.0) for p in ir.params])
+            sc = dataclasses.replace(sc, world_params=[dataclasses.replace(p, value=0.0) for p in sc.world_params])
+            meta = dict(meta, spec_sha256="(the structure of " + meta["name"] + ": every number is passed at run time)")
+        return Target(ir, meta, sc.io if sc.valve else None, world=sc, columns=self.columns)
 
     def print_sources(self, structural: bool = False) -> dict[str, str]:
         """The loop's C: as ``designer generate`` prints it, or (``structural``) with every parameter
         default printed as 0 -- what is compiled, since every run passes its parameters."""
-        ir, sc = self.ir, self.scenario
-        meta = self.meta
-        if structural:
-            ir = dataclasses.replace(ir, params=[(n, 0.0, d) for n, _, d in ir.params])
-            sc = dataclasses.replace(sc, world_params=[(n, 0.0, d) for n, _, d in sc.world_params])
-            meta = dict(meta, spec_sha256="(the structure of " + meta["name"] + ": every number is passed at run time)")
-        files = dict(cgen.generate(ir, meta))
-        files.update(cgen.generate_sim(sc, ir, self.columns, meta))
-        if sc.valve:
-            files.update(cgen.generate_isr(ir, meta, sc.io))
-        return files
+        target = self.target(structural)
+        return {**C.artefacts(target), **C.tool("sim", target)}
+
+    def library_sources(self) -> tuple[dict[str, str], tuple[str, ...]]:
+        """``(sources, units)``: what the engine's library is built from -- the structural print
+        and the batch entry ``<name>_sim_batch.c``, which includes ``<name>.c`` and
+        ``<name>_sim.c`` (so those two are not units of their own; the fixed-rate entry is)."""
+        files = self.print_sources(structural=True)
+        files.update(C.tool("batch", self.target(structural=True)))
+        included = {C.file("source", self.spec.name), C.file("sim", self.spec.name)}
+        return files, tuple(n for n in files if n.endswith(".c") and n not in included)
 
     # ---- the Python twin
     def python_sources(self) -> dict[str, str]:
         """``<name>_ref.py`` and ``<name>_sim.py``: the same loop around the Python reference."""
-        files = dict(pygen.generate(self.ir, self.meta))
-        files.update(pygen.generate_sim(self.scenario, self.ir, self.columns, self.meta))
-        return files
+        target = self.target()
+        return {**PY.artefacts(target), **PY.tool("sim", target)}
 
     def python_modules(self):
         """``(reference, world)``: ``<name>_ref.py`` and ``<name>_sim.py`` as modules, executed from
         the text just printed (nothing is imported from a path)."""
         files = self.python_sources()
-        ref = _module(files[f"{self.spec.name}_ref.py"], f"{self.spec.name}_ref")
-        sim = _module(files[f"{self.spec.name}_sim.py"], f"{self.spec.name}_sim")
+        name = self.spec.name
+        ref = _module(files[PY.file("reference", name)], f"{name}_ref")
+        sim = _module(files[PY.file("sim", name)], f"{name}_sim")
         return ref, sim
 
     def run_python(self, n: int, ude_off_at=math.inf, world=None):

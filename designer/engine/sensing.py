@@ -11,10 +11,11 @@ in the closed loop: the differentiator's L or eps, ``noise`` and ``sensing`` cha
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 
 import numpy as np
 
-from ..codegen import c as cgen
+from ..codegen.c import BACKEND as C
 from ..util.cc import compile_shared
 from .loop import Loop
 
@@ -31,10 +32,11 @@ class SensingRun:
         self.loop = loop
         name = loop.spec.name
         sources = dict(loop.print_sources(structural=True))
-        inc = f"{name}_sim.c.inc"  # built only through the driver, which includes it
-        sources[inc] = sources.pop(f"{name}_sim.c")
-        sources.update(cgen.generate_sensing(loop.ir, {**loop.meta, "spec_sha256": "(structural)"}, inc,
-                                             loop.spec.io is not None))  # fmt: skip
+        sim = C.file("sim", name)
+        inc = f"{sim}.inc"  # built only through the driver, which includes it
+        sources[inc] = sources.pop(sim)
+        target = dataclasses.replace(loop.target(), meta={**loop.meta, "spec_sha256": "(structural)"})
+        sources.update(C.tool("sensing", target, sim_source=inc))
         self.lib_path = compile_shared(sources, f"the sensing driver of {name}", libname=f"lib{name}_sensing")
         lib = ctypes.CDLL(str(self.lib_path))
         self._fn = getattr(lib, f"{name}_sensing_run")

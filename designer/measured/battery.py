@@ -1,9 +1,11 @@
-"""The measured battery: the generated controller in closed loop with its nominal plant.
+"""The measured battery: the generated controller in closed loop with each world the spec declares.
 
 Every claim about the design that no exact argument covers is measured here, on the nonlinear
 sampled loop -- the generated C step (the very code ``designer generate`` writes, faults, clamps
-and saturation included) around the nominal plant of :func:`designer.measured.world.nominal_world`,
-forward Euler at Ts -- on a stated set of runs:
+and saturation included) around the plant of one declared world (:mod:`designer.measured.worlds`):
+the nominal plant of :func:`designer.model.nominal_world`, forward Euler at Ts; the
+``[simulation]`` plant with its solver and sensing path where it differs; an ``[uncertainty]``
+corner or draw of either -- on a stated set of runs:
 
 (a) ``initial_errors``: regulation at x_d = 0 from each ``[check] initial_errors`` pair, w = 0,
     for ``[check] duration``; with ``[actuator]`` once without and once with the limits.  With a
@@ -13,8 +15,12 @@ forward Euler at Ts -- on a stated set of runs:
     frequency; after the transient (5 filter time constants and 3 periods, whichever is
     longer) the fundamental at w_i of w - w_hat and of e1 over 3 periods, each divided by A_i.
 (c) ``step``: a step of height A_1 in w from rest: the overshoot of w_hat and the peak |u_n|.
-(d) ``scenario``: with ``[simulation]``, its reference and disturbance on the nominal plant:
+(d) ``scenario``: with ``[simulation]``, its reference and disturbance on the battery's world:
     over the second half of the run max|w - w_hat| / max|w| and max|e1|.
+
+Every figure of e1 is the plant's own x - x_d (:data:`designer.engine.PLANT_ERROR`), never the
+controller's output e1 (a faulting step reports 0 there); every run counts the samples on which
+the controller faulted, and a run with any is never converged (``fault_samples`` in (b)-(d)).
 
 A run's verdict is :func:`designer.measured.classify.classify`'s.  What "measured" promises:
 these runs, on this world, at these numbers -- nothing about initial conditions, disturbances
@@ -27,21 +33,26 @@ import math
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..engine import Loop
+from ..engine import PLANT_ERROR, Loop
 from ..errors import DesignerError
 from ..ir import StepIR
 from ..model import Model, nominal_world
 from ..spec import Spec
 from .classify import CHATTER, FAILED, SETTLED, Run, classify
+from .worlds import NOMINAL, World
 
 __all__ = ["Battery", "fundamental", "filter_time_constant", "worker_pool", "UNLIMITED", "MAX_RUN_SAMPLES",
-           "RunTooLong"]  # fmt: skip
+           "RunTooLong", "cycle_bound", "DEFAULT_CYCLE_AMPLITUDE"]  # fmt: skip
 
-UNLIMITED = 1e300  # an actuator limit that never acts
+#: an actuator limit that never acts; finite in float32 too, since the run-time check of a float32
+#: step refuses a limit it rounds to infinity (and would fault every sample)
+UNLIMITED = 1e30
+#: the steady cycle amplitude the loop may keep when the spec states no bound and no settling band
+DEFAULT_CYCLE_AMPLITUDE = 1e-4
 #: a run that ends above tolerance is re-run this many times as long before it is judged
 CONFIRM_FACTOR = 3
 #: ... and grows only if its error at the end of the longer run is this many times larger (an
@@ -71,6 +82,11 @@ def fundamental(t, v, omega) -> float:
     return float(math.hypot(coef[0], coef[1]))
 
 
+def _faults(column) -> int:
+    """The samples of a log's ``fault`` column on which the controller faulted."""
+    return int(np.count_nonzero(column))
+
+
 def worker_pool(workers: int | None = None):
     """The thread pool the measured runs share the cores with (ctypes releases the GIL): ``workers``
     threads, by default one per core (at most 4)."""
@@ -78,41 +94,60 @@ def worker_pool(workers: int | None = None):
 
 
 def filter_time_constant(model) -> float:
-    """The slowest time constant of the law's estimator filter (0 for a law without one)."""
-    info = model.parts.info
-    if "filter" in info:
-        g = model.spec.gains
-        T, k = g["T"], g.get("k")
-        if g["order"] == 1:
-            return T
-        # T/(k - sqrt(k^2 - 1)) written without the cancellation (it is 0 in floats for a large k)
-        return T * (k + math.sqrt(k * k - 1.0)) if k >= 1.0 else T / k
-    if "h" in info:
-        return float(model.spec.gains["h"])
-    return 0.0
+    """The slowest time constant of the law's estimator filter (0 for a law without one): the
+    law's own :meth:`~designer.laws.Law.estimator_filter`."""
+    filt = model.law.estimator_filter(model.spec.gains)
+    return 0.0 if filt is None else float(filt.time_constant)
+
+
+def cycle_bound(spec: Spec) -> tuple[float, str]:
+    """``(amplitude, basis)``: the largest steady oscillation of the plant's e1, in the units of x,
+    that the measured loop may keep -- ``[requirements] max_limit_cycle_amplitude``, else a tenth
+    of ``[simulation] settling_band``, else :data:`DEFAULT_CYCLE_AMPLITUDE` -- and where it comes
+    from, in words.  Never a fraction of |e(0)|: a cycle is a property of the loop, not of a start."""
+    stated = spec.requirements.max_limit_cycle_amplitude
+    if stated is not None:
+        return float(stated), f"[requirements] max_limit_cycle_amplitude = {stated:g}"
+    band = spec.simulation.settling_band if spec.simulation is not None else None
+    if band is not None:
+        return 0.1 * band, f"the default {0.1 * band:g}, a tenth of [simulation] settling_band = {band:g}"
+    return DEFAULT_CYCLE_AMPLITUDE, (f"the default {DEFAULT_CYCLE_AMPLITUDE:g} in the units of x (no [simulation] "
+                                     "settling_band to take a tenth of)")  # fmt: skip
 
 
 @dataclass
 class Battery:
-    """The battery of one design (module docstring); build once, run as often as needed."""
+    """The battery of one design (module docstring) on one of its declared worlds (``world``,
+    :mod:`designer.measured.worlds`; ``loop``: that world's compiled loop when the caller has it,
+    shared by the worlds that differ only in parameters); build once, run as often as needed."""
 
     spec: Spec
     model: Model | None = None
     ir: StepIR | None = None
-    loop: Loop = field(init=False)
+    loop: Loop | None = None
+    world: World = NOMINAL
 
     def __post_init__(self):
-        self.loop = Loop(nominal_world(self.spec), self.model, self.ir)
+        if self.loop is None:
+            plant = self.spec if self.world.base == "simulation" else nominal_world(self.spec)
+            self.loop = Loop(plant, self.model, self.ir)
         self.model = self.loop.model
+        self.world_values = dict(self.world.values)
         self.ts = self.spec.sample_time
         names = set(self.loop.columns)
         self.has_estimate = "w_hat" in {s.name for s in self.model.parts.signals}
         self.has_un = "u_n" in names
-        self.noise = self.loop.world_defaults.get("noise", 0.0)
+        self.noise = self.world_values.get("noise", self.loop.world_defaults.get("noise", 0.0))
         self.tau_f = filter_time_constant(self.model)
-        req = self.spec.requirements
-        self.cycle_accept = getattr(req, "max_limit_cycle_amplitude", None)
+        self.cycle_accept, self.cycle_basis = cycle_bound(self.spec)
         self._memo, self._memo_lock = {}, threading.Lock()
+        #: (a)-(d) of this world when a measurement ran them (:func:`designer.measured.robustness.measure_design`)
+        self.measured = None
+
+    def _run(self, n, cols, params=None, world=None):
+        """A run of the loop on this battery's world: its parameters, then the run's own ``world``
+        (a run's knobs -- regulation, test signals, the noise -- win over the world's)."""
+        return self.loop.run(n, cols=cols, params=params, world={**self.world_values, **(world or {})})
 
     def samples(self, duration: float, what: str) -> int:
         """The samples of a run of ``duration`` s at Ts (``what``: the run, for the message)."""
@@ -142,19 +177,20 @@ class Battery:
     def initial_error_jobs(self, params=None, world=None, limits=True, noise=False, duration=None):
         """One job (a callable returning a :class:`Run`) per ``[check]`` initial error
         (regulation, w = 0)."""
+        return [self.initial_error_job(e0, params, world, limits, noise, duration)
+                for e0 in self.spec.check.initial_errors]  # fmt: skip
+
+    def initial_error_job(self, e0, params=None, world=None, limits=True, noise=False, duration=None):
+        """The job of run (a) from the initial error ``e0`` = (e1, e2) (regulation, w = 0), judged at
+        the ``[check]`` tolerance relative to |e(0)|."""
         cs = self.spec.check
-        duration = duration or cs.duration
-        n = self.samples(duration, "(a)")
+        n = self.samples(duration or cs.duration, "(a)")
         params = dict(params or {})
         if not limits and self.spec.actuator is not None:
             params.update(u_min=-UNLIMITED, u_max=UNLIMITED)
-
-        def job(e0):
-            e0n = max(abs(e0[0]), abs(e0[1]))
-            w = self.initial_error_world(e0, noise, world)
-            return lambda: self._classified(n, params, w, e0n, cs.tolerance * e0n, f"e(0) = ({e0[0]:g}, {e0[1]:g})")
-
-        return [job(e0) for e0 in cs.initial_errors]
+        e0n = max(abs(e0[0]), abs(e0[1]))
+        w = self.initial_error_world(e0, noise, world)
+        return lambda: self._classified(n, params, w, e0n, cs.tolerance * e0n, f"e(0) = ({e0[0]:g}, {e0[1]:g})")
 
     @staticmethod
     def initial_error_world(e0, noise=False, world=None) -> dict:
@@ -180,14 +216,14 @@ class Battery:
         its error at the end halves, or shrinks while the longer run still decays window by
         window; it grows only if it grows by :data:`GROWTH_FACTOR`; otherwise the error is
         sustained (a cycle, chattering, a stall)."""
-        log = self.loop.run(n, cols=("e1",), params=params, world=world)
-        run = classify(log[:, 0], self.ts, e0n, tol, n * self.ts, label, samples=n)
-        if run.kind in ("converged", "diverges"):
+        log = self._run(n, cols=(PLANT_ERROR, "fault"), params=params, world=world)
+        run = classify(log[:, 0], self.ts, e0n, tol, n * self.ts, label, samples=n, faults=_faults(log[:, 1]))
+        if run.kind in ("converged", "diverges", "faults"):
             return run
         m = min(n * CONFIRM_FACTOR, MAX_RUN_SAMPLES)
-        log = self.loop.run(m, cols=("e1",), params=params, world=world)
-        longer = classify(log[:, 0], self.ts, e0n, tol, m * self.ts, label, samples=m)
-        if longer.kind in ("converged", "diverges"):
+        log = self._run(m, cols=(PLANT_ERROR, "fault"), params=params, world=world)
+        longer = classify(log[:, 0], self.ts, e0n, tol, m * self.ts, label, samples=m, faults=_faults(log[:, 1]))
+        if longer.kind in ("converged", "diverges", "faults"):
             longer.rerun_ratio = longer.amplitude / run.amplitude if run.amplitude > 0 else None
             return longer
         if longer.amplitude <= 0.5 * run.amplitude or (longer.kind == "decaying" and longer.amplitude < run.amplitude):
@@ -200,7 +236,7 @@ class Battery:
             kind = "limit cycle" if longer.frequency_hz > 0 else "stalled"
         ratio = longer.amplitude / run.amplitude if run.amplitude > 0 else float("inf")
         return Run(kind, longer.amplitude, longer.growth, longer.frequency_hz if kind in ("limit cycle", "chattering")
-                   else 0.0, tol, m * self.ts, label, rerun_ratio=ratio)
+                   else 0.0, tol, m * self.ts, label, rerun_ratio=ratio, samples=m)
 
     def holds(self, runs) -> bool:
         """No run fails: each settles, chatters (bounded), or sustains an error no larger than the
@@ -237,16 +273,17 @@ class Battery:
         n = self.samples(transient + window, f"(b) at {omega:g} rad/s")
         world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_amp": amp, "test_omega": omega,
                  "noise": 0.0}  # fmt: skip
-        cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
-        log = self.loop.run(n, cols=cols, params=params, world=world)
-        out = {"omega": omega, "amplitude": amp, "transient_s": transient, "window_s": window}
+        cols = ("t", PLANT_ERROR, "w", "fault") + (("w_hat",) if self.has_estimate else ())
+        log = self._run(n, cols=cols, params=params, world=world)
+        out = {"omega": omega, "amplitude": amp, "transient_s": transient, "window_s": window,
+               "fault_samples": _faults(log[:, 3])}  # fmt: skip
         if len(log) < n or not np.all(np.isfinite(log)):
             return out | {"finite": False, "measured_gain": math.inf, "e1_gain": math.inf}
         m = self.loop.samples(window)
         t, e1, w = log[-m:, 0], log[-m:, 1], log[-m:, 2]
         out |= {"finite": True, "e1_gain": fundamental(t, e1, omega) / amp}
         if self.has_estimate:
-            out["measured_gain"] = fundamental(t, w - log[-m:, 3], omega) / amp
+            out["measured_gain"] = fundamental(t, w - log[-m:, 4], omega) / amp
         return out
 
     # ------------------------------------------------------------------ (c)
@@ -256,10 +293,12 @@ class Battery:
         n = self.samples(duration, "(c), 10 filter time constants")
         world = {"x0": 0.0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "test_step": amp, "test_step_time": 0.0,
                  "noise": 0.0}  # fmt: skip
-        cols = ("t", "e1") + (("w_hat",) if self.has_estimate else ()) + (("u_n",) if self.has_un else ())
-        log = self.loop.run(n, cols=cols, params=params, world=world)
-        out = {"amplitude": amp, "duration_s": duration, "max_abs_e1": float(np.max(np.abs(log[:, 1])))}
-        j = 2
+        cols = (("t", PLANT_ERROR, "fault") + (("w_hat",) if self.has_estimate else ())
+                + (("u_n",) if self.has_un else ()))  # fmt: skip
+        log = self._run(n, cols=cols, params=params, world=world)
+        out = {"amplitude": amp, "duration_s": duration, "max_abs_e1": float(np.max(np.abs(log[:, 1]))),
+               "fault_samples": _faults(log[:, 2]), "finite": bool(len(log) == n and np.all(np.isfinite(log)))}
+        j = 3
         if self.has_estimate:
             out["w_hat_overshoot"] = max(0.0, float(np.max(np.sign(amp) * log[:, j])) / abs(amp) - 1.0)
             j += 1
@@ -278,9 +317,10 @@ class Battery:
         duration = duration or min(self.spec.check.duration, 10.0)
         n = self.samples(duration, "(u_n peak)")
         world = {"x0": sigma0, "y0": 0.0, "ref_scale": 0.0, "dist_scale": 0.0, "noise": 0.0}
-        log = self.loop.run(n, cols=("u_n",), params=params, world=world)
+        log = self._run(n, cols=("u_n", "fault"), params=params, world=world)
         i = int(np.argmax(np.abs(log[:, 0])))
-        return {"peak": float(abs(log[i, 0])), "time_s": float(i * self.ts), "sigma0": sigma0, "duration_s": duration}
+        return {"peak": float(abs(log[i, 0])), "time_s": float(i * self.ts), "sigma0": sigma0, "duration_s": duration,
+                "fault_samples": _faults(log[:, 1])}  # fmt: skip
 
     # ------------------------------------------------------------------ (d)
     def scenario(self, params=None):
@@ -289,14 +329,15 @@ class Battery:
         if sim is None:
             return None
         n = self.samples(sim.duration, "(d)")
-        cols = ("t", "e1", "w") + (("w_hat",) if self.has_estimate else ())
-        log = self.loop.run(n, cols=cols, params=params, world={"x0": sim.x0, "y0": sim.y0, "noise": 0.0})
+        cols = ("t", PLANT_ERROR, "w", "fault") + (("w_hat",) if self.has_estimate else ())
+        log = self._run(n, cols=cols, params=params, world={"x0": sim.x0, "y0": sim.y0, "noise": 0.0})
         half = log[len(log) // 2 :]
         out = {"duration_s": sim.duration, "finite": bool(len(log) == n and np.all(np.isfinite(log))),
-               "max_abs_e1": float(np.max(np.abs(half[:, 1]))) if len(half) else math.inf}  # fmt: skip
+               "max_abs_e1": float(np.max(np.abs(half[:, 1]))) if len(half) else math.inf,
+               "fault_samples": _faults(log[:, 3])}  # fmt: skip
         if self.has_estimate:
             wmax = float(np.max(np.abs(half[:, 2]))) if len(half) else 0.0
-            err = float(np.max(np.abs(half[:, 2] - half[:, 3]))) if len(half) else math.inf
+            err = float(np.max(np.abs(half[:, 2] - half[:, 4]))) if len(half) else math.inf
             out["max_abs_w_error"] = err
             out["max_abs_w"] = wmax
             out["estimation_error_scenario"] = err / wmax if wmax > 0 else None
@@ -311,23 +352,35 @@ class Battery:
         if pool is None:
             with worker_pool() as own:
                 return self.run(freqs, amps, own, also)
+        gather = self.submit(freqs, amps, pool)
+        extra = also(pool) if also is not None else None
+        out = gather()
+        return (out, extra) if also is not None else out
+
+    def submit(self, freqs, amps, pool):
+        """Queue (a)-(d) in ``pool``; returns the function that waits for them and returns
+        :meth:`run`'s dict -- so that several worlds' batteries share one pool's workers."""
 
         def submit(jobs):
             return [pool.submit(j) for j in jobs]
 
         fa = submit(self.initial_error_jobs(limits=False))
         fl = submit(self.initial_error_jobs(limits=True)) if self.spec.actuator is not None else None
-        fn = submit(self.initial_error_jobs(noise=True)) if self.noise else None
+        # the noise floor is reported, not judged: measured on the nominal world only (on the others
+        # it would double the cost of (a) for a figure no verdict reads)
+        fn = submit(self.initial_error_jobs(noise=True)) if self.noise and self.world == NOMINAL else None
         fs = [pool.submit(self.sinusoid, w, a) for w, a in zip(freqs, amps)]
         fstep = pool.submit(self.step, amps[0] if amps else 1.0)
         fscn = pool.submit(self.scenario)
-        extra = also(pool) if also is not None else None
-        out = {
-            "initial_errors": [f.result() for f in fa],
-            "initial_errors_limited": [f.result() for f in fl] if fl else None,
-            "initial_errors_noise": [f.result() for f in fn] if fn else None,
-            "sinusoids": [f.result() for f in fs],
-            "step": fstep.result(),
-            "scenario": fscn.result(),
-        }
-        return (out, extra) if also is not None else out
+
+        def gather():
+            return {
+                "initial_errors": [f.result() for f in fa],
+                "initial_errors_limited": [f.result() for f in fl] if fl else None,
+                "initial_errors_noise": [f.result() for f in fn] if fn else None,
+                "sinusoids": [f.result() for f in fs],
+                "step": fstep.result(),
+                "scenario": fscn.result(),
+            }
+
+        return gather

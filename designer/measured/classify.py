@@ -1,6 +1,7 @@
-"""What a measured run of e1 did: converged, decayed, cycled, stalled, grew or diverged.
+"""What a measured run of e1 did: converged, decayed, cycled, stalled, grew, diverged or faulted.
 
-The run is cut into :data:`N_WINDOWS` equal windows.  The amplitude is the envelope (max |e1|)
+e1 is the plant's position error x - x_d (:data:`designer.engine.PLANT_ERROR`), never the
+controller's output.  The run is cut into :data:`N_WINDOWS` equal windows.  The amplitude is the envelope (max |e1|)
 of the last window; growth is judged on the windows' RMS, which a bounded irregular oscillation
 (quantisation, a chaotic cycle) moves far less than its envelope:
 
@@ -8,6 +9,10 @@ of the last window; growth is judged on the windows' RMS, which a bounded irregu
     the last window's envelope is at most ``tolerance``;
 ``diverges``
     a value is not finite, or |e1| exceeds 1e6 times the initial error;
+``faults``
+    the controller faulted on at least one sample (it computed no u there: the step holds u and
+    zeroes its other outputs), whatever the plant did -- a run the controller stopped acting in is
+    never converged;
 ``growing``
     above tolerance and the RMS grew by more than 10 % in the last window and by more than 20 %
     over the last two (the battery re-runs such a run three times as long before it believes
@@ -33,6 +38,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..util.bounds import at_most
+
 __all__ = ["Run", "classify", "N_WINDOWS", "SETTLED", "FAILED", "CHATTER"]
 
 N_WINDOWS = 10
@@ -40,7 +47,7 @@ N_WINDOWS = 10
 SETTLED = ("converged", "decaying")
 #: bounded, but above tolerance: the sampled switching of a discontinuous law
 CHATTER = ("chattering",)
-FAILED = ("diverges", "growing")
+FAILED = ("diverges", "growing", "faults")
 
 
 @dataclass
@@ -56,22 +63,30 @@ class Run:
     label: str = ""
     #: amplitude at the end of the longer re-run / at the end of the first run (None: no re-run)
     rerun_ratio: float | None = None
+    #: samples on which the controller faulted, and the samples run
+    faults: int = 0
+    samples: int = 0
 
     def as_dict(self):
         """The run as JSON-ready values."""
         return asdict(self)
 
     def describe(self) -> str:
-        """The verdict in words, with the numbers behind it."""
+        """The verdict in words, with the numbers behind it; a bound is rounded outward
+        (:func:`designer.util.bounds.at_most`), so the text never states one the run breaks."""
+        if self.kind == "faults":
+            return (f"FAULTS: the controller faulted on {self.faults} of {self.samples} samples (it computed no u "
+                    f"there), plant |e1| {at_most(self.amplitude)} at the end")  # fmt: skip
         if self.kind == "converged":
-            return f"converged, |e1| < {self.amplitude:.2g}"
+            return f"converged, |e1| <= {at_most(self.amplitude)}"
         if self.kind == "decaying":
             if self.rerun_ratio is not None:
                 return (f"still decaying, |e1| {self.amplitude:.2g} after {self.duration_s:g} s (x{self.rerun_ratio:.2g} "
                         "over the longer re-run)")  # fmt: skip
             return f"still decaying, |e1| {self.amplitude:.2g} (RMS x{self.growth:.2g} over the last window)"
         if self.kind == "diverges":
-            return "diverges"
+            return "diverges" + (f" (the controller faulted on {self.faults} of {self.samples} samples)" if self.faults
+                                 else "")  # fmt: skip
         if self.kind == "growing":
             return f"growing, |e1| {self.amplitude:.2g} (RMS x{self.growth:.2g} per window)"
         if self.kind == "stalled":
@@ -92,17 +107,19 @@ def _trend(v):
 
 
 def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | None = None, label="",
-             samples: int | None = None) -> Run:
-    """The verdict on one run of e1 (module docstring); ``tolerance`` is absolute.  ``samples``:
-    the run asked for; a log shorter than that is a loop that stopped on a non-finite state or an
-    |e1| beyond its abort bound -- it diverges, whatever the logged e1 (which can read small: the
-    controller's e1 comes from the sensed position, bounded by the sensor's range)."""
+             samples: int | None = None, faults: int = 0) -> Run:
+    """The verdict on one run of e1, the plant's x - x_d (module docstring); ``tolerance`` is
+    absolute.  ``samples``: the run asked for; a log shorter than that is a loop that stopped on a
+    non-finite state or an |e1| beyond its abort bound -- it diverges.  ``faults``: the samples on
+    which the controller faulted; any makes the run ``faults`` unless it diverged."""
     e1 = np.asarray(e1, dtype=float)
     duration = duration if duration is not None else len(e1) * ts
+    n_run = len(e1) if samples is None else int(samples)
     stopped = samples is not None and len(e1) < samples
     if (stopped or len(e1) < N_WINDOWS * 4 or not np.all(np.isfinite(e1))
             or np.max(np.abs(e1)) > 1e6 * max(e0norm, tolerance)):
-        return Run("diverges", float("inf"), float("inf"), 0.0, tolerance, duration, label)
+        return Run("diverges", float("inf"), float("inf"), 0.0, tolerance, duration, label, faults=int(faults),
+                   samples=n_run)  # fmt: skip
     m = len(e1) - len(e1) % N_WINDOWS
     win = e1[len(e1) - m :].reshape(N_WINDOWS, -1)
     env = np.max(np.abs(win), axis=1)
@@ -114,8 +131,10 @@ def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | N
     last = float(env[-1])
     growth = ratio(rms[-1], rms[-2])
     trend = ratio(rms[-1], rms[-3])
+    if faults:
+        return Run("faults", last, growth, 0.0, tolerance, duration, label, faults=int(faults), samples=n_run)
     if last <= tolerance:  # no oscillation to measure: the common case, kept cheap
-        return Run("converged", last, growth, 0.0, tolerance, duration, label)
+        return Run("converged", last, growth, 0.0, tolerance, duration, label, samples=n_run)
     # oscillation: crossings of the tail about its straight-line trend (a creep is no oscillation)
     tail = win[-3:].ravel()
     tail = tail - _trend(tail)
@@ -130,4 +149,4 @@ def classify(e1, ts: float, e0norm: float, tolerance: float, duration: float | N
     else:
         kind = "decaying"
     return Run(kind, last, growth, float(freq) if kind in ("limit cycle", "chattering", "growing") else 0.0, tolerance,
-               duration, label)
+               duration, label, samples=n_run)

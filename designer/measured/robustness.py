@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import platform
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -19,10 +20,12 @@ from ..errors import DesignerError
 from ..ir import StepIR
 from ..model import Model
 from ..spec import Spec
+from ..util.cc import compiler_version
 from .battery import Battery, worker_pool
+from .worlds import declared_worlds
 
 __all__ = ["MARGIN_POINTS", "margin_points", "robustness_jobs", "measured_robustness", "measure_design",
-           "Pending", "start"]  # fmt: skip
+           "world_batteries", "battery_on", "Pending", "start", "RESULTS_CACHE", "results_key"]  # fmt: skip
 
 #: the gain factors and extra delay (samples) at which (m) measures robustness when
 #: [requirements] states no margin: 6 dB either way and the one-sample computation delay
@@ -33,21 +36,23 @@ SWITCH_INTERVAL = 1e-3
 
 def margin_points(battery, requirements=None):
     """The robustness points (m) measures: ``(gains, delay_samples)``: the requirement's margins
-    when stated, else :data:`MARGIN_POINTS`."""
+    when stated, else :data:`MARGIN_POINTS`.  A stated ``min_gain_margin_db = 0`` leaves no gain
+    point (``()``) and ``min_delay_margin_s = 0`` no delay point (0): the spec requires none."""
     gains, delay = MARGIN_POINTS["gains"], MARGIN_POINTS["delay_samples"]
     req = requirements
     if req is not None and req.min_gain_margin_db is not None:
         f = 10.0 ** (req.min_gain_margin_db / 20.0)
-        gains = (1.0 / f, f)
+        gains = (1.0 / f, f) if f > 1.0 else ()
     if req is not None and req.min_delay_margin_s is not None:
-        delay = max(1, math.ceil(req.min_delay_margin_s / battery.ts - 1e-9))
+        delay = max(1, math.ceil(req.min_delay_margin_s / battery.ts - 1e-9)) if req.min_delay_margin_s > 0 else 0
     return gains, delay
 
 
 def robustness_jobs(battery, gains, delay):
     """``[(label, [jobs])]``: battery (a) with the actuator limits at each gain factor and with
-    ``delay`` extra samples."""
-    cases = [(f"gain x{g:g}", {"input_gain": g}) for g in gains] + [(f"+{delay} sample delay", {"delay_samples": delay})]
+    ``delay`` extra samples (none for ``delay = 0``)."""
+    cases = [(f"gain x{g:g}", {"input_gain": g}) for g in gains]
+    cases += [(f"+{delay} sample delay", {"delay_samples": delay})] if delay > 0 else []
     return [(label, battery.initial_error_jobs(world=w)) for label, w in cases]
 
 
@@ -60,14 +65,45 @@ def measured_robustness(battery, gains, delay, pool=None):
     return {label: battery.holds([f.result() for f in fs]) for label, fs in futs}
 
 
-def measure_design(battery: Battery, workers: int | None = None):
+def world_batteries(nominal: Battery) -> list[Battery]:
+    """A battery on every declared world but the nominal one (:func:`~designer.measured.worlds.declared_worlds`):
+    the worlds on one plant share its compiled loop -- the nominal battery's, or one build of the
+    ``[simulation]`` plant's."""
+    loops = {"nominal": nominal.loop}
+    out = []
+    for world in declared_worlds(nominal.spec)[1:]:
+        b = Battery(nominal.spec, nominal.model, nominal.ir, loop=loops.get(world.base), world=world)
+        loops.setdefault(world.base, b.loop)
+        out.append(b)
+    return out
+
+
+def battery_on(spec: Spec, name: str, model: Model | None = None, ir: StepIR | None = None, loop=None) -> Battery:
+    """The battery of ``spec`` on its declared world ``name`` (``"nominal"``, ``"simulation"``,
+    ``"uncertainty <i>"``: :func:`~designer.measured.worlds.declared_worlds`); ``loop``: that
+    world's compiled loop when the caller has one (a world's loop serves every retune of the gains:
+    each run takes its parameters).  A name the spec does not declare is a ``KeyError`` naming the
+    ones it does."""
+    worlds = {w.name: w for w in declared_worlds(spec)}
+    if name not in worlds:
+        raise KeyError(f"{name!r} is not a world of {spec.name} (one of {', '.join(worlds)})")
+    return Battery(spec, model, ir, loop=loop, world=worlds[name])
+
+
+def measure_design(battery: Battery, workers: int | None = None, others=()):
     """``(measured, points)``: the battery at the spec's [analysis] signals and the robustness
-    points of its [requirements], on one pool of ``workers`` threads (default: one per core)."""
+    points of its [requirements], on one pool of ``workers`` threads (default: one per core).
+    ``others``: the batteries of the other declared worlds (:func:`world_batteries`), run
+    unperturbed on the same pool; their measurements land in each one's :attr:`Battery.measured`."""
     spec = battery.spec
     freqs, amps = spec.analysis.test_signals()
     gains, delay = margin_points(battery, spec.requirements)
     with worker_pool(workers) as pool:
-        return battery.run(freqs, amps, pool, also=lambda p: measured_robustness(battery, gains, delay, p))
+        gathers = [(b, b.submit(freqs, amps, pool)) for b in others]
+        out = battery.run(freqs, amps, pool, also=lambda p: measured_robustness(battery, gains, delay, p))
+        for b, gather in gathers:
+            b.measured = gather()
+        return out
 
 
 class _SwitchInterval:
@@ -109,6 +145,7 @@ class Pending:
     def __init__(self, spec: Spec, model: Model | None = None, ir: StepIR | None = None):
         self.why = ""
         self._battery = None
+        self._others = []
         self._built = threading.Event()
         self._done = False
         _SWITCH.enter()
@@ -127,7 +164,8 @@ class Pending:
         # one core is left to the caller, which has python-control to load and proofs to make:
         # a third runnable thread on two cores would slow both down
         try:
-            return measure_design(self._battery, max(1, (os.cpu_count() or 1) - 1))
+            self._others = world_batteries(self._battery)
+            return measure_design(self._battery, max(1, (os.cpu_count() or 1) - 1), self._others)
         except (DesignerError, ArithmeticError, ValueError, MemoryError) as exc:
             # a run the battery cannot make (longer than its limit, say): every measured claim is
             # then unproven, with the reason -- never a traceback
@@ -140,8 +178,14 @@ class Pending:
         self._built.wait()
         return self._battery
 
+    def other_worlds(self) -> list[Battery]:
+        """The batteries of the declared worlds but the nominal one, each with its
+        :attr:`~designer.measured.battery.Battery.measured` (waits for the measurement)."""
+        self.result()
+        return list(self._others)
+
     def result(self):
-        """``(measured, points)`` of :func:`measure_design`, waiting for it."""
+        """``(measured, points)`` of :func:`measure_design` on the nominal world, waiting for it."""
         try:
             return self._future.result()
         finally:
@@ -153,3 +197,14 @@ class Pending:
 def start(spec: Spec, model: Model | None = None, ir: StepIR | None = None) -> Pending:
     """Build the design's battery and run :func:`measure_design`, both in the background."""
     return Pending(spec, model, ir)
+
+
+#: the namespace of a spec's check results in the cache (:mod:`designer.util.cache`)
+RESULTS_CACHE = "check_results"
+
+
+def results_key(spec: Spec) -> str:
+    """The key of ``spec``'s check results in the cache: the spec's bytes, and the C compiler and
+    C library the measured battery is built with and runs on (its numbers are theirs; the cache
+    adds the code and the dependencies to every key)."""
+    return " ".join((spec.sha256, compiler_version(), "-".join(platform.libc_ver()), platform.machine()))

@@ -28,9 +28,7 @@ __all__ = ["measure_point", "measure_map"]
 
 def measure_point(battery, T, k, freqs, amps, sigma0) -> dict:
     """One grid point measured: its verdict, measured estimation error and u_n peak (module docstring)."""
-    params = {"T": float(T)}
-    if k is not None:
-        params["k"] = float(k)
+    params = battery.model.law.estimator_filter(battery.spec.gains).params(T, k)
     runs = []
     for job in battery.initial_error_jobs(params=params):  # the first run that fails decides
         runs.append(job())

@@ -72,8 +72,8 @@ from ..laws.base import Param, Signal, State
 from ..symbolic import Clamp, Positive, Select
 
 __all__ = ["PARAMETERS", "SWITCHES", "TERMS", "V_CHECK", "attenuation", "build_pneumatic", "chamber_rate", "fast_modes",
-           "heat_coefficients", "integrable", "line_time_constant", "lugre", "parse_pneumatic", "port_area",
-           "segment_fraction", "stribeck_curve", "symbols", "without"]  # fmt: skip
+           "heat_coefficients", "initial_pressures", "integrable", "line_time_constant", "lugre", "parameter_bounds",
+           "parse_pneumatic", "port_area", "segment_fraction", "stribeck_curve", "symbols", "without"]  # fmt: skip
 
 # name -> (value, unit, source)
 PARAMETERS = {
@@ -167,6 +167,19 @@ def without(values: dict, *terms: str) -> dict:
     return out
 
 
+def parameter_bounds(key: str) -> dict:
+    """The bounds of the rig parameter ``key`` (keyword arguments of
+    :func:`designer.util.toml_table.check_number`): > 0, or >= 0 for the keys of :data:`SWITCHES`,
+    and the upper bounds of a few.  [simulation.pneumatic] and the ranges [uncertainty] draws a
+    rig parameter from are held to them."""
+    bounds = {"ge": 0.0} if key in SWITCHES else {"gt": 0.0}
+    if key in _BELOW:
+        bounds["lt"] = _BELOW[key]
+    if key in _AT_MOST:
+        bounds["le"] = _AT_MOST[key]
+    return bounds
+
+
 def parse_pneumatic(table):
     """[simulation.pneumatic]: overrides of PARAMETERS -- numbers > 0, or >= 0 for the keys of
     :data:`SWITCHES` (0: the term off); overlap < 1, port_circular <= 1.  The module docstring's
@@ -176,12 +189,7 @@ def parse_pneumatic(table):
         for key in list(table.data):
             if key not in PARAMETERS:
                 raise SpecError(table.key(key), f"unknown rig parameter (known: {', '.join(PARAMETERS)})")
-            bounds = {"ge": 0.0} if key in SWITCHES else {"gt": 0.0}
-            if key in _BELOW:
-                bounds["lt"] = _BELOW[key]
-            if key in _AT_MOST:
-                bounds["le"] = _AT_MOST[key]
-            values[key] = table.number(key, **bounds)
+            values[key] = table.number(key, **parameter_bounds(key))
         given = set(table.data)
         if "n_poly" in given and not given & {"alpha_in", "alpha_out", "alpha_work"}:
             values.update(TERMS["heat_transfer"])  # 0: each coefficient takes n_poly
@@ -272,6 +280,16 @@ def chamber_rate(p, volume, dvolume, net_flow, S):
     return rt / volume * Select(Positive(net_flow), a_in, a_out) * net_flow - a_work * p * dvolume / volume
 
 
+def initial_pressures(values: dict) -> tuple[float, float]:
+    """``(pa0, pb0)``: the chambers at rest in force balance, pa Aa - pb Ab = p_atm (Aa - Ab), with
+    pb at mid supply -- the run's initial pressures, world parameters that follow ``bore``,
+    ``rod``, ``p_supply`` and ``p_atm`` (a caller changing those at run time recomputes them)."""
+    aa = math.pi * values["bore"] ** 2 / 4
+    ab = aa - math.pi * values["rod"] ** 2 / 4
+    pb0 = 0.5 * (values["p_supply"] + values["p_atm"])
+    return (pb0 * ab + values["p_atm"] * (aa - ab)) / aa, pb0
+
+
 def build_pneumatic(values, volts, t, w_ext, x_offset):
     """States, signals and params of the rig; input: the valve command ``volts``.
 
@@ -330,11 +348,7 @@ def build_pneumatic(values, volts, t, w_ext, x_offset):
         State("m_la", m_la, sp.S.Zero, "mass flow at the chamber end of line A, kg/s", rate=d_la.symbol),
         State("m_lb", m_lb, sp.S.Zero, "mass flow at the chamber end of line B, kg/s", rate=d_lb.symbol),
     ]  # fmt: skip
-    # chambers at rest in force balance: pa Aa - pb Ab = p_atm (Aa - Ab), pb at mid supply
-    aa = math.pi * p["bore"] ** 2 / 4
-    ab = aa - math.pi * p["rod"] ** 2 / 4
-    pb0 = 0.5 * (p["p_supply"] + p["p_atm"])
-    pa0 = (pb0 * ab + p["p_atm"] * (aa - ab)) / aa
+    pa0, pb0 = initial_pressures(p)
     params = [Param(n, S[n], v, f"{PARAMETERS[n][1]}: {PARAMETERS[n][2]}") for n, v in p.items()]
     params += [Param("pa0", sp.Symbol("pa0", positive=True), pa0, "initial pressure of A (force balance), Pa"),
                Param("pb0", sp.Symbol("pb0", positive=True), pb0, "initial pressure of B, Pa")]  # fmt: skip

@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ..engine import Loop
+from ..engine import PLANT_ERROR, Loop, plant_error
 from ..numeric import model_function, to_casadi
 
 SUBSTEPS = 4  # RK4 elements per sample per loop substep: at least 4x finer than the loop's plant step
@@ -129,14 +129,14 @@ def plant_convergence(lp: Loop, log, ude_off_at=np.inf, windows=None) -> dict:
     n_sub = int(spec.simulation.plant_substeps)
     twice = {"plant_substeps": float(2 * n_sub)}
     t, xd = log[:, col["t"]], log[:, col["xd"]]
-    e1 = log[:, col["e1"]]
+    e1 = plant_error(log, lp.columns)  # the plant's x - x_d, not the controller's e1
     m = len(log)
     x2 = lp.run_plant(log[:, col["u_plant"]], world=twice)
     k = min(len(x2), m)
     e1_true = log[:k, col["x"]] - xd[:k]  # the replays compare the true position, not the measured one
     e1_replay = x2[:k] - xd[:k]
-    closed = lp.run(m, cols=("t", "e1"), ude_off_at=ude_off_at, world=twice)
-    seed = lp.run(m, cols=("t", "e1"), ude_off_at=ude_off_at, seed=int(lp.seed) + 1)
+    closed = lp.run(m, cols=("t", PLANT_ERROR), ude_off_at=ude_off_at, world=twice)
+    seed = lp.run(m, cols=("t", PLANT_ERROR), ude_off_at=ude_off_at, seed=int(lp.seed) + 1)
     wins = {"run": (-np.inf, np.inf), **(windows or {})}
     out = {"plant_solver": spec.simulation.plant_solver, "plant_substeps": n_sub,
            "max_abs_x_change_halving_replay": float(np.max(np.abs(x2[:k] - log[:k, col["x"]])))}  # fmt: skip

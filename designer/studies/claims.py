@@ -1,8 +1,10 @@
 """``designer claims``: the paper's claims, judged on the spec's own design and scenario.
 
-Each claim gets a verdict -- ``verified``, ``refuted`` or ``not_checkable`` -- and the numbers
-behind it.  Proofs come from ``designer check`` (on the spec's objects), measurements from the
-measured battery (the generated step on the nominal plant), and the comparison claims from the
+Each claim gets a verdict -- ``verified``, ``refuted``, ``not_checkable``, ``conditional`` (it
+follows from a proof that assumes what the design does not guarantee, a check's ``assumes``) or
+``inconclusive`` (the two sides differ by less than the measurement's resolution, which the
+evidence states) -- and the numbers behind it.  Proofs come from ``designer check`` (on the
+spec's objects), measurements from the measured battery (the generated step on the nominal plant), and the comparison claims from the
 very metrics ``designer simulate --compare all`` prints for the same spec (the same function
 computes them), so a verdict never disagrees with a number the tool shows elsewhere.
 
@@ -39,19 +41,23 @@ from ..analysis.margins import freqresp
 from ..analysis.requirements import sigma0_for
 from ..analysis.transfer import error_tf
 from ..checks import run_checks
-from ..engine import Loop
+from ..engine import PLANT_ERROR, Loop
+from ..laws import LAWS, VARIANTS
 from ..measured import Battery, worker_pool
 from ..model import build_model, law_model
 from ..sim import simulate
 from ..spec import Spec
 
-__all__ = ["claims", "claims_without_comparison", "format_claims", "CLAIM_IDS", "EQ22_TOLERANCE"]
+__all__ = ["claims", "claims_without_comparison", "format_claims", "CLAIM_IDS", "EQ22_TOLERANCE", "VERDICTS"]
 
 CLAIM_IDS = ("reaching", "stability", "eq22", "l2_best", "low_amplitude_u", "smooth_u", "T_tradeoff", "k_tradeoff",
              "filter24_vs_21", "estimator_off_error")  # fmt: skip
 EQ22_TOLERANCE = 0.25
+#: every verdict a claim may get
+VERDICTS = ("verified", "refuted", "not_checkable", "conditional", "inconclusive")
 LOCAL = 1.25  # the trade-off claims compare x/1.25, x, 1.25 x
-SIX = ("ntsm_ude", "fosm", "ntsmc", "pid", "ftsmc", "cftc")
+#: the laws of the comparison, in the registry's order: one per law of its variants (the paper's six)
+COMPARED = tuple(dict.fromkeys(v.law for v in VARIANTS))
 TEXT = {
     "reaching": "(9), (16), (17): with u_eq of (8) and w_hat = w (12), sigma sigma' < 0 for e2 != 0: the reaching "
     "condition holds",
@@ -87,15 +93,23 @@ def _is_paper_law(spec: Spec) -> bool:
     return applies_to(spec)
 
 
-def claims(spec: Spec, checks=None, sim=None, battery=None, measured=None) -> dict:
+def _filter(spec: Spec):
+    """The spec's estimator filter at its numbers (:meth:`designer.laws.Law.estimator_filter`; None
+    for a law without one): its order, T and k and the run-time parameters that set them."""
+    return LAWS[spec.law].estimator_filter(spec.gains)
+
+
+def claims(spec: Spec, checks=None, sim=None, battery=None, measured=None, tuned=None) -> dict:
     """Every claim of :data:`CLAIM_IDS` on ``spec``; the check results, the
     ``simulate --compare all`` document and the battery are computed when not given, and so are
     the claims that need no comparison (``measured``: :func:`claims_without_comparison`'s, when
-    the caller has run it beside the simulation)."""
+    the caller has run it beside the simulation).  ``tuned`` (:class:`designer.sim.tuned.Tuned`):
+    the comparison claims are judged with every law at its tuned gains (``designer tune``'s
+    protocol: the same budget, objective and constraints for every law)."""
     if measured is None:
         measured = claims_without_comparison(spec, checks, battery)
     if sim is None and spec.simulation is not None:
-        sim = comparison(spec)
+        sim = comparison(spec, tuned)
     by_id = {c["id"]: c for c in (*measured, *comparison_claims(spec, sim))}
     return {"name": spec.name, "claims": [by_id[c] for c in CLAIM_IDS]}
 
@@ -120,11 +134,12 @@ def claims_without_comparison(spec: Spec, checks=None, battery=None) -> list[dic
     ]
 
 
-def comparison(spec):
-    """``designer simulate --compare all``'s metrics for ``spec`` (no figures, no files kept)."""
+def comparison(spec, tuned=None):
+    """``designer simulate --compare all``'s metrics for ``spec`` (no figures, no files kept), with
+    ``tuned`` at every law's tuned gains."""
     with tempfile.TemporaryDirectory(prefix="designer-claims-") as work:
         return simulate(spec, compare_all=True, out_dir=work, python_check=False, reference=False, progress=False,
-                        figures_on=False, checks=False)  # fmt: skip
+                        figures_on=False, checks=False, tuned=tuned)  # fmt: skip
 
 
 # --------------------------------------------------------------------------- proofs
@@ -134,9 +149,13 @@ def reaching(spec, by_id):
                       f"this spec's law is {spec.law}")  # fmt: skip
     parts = [by_id[c] for c in ("b", "c", "d") if c in by_id]
     ok = len(parts) == 3 and all(r.status == "proven" for r in parts)
+    assumed = list(dict.fromkeys(a for r in parts for a in r.assumes))
     evidence = "; ".join(f"({r.id}) {r.status}: {r.message}" for r in parts)
-    evidence += ". Conditional on (12), w_hat = w, which the estimator (11) does not give: see 'stability'"
-    return _claim("reaching", "verified" if ok else "refuted", evidence)
+    if assumed:
+        evidence += (f". Conditional: the proof assumes {', '.join(assumed)}, which the estimator (11) does not give "
+                     "(see 'stability' for the measured loop)")  # fmt: skip
+    verdict = ("conditional" if assumed else "verified") if ok else "refuted"
+    return _claim("reaching", verdict, evidence)
 
 
 def stability(spec, by_id):
@@ -170,7 +189,7 @@ def eq22(spec, battery, est=None):
         ok = ok and good
         parts.append(f"w = {_f(w)} rad/s: |E(jw)| = {_f(float(e))}, measured |w - w_hat|/A = {_f(meas)} "
                      f"(x{_f(ratio)}{'' if good else ', outside +-25 %'})")  # fmt: skip
-    eq = "(22)" if spec.gains.get("order") == 1 else "(25)"
+    eq = "(22)" if _filter(spec).order == 1 else "(25)"
     return _claim("eq22", "verified" if ok else "refuted",
                   f"{eq} against battery (b) (the generated step on the nominal plant, regulation under A sin(wt)): "
                   + "; ".join(parts))  # fmt: skip
@@ -181,10 +200,16 @@ def comparison_claims(spec, sim):
     if sim is None:
         return [_claim(c, "not_checkable", "the spec has no [simulation] scenario to compare the laws on") for c in ids]
     laws = sim["laws"]
-    six = [k for k in SIX if k in laws]
-    if "ntsm_ude" not in laws or len(six) < 6:
-        return [_claim(c, "not_checkable", "the comparison lacks the proposed law or one of the five others") for c in ids]
+    six = [k for k in COMPARED if k in laws]
+    if "ntsm_ude" not in laws or len(six) < len(COMPARED):
+        return [_claim(c, "not_checkable", "the comparison lacks the proposed law or one of the others") for c in ids]
     out = []
+    # the protocol the comparison was made under: tuned alike, or each law at the gains it was given
+    if sim.get("tuned"):
+        protocol = f"; protocol: {sim['tuned']['protocol']}"
+    else:
+        protocol = ("; protocol: the comparison laws at their [simulation.compare] or Section V gains, not tuned for "
+                    "this plant (designer tune SPEC --law all, then claims --tuned DIR, compares them alike)")  # fmt: skip
     for cid, key, label in (("l2_best", "l2", "l2(e1)"), ("low_amplitude_u", "max_abs_u", "max|u|"),
                             ("smooth_u", "tv_u_per_s", "TV(u)/s")):  # fmt: skip
         vals = {k: laws[k][key] for k in six}
@@ -193,7 +218,7 @@ def comparison_claims(spec, sim):
         verdict = "verified" if best == "ntsm_ude" else "refuted"
         ranking = ", ".join(f"{k} {_f(v)}" for k, v in sorted(vals.items(), key=lambda kv: kv[1]))
         out.append(_claim(cid, verdict, f"{label} in the [simulation] scenario (the metrics of simulate --compare "
-                                        f"all): proposed {_f(ours)}; ranking {ranking}"))  # fmt: skip
+                                        f"all): proposed {_f(ours)}; ranking {ranking}{protocol}"))  # fmt: skip
     return out
 
 
@@ -219,8 +244,9 @@ def _sigma0(spec):
 def T_tradeoff(spec, battery):
     if not _is_paper_law(spec):
         return _claim("T_tradeoff", "not_checkable", "the claim is about the proposed law's filter T")
-    T = spec.gains["T"]
-    rows = _trade(battery, [{"T": T / LOCAL}, {"T": T}, {"T": T * LOCAL}], _sigma0(spec))
+    filt = _filter(spec)
+    T = filt.T
+    rows = _trade(battery, [filt.params(T=T / LOCAL), filt.params(T=T), filt.params(T=T * LOCAL)], _sigma0(spec))
     e = [r["error_measured"] for r in rows]
     u = [r["un_peak_measured"] for r in rows]
     ok = all(r["holds"] for r in rows) and e[0] < e[1] < e[2] and u[0] > u[1] > u[2]
@@ -231,10 +257,11 @@ def T_tradeoff(spec, battery):
 
 
 def k_tradeoff(spec, battery):
-    if not _is_paper_law(spec) or spec.gains["order"] != 2:
+    if not _is_paper_law(spec) or _filter(spec).order != 2:
         return _claim("k_tradeoff", "not_checkable", "the claim is about the damping k of filter (24)")
-    k = spec.gains["k"]
-    rows = _trade(battery, [{"k": k / LOCAL}, {"k": k}, {"k": k * LOCAL}], _sigma0(spec))
+    filt = _filter(spec)
+    k = filt.k
+    rows = _trade(battery, [filt.params(k=k / LOCAL), filt.params(k=k), filt.params(k=k * LOCAL)], _sigma0(spec))
     u = [r["un_peak_measured"] for r in rows]
     e = [r["error_measured"] for r in rows]
     ok = all(r["holds"] for r in rows) and u[0] > u[1] > u[2]
@@ -250,10 +277,11 @@ def filter24_vs_21(spec, battery):
         return _claim("filter24_vs_21", "not_checkable", "the claim is about the proposed law's filters")
     freqs, amps = spec.analysis.test_signals()
     sigma0 = _sigma0(spec)
-    g = spec.gains
-    other = 1 if g["order"] == 2 else 2
-    spec2 = dataclasses.replace(spec, gains=dict(g, order=other, k=None if other == 1 else 1.0))
+    g = _filter(spec)
+    other = 1 if g.order == 2 else 2
+    spec2 = dataclasses.replace(spec, gains=dict(spec.gains, order=other, k=None if other == 1 else 1.0))
     b2 = Battery(spec2)
+    at = _filter(spec2).params  # the run-time parameters of the other filter at a T
     mine, theirs = (battery, b2)
 
     def err(b, params):
@@ -264,8 +292,8 @@ def filter24_vs_21(spec, battery):
     target = err(mine, None)
     if not math.isfinite(target):
         return _claim("filter24_vs_21", "not_checkable", "the design's measured estimation error is not finite")
-    lo, hi = math.log(g["T"] / 50.0), math.log(g["T"] * 50.0)
-    f_lo, f_hi = err(theirs, {"T": math.exp(lo)}) - target, err(theirs, {"T": math.exp(hi)}) - target
+    lo, hi = math.log(g.T / 50.0), math.log(g.T * 50.0)
+    f_lo, f_hi = err(theirs, at(T=math.exp(lo))) - target, err(theirs, at(T=math.exp(hi))) - target
     if not (f_lo < 0 < f_hi):
         return _claim("filter24_vs_21", "not_checkable",
                       f"no {'(21)' if other == 1 else '(24)'} filter with T in [T/50, 50 T] reaches the design's measured "
@@ -273,27 +301,37 @@ def filter24_vs_21(spec, battery):
     # Brent's method in log T on the measured error (monotone in T over the bracket, and smooth:
     # about half the runs of a bisection to the same 1e-3 in log T)
     def gap(z):  # a run that does not stay finite counts as far above the target, as in a bisection
-        d = err(theirs, {"T": math.exp(z)}) - target
+        d = err(theirs, at(T=math.exp(z))) - target
         return d if math.isfinite(d) else 1e300
 
-    T2 = math.exp(brentq(gap, lo, hi, xtol=1e-3, maxiter=30))
+    xtol = 1e-3
+    z2 = brentq(gap, lo, hi, xtol=xtol, maxiter=30)
+    T2 = math.exp(z2)
     with worker_pool() as pool:
-        pk_mine, pk_theirs = pool.submit(mine.un_peak, sigma0), pool.submit(theirs.un_peak, sigma0, {"T": T2})
+        pk_mine, pk_theirs = pool.submit(mine.un_peak, sigma0), pool.submit(theirs.un_peak, sigma0, at(T=T2))
+        # the retuned T is known to within the root-finder's tolerance in log T: its u_n peak at either
+        # end of that interval is the resolution of the comparison
+        pk_ends = [pool.submit(theirs.un_peak, sigma0, at(T=math.exp(z2 + d))) for d in (-xtol, xtol)]
         runs_mine = [pool.submit(j) for j in mine.initial_error_jobs()]
-        runs_theirs = [pool.submit(j) for j in theirs.initial_error_jobs(params={"T": T2})]
+        runs_theirs = [pool.submit(j) for j in theirs.initial_error_jobs(params=at(T=T2))]
         p_mine, p_theirs = pk_mine.result()["peak"], pk_theirs.result()["peak"]
+        resolution = max(abs(f.result()["peak"] - p_theirs) for f in pk_ends)
         hold_mine = mine.holds([f.result() for f in runs_mine])
         hold_theirs = theirs.holds([f.result() for f in runs_theirs])
-    p24, p21 = (p_mine, p_theirs) if g["order"] == 2 else (p_theirs, p_mine)
-    h24, h21 = (hold_mine, hold_theirs) if g["order"] == 2 else (hold_theirs, hold_mine)
+    p24, p21 = (p_mine, p_theirs) if g.order == 2 else (p_theirs, p_mine)
+    h24, h21 = (hold_mine, hold_theirs) if g.order == 2 else (hold_theirs, hold_mine)
     ok = h24 and (p24 < p21 or not h21)
-    t24 = g["T"] if g["order"] == 2 else T2
-    t21 = T2 if g["order"] == 2 else g["T"]
-    return _claim("filter24_vs_21", "verified" if ok else "refuted",
+    close = h24 and h21 and abs(p24 - p21) <= resolution
+    t24 = g.T if g.order == 2 else T2
+    t21 = T2 if g.order == 2 else g.T
+    verdict = "inconclusive" if close else ("verified" if ok else "refuted")
+    return _claim("filter24_vs_21", verdict,
                   f"at the same measured estimation error {_f(target)}: (24) T = {_f(t24)}, k = "
-                  f"{_f(g['k'] if g['order'] == 2 else 1.0)}: u_n peak {_f(p24)}{'' if h24 else ' (does not settle)'}; "
+                  f"{_f(g.k if g.order == 2 else 1.0)}: u_n peak {_f(p24)}{'' if h24 else ' (does not settle)'}; "
                   f"(21) T = {_f(t21)}: u_n peak {_f(p21)}{'' if h21 else ' (does not settle)'} (measured from "
-                  f"e(0) = ({_f(sigma0)}, 0))")  # fmt: skip
+                  f"e(0) = ({_f(sigma0)}, 0)); difference {_f(abs(p24 - p21))} against the resolution {_f(resolution)} "
+                  f"(the retuned T's u_n peak over its root-finder tolerance, log T +-{xtol:g})"
+                  + ("; inconclusive: the difference is within the resolution" if close else ""))  # fmt: skip
 
 
 def estimator_off_error(spec, battery):
@@ -301,7 +339,7 @@ def estimator_off_error(spec, battery):
     with the estimator switched off at ``estimator_off_at`` (default: half way); e1 over the
     settled part of each phase.  Without a scenario: the nominal world under a constant
     disturbance of height A_1."""
-    if not (spec.law == "ntsm_ude" or spec.law == "ftsmc"):
+    if _filter(spec) is None:
         return _claim("estimator_off_error", "not_checkable", f"the law {spec.law} has no estimator to switch off")
     sim = spec.simulation
     if sim is not None:
@@ -318,7 +356,7 @@ def estimator_off_error(spec, battery):
         duration = 2.0 * spec.check.duration
         off, settle = duration / 2.0, 10.0
     settle = min(settle, 0.5 * off, 0.5 * (duration - off))
-    log = loop.run(loop.samples(duration), cols=("t", "e1"), world=world, ude_off_at=off)
+    log = loop.run(loop.samples(duration), cols=("t", PLANT_ERROR), world=world, ude_off_at=off)
     t, e1 = log[:, 0], log[:, 1]
     on, no = (t >= settle) & (t < off), t >= off + settle
     if not (on.any() and no.any()):
@@ -340,6 +378,7 @@ def format_claims(doc) -> str:
     for c in doc["claims"]:
         lines.append(f"  {c['verdict']:<13} {c['id']:<{width}}  {c['text']}")
         lines.append(f"  {'':<13} {'':<{width}}  evidence: {c['evidence']}")
-    counts = {v: sum(c["verdict"] == v for c in doc["claims"]) for v in ("verified", "refuted", "not_checkable")}
-    lines.append(f"  {counts['verified']} verified, {counts['refuted']} refuted, {counts['not_checkable']} not checkable")
+    counts = {v: sum(c["verdict"] == v for c in doc["claims"]) for v in VERDICTS}
+    lines.append(", ".join(f"{n} {v.replace('_', ' ')}" for v, n in counts.items() if n or v in VERDICTS[:3]))
+    lines[-1] = "  " + lines[-1]
     return "\n".join(lines)

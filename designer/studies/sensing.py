@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from ..engine import Loop, SensingRun
+from ..engine import PLANT_ERROR, Loop, SensingRun
 from ..laws.base import GAIN_MIN
 from ..laws.differentiator import high_gain_euler, levant_error_bound
 from ..measured import Battery
@@ -153,7 +153,7 @@ def _open_loop(run: SensingRun, n: int, t0: float, params: dict, seed: int) -> d
 
 
 def _closed(loop: Loop, n: int, t0: float, params: dict, band: float | None) -> dict:
-    log = loop.run(n, cols=("t", "e1", "u", "y", "y_hat"), params=params)
+    log = loop.run(n, cols=("t", PLANT_ERROR, "u", "y", "y_hat"), params=params)
     finite = len(log) == n and bool(np.all(np.isfinite(log)))
     t = log[:, 0]
     m = t >= t0

@@ -9,10 +9,12 @@ simulation's metrics:
     the DC offset c0, the sinusoid's amplitude sqrt(a^2 + b^2), the residual RMS, R^2), and the
     lumped disturbance the estimator sees -- the log's ``w`` column, acc - u in the controller's
     frame, since the design model is x'' = u + w -- fitted to ``w ~ c + a_y y + a_x x`` in each
-    phase (:func:`fit_disturbance`).  For the ntsm_ude law the w fit is carried through the loop
-    linearised with e2^(p/q) ~ e2^(2-p/q) ~ e2 (:func:`predict`):
-    ``e1'' + (q/p + rho - a_y) e1' + (rho - a_x) e1 = c + a_y xd' + a_x xd``, which gives the DC
-    c/(rho - a_x) and the sinusoid's amplitude, and the |a_y| the model would need for the
+    phase (:func:`fit_disturbance`).  Where the law's estimator-off control is linear once its
+    powers of e2 are read as e2 (:func:`designer.analysis.transfer.estimator_off_feedback`:
+    ``tau = -k_e1 e1 - k_e2 e2``; for the ntsm_ude law e2^(p/q) ~ e2^(2-p/q) ~ e2 gives
+    ``k_e1 = rho``, ``k_e2 = q/p + rho``) the w fit is carried through that loop (:func:`predict`):
+    ``e1'' + (k_e2 - a_y) e1' + (k_e1 - a_x) e1 = c + a_y xd' + a_x xd``, which gives the DC
+    c/(k_e1 - a_x) and the sinusoid's amplitude, and the |a_y| the model would need for the
     paper's roughly constant offset.
 ``decomposition`` (``decompose=True``, what ``designer run`` asks for)
     a shortened switch-off experiment (:data:`SHORT`) on the full rig model, then with each model
@@ -41,6 +43,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import sympy as sp
 
+from ..analysis.transfer import estimator_off_feedback
+from ..engine import PLANT_ERROR, plant_error
+from ..model import law_model
 from ..plants import pneumatic as _rig
 
 __all__ = ["study", "explain", "fit_sinusoid", "fit_disturbance", "predict", "reference_frequency", "local_terms", "terms",
@@ -79,7 +84,7 @@ NULL_OFFSET_STEP = 0.02
 #: stage-A points whose null offset is solved for the paper's DC (the smallest amplitudes that track)
 SOLVE_BEST = 2
 #: the columns a run logs
-COLUMNS = ("t", "e1", "x", "y", "w", "xd")
+COLUMNS = ("t", PLANT_ERROR, "x", "y", "w", "xd")  # e1: the plant's x - x_d, never the controller's
 #: parallel runs (the machine's cores are shared: two, as designer simulate runs its loops)
 WORKERS = 2
 #: the most plant solver steps (samples x plant_substeps) of one run of the decomposition or the
@@ -146,24 +151,25 @@ def _r2(ss_res, ss_tot):
     return 1.0 if ss_res == 0 else 0.0
 
 
-def predict(wfit, gains, omega, amplitude, target_amplitude=None) -> dict | None:
-    """The linearised estimator-off loop of the ntsm_ude law under w = c + a_y y + a_x x (see the
-    module docstring): DC, the sinusoid's amplitude for a reference of ``amplitude`` at ``omega``,
-    and (``target_amplitude``) the largest |a_y| -- a_x, c kept -- for which it stays below that.
-    None for another law."""
-    if not {"rho", "p", "q"} <= set(gains):
+def predict(wfit, feedback, omega, amplitude, target_amplitude=None) -> dict | None:
+    """The linearised estimator-off loop ``tau = -k_e1 e1 - k_e2 e2`` (``feedback = (k_e1, k_e2)``,
+    :func:`designer.analysis.transfer.estimator_off_feedback`) under w = c + a_y y + a_x x (see
+    the module docstring): DC, the sinusoid's amplitude for a reference of ``amplitude`` at
+    ``omega``, and (``target_amplitude``) the largest |a_y| -- a_x, c kept -- for which it stays
+    below that.  None without a feedback (a law whose estimator-off control is not linear so)."""
+    if feedback is None:
         return None
-    rho, pq = float(gains["rho"]), float(gains["q"]) / float(gains["p"])
+    k_e1, k_e2 = (float(k) for k in feedback)
     c, a_y, a_x = wfit["c"], wfit["a_y"], wfit["a_x"]
     w = float(omega or 0.0)
 
     def amp(ay, ax=a_x):
         num = complex(ax, w * ay)
-        den = complex(rho - ax - w * w, w * (rho + pq - ay))
+        den = complex(k_e1 - ax - w * w, w * (k_e2 - ay))
         return amplitude * abs(num) / abs(den) if den != 0 else math.inf
 
-    out = {"dc": c / (rho - a_x) if rho != a_x else math.inf, "amplitude": amp(a_y), "rho": rho,
-           "linearisation": "e2^(p/q) ~ e2^(2-p/q) ~ e2, y ~ xd' + e2, x ~ xd + e1"}  # fmt: skip
+    out = {"dc": c / (k_e1 - a_x) if k_e1 != a_x else math.inf, "amplitude": amp(a_y), "feedback": [k_e1, k_e2],
+           "linearisation": "powers of e2 read as e2 (e2^(p/q) ~ e2^(2-p/q) ~ e2), y ~ xd' + e2, x ~ xd + e1"}  # fmt: skip
     if target_amplitude is not None and w > 0:
         out["target_amplitude"] = target_amplitude
         out["amplitude_a_y_zero"] = amp(0.0)  # a_x alone, as fitted
@@ -292,7 +298,7 @@ def _term_entry(name, entry):
 
 
 # ---------------------------------------------------------------------------------------- runs
-def _experiment(loop, world, omega, setup, band, gains) -> dict:
+def _experiment(loop, world, omega, setup, band, feedback) -> dict:
     """One shortened switch-off run with the world overrides ``world``: the estimator-on phase's e1
     RMS (second half), the estimator-off phase's e1 and w fits."""
     n = loop.samples(setup["duration"])
@@ -314,7 +320,7 @@ def _experiment(loop, world, omega, setup, band, gains) -> dict:
         out.update(dc=fit["c0"], amplitude=fit["amplitude"], residual_rms=fit["residual_rms"], r2=fit["r2"],
                    drift=fit["drift"], fit=fit, disturbance=wf,
                    max_abs_e1_without_estimator=float(np.max(np.abs(e1[no]))))  # fmt: skip
-        out["predicted"] = predict(wf, gains, omega, ref["amplitude"])
+        out["predicted"] = predict(wf, feedback, omega, ref["amplitude"])
     return out
 
 
@@ -366,9 +372,9 @@ def decompose(spec, loop, omega, setup=SHORT, band=None) -> dict:
                                  for k, v in o.items()}) for n in active]  # fmt: skip
     if active:
         jobs.append(("core", everything))
-    gains = spec.gains
+    feedback = estimator_off_feedback(loop.model)
     results = dict(zip((k for k, _ in jobs),
-                       _pool_map(lambda job: _experiment(loop, job[1], omega, setup, band, gains), jobs)))  # fmt: skip
+                       _pool_map(lambda job: _experiment(loop, job[1], omega, setup, band, feedback), jobs)))  # fmt: skip
     full = results["full"]
     for k, v in results.items():
         if k != "full":
@@ -408,14 +414,14 @@ def search(spec, loop, omega, setup=SHORT, band=None, target=PAPER_DC) -> dict:
     within :data:`NULL_OFFSET_RANGE`) solved by the secant method for e1's DC = ``target``."""
     t0 = time.perf_counter()
     band = _band(spec) if band is None else band
-    d, known, gains = loop.world_defaults, set(loop.world_names), spec.gains
+    d, known, feedback = loop.world_defaults, set(loop.world_names), estimator_off_feedback(loop.model)
     axes = {k: [f * d[k] for f in fs] for k, fs in SEARCH_AXES.items() if k in known}
     points = [{}]
     for k, vals in axes.items():
         points = [dict(p, **{k: v}) for p in points for v in vals]
     if "io_valve_gain" in known:
         points += [{"io_valve_gain": f * d["io_valve_gain"]} for f in BEYOND_GAINS]
-    run = lambda world: _experiment(loop, world, omega, setup, band, gains)  # noqa: E731
+    run = lambda world: _experiment(loop, world, omega, setup, band, feedback)
     grid = [dict(_brief(r), params=p) for p, r in zip(points, _pool_map(run, points))]
     can_solve = {"v_centre", "io_valve_centre"} <= known
     centre = d.get("io_valve_centre", 0.0)
@@ -515,7 +521,7 @@ def explain(spec, loop, columns, log, decompose_terms=True, setup=SHORT, search_
     no, on = t >= off + settle, (t >= settle) & (t < off)
     doc = {"omega": omega, "paper_dc": PAPER_DC}
     if no.sum() >= 16:
-        fit = fit_sinusoid(t[no], log[no, col["e1"]], omega)
+        fit = fit_sinusoid(t[no], plant_error(log, columns)[no], omega)
         ref = fit_sinusoid(t[no], log[no, col["xd"]], omega)
         phases = {}
         for key, m in (("with_estimator", on), ("without_estimator", no)):
@@ -527,7 +533,7 @@ def explain(spec, loop, columns, log, decompose_terms=True, setup=SHORT, search_
             "reference_amplitude": ref["amplitude"],
             "amplitude_over_reference": fit["amplitude"] / ref["amplitude"] if ref["amplitude"] > 0 else None,
             "disturbance": phases,
-            "predicted": predict(wf, spec.gains, omega, ref["amplitude"],
+            "predicted": predict(wf, estimator_off_feedback(law_model(spec)), omega, ref["amplitude"],
                                  MATCH["max_amplitude_over_dc"] * abs(PAPER_DC)) if wf else None,
         }  # fmt: skip
     else:
