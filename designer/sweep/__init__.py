@@ -14,24 +14,24 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ..engine import Loop
+from ..engine import LANES, PLANT_ERROR, Loop
 from ..errors import SpecError
 from ..laws import style
 from ..sim import variants
 from ..sim.metrics import settling_band
 from ..spec import Spec
+from ..util import strict_json
 from ..util.figures import start_render
 from ..util.files import write_files
 from ..util.progress import Progress
-from . import figures, summary
+from . import figures, sensitivity, summary
 from .backends import default_workers, execute
-from .plan import GridAxis, batches, grid_points, noise_seed, parse_grid, plan_runs
+from .plan import GridAxis, batches, check_arguments, check_grid, grid_points, noise_seed, parse_grid, plan_runs
 from .tasks import Task
 
 __all__ = ["sweep", "GridAxis", "parse_grid", "write_sweep", "format_sweep", "public", "TABLE_COLUMNS"]
@@ -43,7 +43,7 @@ TABLE_COLUMNS = ("stable", "bounded", "finite", "fault_samples", "l2", "energy",
 
 def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool = False, grid=(),
           workers: int | None = None, scheduler: str | None = None, progress: bool = True,
-          cluster: bool | None = None) -> dict:
+          cluster: bool | None = None, sensitivity_method: str | None = None) -> dict:
     """Plan, run and sum up a sweep; returns the document ``--json`` prints (with ``"rows"``,
     the per-run table, and ``"figures"`` jobs, which :func:`write_sweep` turns into files).
 
@@ -61,66 +61,42 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
         ``NAME=LO:HI:POINTS`` items over run-time parameters of the spec's law.
     workers, scheduler, cluster
         See :func:`designer.sweep.backends.execute`.
+    sensitivity_method : {"sobol", "morris"}, optional
+        Instead of Monte Carlo draws, the design of :mod:`designer.sweep.sensitivity` over the
+        ``[uncertainty]`` entries and the grid axes (``samples``: Saltelli's base sample or the
+        Morris trajectories); the document adds ``sensitivity`` and ``sensitivity_design``.
     """
     if spec.simulation is None:
         raise SpecError("simulation", "a sweep runs the [simulation] scenario; the spec has none")
     if samples < 0:
         raise SpecError("--samples", f"must be >= 0, got {samples}")
-    if samples > 0 and not spec.uncertainty.entries:
+    if samples > 0 and not spec.uncertainty.entries and sensitivity_method is None:
         raise SpecError("uncertainty", "--samples draws from the [uncertainty] table; the spec has none")
-    if workers is not None and workers < 1:
-        raise SpecError("--workers", f"must be >= 1, got {workers}")
+    check_arguments(samples, seed, workers, scheduler)
     seed = int(spec.simulation.seed if seed is None else seed)
     todo = variants(spec, compare_all)
     loops = [Loop(s, compile=False) for _, s in todo]
+    main_key, main = todo[0][0], loops[0]
+    # every argument and grid point is checked before anything is compiled or started
+    axes = parse_grid(grid, main.param_defaults)
+    check_grid(spec, axes)
+    design, points, runs = _plan(spec, todo, main_key, axes, samples, seed, compare_all, sensitivity_method)
     with ThreadPoolExecutor(max_workers=2) as pool:  # the compilers run in parallel
         list(pool.map(Loop.compile, loops))
-    main_key, main = todo[0][0], loops[0]
-    axes = parse_grid(grid, main.param_defaults)
-    points = grid_points(axes)
     n = main.samples(spec.simulation.duration)
     # the estimator stays on: the sweep asks how the design fares on other plants, and the
     # estimator_off_at experiment of [simulation] is designer simulate's
     off = math.inf
-    nominal = main.run(n, cols=("e1", "xd"), ude_off_at=off)
+    nominal = main.run(n, cols=(PLANT_ERROR, "xd"), ude_off_at=off)
     band = settling_band(spec, nominal[:, 0], nominal[:, 1])
-    draws = [spec.uncertainty.draw(seed, d) for d in range(samples)] if samples > 0 else [{}]
-    worlds = [spec.uncertainty.world(d) for d in draws]
-    seeds = [noise_seed(seed, d) for d in range(samples)] if samples > 0 else [main.seed]
-    runs = plan_runs({key: (len(points) if key == main_key else 1) for key, _ in todo}, samples)
-    n_workers = 1 if scheduler is None and workers == 1 and not cluster else (workers or default_workers())
-    tasks = [Task(b[0].law, tuple((r.index, points[r.point], worlds[r.draw], seeds[r.draw]) for r in b), n, band, off)
-             for b in batches(runs, n_workers, steps_per_run=n)]  # fmt: skip
+    draws, worlds, seeds = _draws(spec, samples, seed, main.seed, design)
+    tasks = _tasks(runs, points, worlds, seeds, n, band, off, (workers, scheduler, cluster))
     bar = Progress(len(runs), "sweep") if progress else None
     portable = {key: lp.portable() for (key, _), lp in zip(todo, loops)}
-    # the yardstick of the throughput, measured before any worker starts (nothing else runs): each
-    # law's single-run speed of the C loop here (the best of three), weighted below by its share
-    # of the runs -- the laws' steps differ in cost
-    per_step = {}
-    for key, _ in todo:
-        best = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            portable[key].run_stats(n, band, ude_off_at=off)
-            best = min(best, time.perf_counter() - t0)
-        per_step[key] = best / n
+    per_step = _yardstick(portable, n, band, off)  # before any worker starts: nothing else runs
     results, info = execute(portable, tasks, workers, scheduler, bar, cluster)
-    by_index = {row["index"]: row for res in results for row in res["rows"]}
-    rows = []
-    for r in runs:
-        row = dict(by_index[r.index], law=r.law, point=r.point, draw=r.draw)
-        row["stable"], row["bounded"] = summary.stable(row), summary.bounded(row)
-        rows.append(row)
-    steps = sum(row["samples"] for row in rows)
-    serial = sum(per_step[key] * sum(row["samples"] for row in rows if row["law"] == key) for key, _ in todo)
-    single = steps / serial if serial > 0 else None
+    rows = _rows(runs, results)
     laws = {key: summary.summarise([row for row in rows if row["law"] == key], draws, points) for key, _ in todo}
-    grid_doc = []
-    if axes:
-        for j, p in enumerate(points):
-            mine = [row for row in rows if row["law"] == main_key and row["point"] == j]
-            grid_doc.append({"point": p, "laws": {main_key: summary.summarise(mine, draws, points)}})
-    rate = steps / info["seconds"] if info["seconds"] > 0 else None
     doc = {
         "name": spec.name,
         "samples": samples,
@@ -130,22 +106,110 @@ def sweep(spec: Spec, samples: int, seed: int | None = None, compare_all: bool =
         "grid_axes": {a.name: list(a.values) for a in axes},
         "settling_band": band,
         "laws": laws,
-        "grid": grid_doc,
-        "engine": {
-            "backend": info["backend"], "workers": info["workers"], "runs": len(rows), "tasks": len(tasks),
-            "steps": steps, "seconds": info["seconds"], "startup_seconds": info["startup_seconds"],
-            "steps_per_s": rate, "single_run_steps_per_s": single,
-            "efficiency": rate / (single * info["workers"]) if rate and single else None,
-            "outside_c_fraction": 1.0 - info["c_seconds"] / (info["seconds"] * info["workers"])
-            if info["seconds"] > 0 else None,
-        },  # fmt: skip
+        "grid": [] if design else _grid_summaries(rows, axes, points, draws, main_key),
+        "engine": _engine_doc(rows, len(tasks), info, per_step),
         "definitions": summary.DEFINITIONS,
     }
     doc["rows"] = rows
     doc["draws"] = draws
     doc["points"] = points
-    doc["_axes"] = axes
+    doc["_axes"] = [] if design else axes  # a sensitivity design is no grid to draw
+    if design:
+        doc.update(sensitivity.analyse(design, rows))
     return doc
+
+
+def _plan(spec, todo, main_key, axes, samples: int, seed: int, compare_all: bool, method):
+    """``(design, points, runs)``: the sensitivity design (None for Monte Carlo), the grid points
+    and the planned runs."""
+    if method is not None:
+        design = sensitivity.design(spec, axes, method, samples, seed, compare_all)
+        return design, design.points, design.runs(main_key)
+    points = grid_points(axes)
+    return None, points, plan_runs({key: (len(points) if key == main_key else 1) for key, _ in todo}, samples)
+
+
+def _draws(spec, samples: int, seed: int, nominal_seed: int, design=None):
+    """``(draws, worlds, seeds)``: each Monte Carlo draw's values, the world overrides they set and
+    its sensor-noise seed -- one nominal draw without samples; with a sensitivity ``design`` its
+    draws, every run its own, all on the scenario's noise (the metrics a function of the factors)."""
+    if design:
+        return design.draws, [spec.uncertainty.world(d) for d in design.draws], [nominal_seed] * len(design.draws)
+    if samples <= 0:
+        return [{}], [spec.uncertainty.world({})], [nominal_seed]
+    draws = [spec.uncertainty.draw(seed, d) for d in range(samples)]
+    return draws, [spec.uncertainty.world(d) for d in draws], [noise_seed(seed, d) for d in range(samples)]
+
+
+def _tasks(runs, points, worlds, seeds, n: int, band: float, off: float, where) -> list[Task]:
+    """The runs as tasks for the workers of ``where`` (``(workers, scheduler, cluster)``, as
+    :func:`~.backends.execute` takes them), each run's numbers with it (:func:`.plan.batches`: whole
+    blocks of the batch entry's lanes)."""
+    workers, scheduler, cluster = where
+    in_process = scheduler is None and workers == 1 and not cluster
+    n_workers = 1 if in_process else (workers or default_workers())
+    return [Task(b[0].law, tuple((r.index, points[r.point], worlds[r.draw], seeds[r.draw]) for r in b), n, band, off)
+            for b in batches(runs, n_workers, steps_per_run=n, lanes=LANES)]  # fmt: skip
+
+
+def _best_seconds(run, repeats: int = 3) -> float:
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _yardstick(loops: dict, n: int, band: float, off: float) -> dict:
+    """The yardsticks of the throughput: law -> seconds per closed-loop step on one core here, of
+    the single-run loop (``"single"``, the best of three runs) and of the batch entry (``"batched"``,
+    one call of :data:`~designer.engine.LANES` nominal runs, the best of two) -- weighted below by
+    each law's share of the runs, since the laws' steps differ in cost."""
+    out = {}
+    for key, lp in loops.items():
+        single = _best_seconds(lambda lp=lp: lp.run_stats(n, band, ude_off_at=off)) / n
+        batched = _best_seconds(lambda lp=lp: lp.run_batch(n, band, worlds=[{}] * LANES, ude_off_at=off), 2)
+        out[key] = {"single": single, "batched": batched / (n * LANES)}
+    return out
+
+
+def _rows(runs, results) -> list[dict]:
+    """The per-run table in plan order: each run's metrics, law, grid point, draw and verdicts."""
+    by_index = {row["index"]: row for res in results for row in res["rows"]}
+    rows = []
+    for r in runs:
+        row = dict(by_index[r.index], law=r.law, point=r.point, draw=r.draw)
+        row["stable"], row["bounded"] = summary.stable(row), summary.bounded(row)
+        rows.append(row)
+    return rows
+
+
+def _grid_summaries(rows, axes, points, draws, main_key) -> list[dict]:
+    """Per grid point, the summary of the spec's law's runs there (none without a grid)."""
+    if not axes:
+        return []
+    return [{"point": p, "laws": {main_key: summary.summarise([row for row in rows if row["law"] == main_key
+                                                                and row["point"] == j], draws, points)}}
+            for j, p in enumerate(points)]  # fmt: skip
+
+
+def _engine_doc(rows, n_tasks: int, info: dict, per_step: dict) -> dict:
+    """The ``engine`` entry: where and how fast the runs went, against the one-core yardsticks."""
+    steps = sum(row["samples"] for row in rows)
+    rates = {}
+    for kind in ("single", "batched"):
+        serial = sum(per_step[row["law"]][kind] * row["samples"] for row in rows)
+        rates[kind] = steps / serial if serial > 0 else None
+    seconds, n_workers = info["seconds"], info["workers"]
+    rate = steps / seconds if seconds > 0 else None
+    return {
+        "backend": info["backend"], "workers": n_workers, "runs": len(rows), "tasks": n_tasks, "steps": steps,
+        "seconds": seconds, "startup_seconds": info["startup_seconds"], "steps_per_s": rate,
+        "single_run_steps_per_s": rates["single"], "batched_steps_per_s": rates["batched"],
+        "efficiency": rate / (rates["batched"] * n_workers) if rate and rates["batched"] else None,
+        "outside_c_fraction": 1.0 - info["c_seconds"] / (seconds * n_workers) if seconds > 0 else None,
+    }  # fmt: skip
 
 
 def _table(doc) -> tuple[list[str], list[list]]:
@@ -194,13 +258,13 @@ def write_sweep(doc, out_dir, table="parquet") -> Path:
         raise ValueError(f"table must be 'parquet' or 'csv', got {table!r}")
     rows_by_law = {law: [r for r in doc["rows"] if r["law"] == law] for law in doc["laws"]}
     main = next(iter(doc["laws"]))
-    jobs = figures.figure_jobs(rows_by_law, doc["_axes"], doc["grid"], main)
+    jobs = figures.figure_jobs(rows_by_law, doc["_axes"], doc["grid"], main) + sensitivity.figure_jobs(doc)
     pngs = start_render([(build, ()) for _, build in jobs]).result()
     files = {name: data for (name, _), data in zip(jobs, pngs)}
     tname, tdata = _table_file(doc, table)
     files[tname] = tdata
     pub = dict(public(doc), figures=sorted(n for n in files if n.endswith(".png")), table=tname)
-    files["sweep.json"] = json.dumps(pub, indent=2, allow_nan=False) + "\n"
+    files["sweep.json"] = strict_json.dumps(pub) + "\n"
     return write_files(files, out_dir, last="sweep.json")
 
 
@@ -228,4 +292,5 @@ def format_sweep(doc) -> str:
     lines.append(f"engine: {eng['backend']}, {eng['workers']} worker(s), {eng['tasks']} tasks, {eng['steps']:.3g} steps "
                  f"in {eng['seconds']:.2f} s = {_f(eng['steps_per_s'])} steps/s ({_f(eng['efficiency'], '.0%')} of "
                  f"{eng['workers']} x the single-run {_f(eng['single_run_steps_per_s'])} steps/s)")  # fmt: skip
+    lines += sensitivity.format_lines(doc)
     return "\n".join(lines)

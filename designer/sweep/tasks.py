@@ -8,7 +8,6 @@ point, the world of the draw, the noise seed), so a worker needs only the loop's
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 from ..engine import CompiledLoop
@@ -28,12 +27,10 @@ class Task:
 
 
 def run_task(loop: CompiledLoop, task: Task) -> dict:
-    """Every run of ``task`` with :meth:`~designer.engine.CompiledLoop.run_stats`; returns
-    ``{"rows": [...], "c_seconds": ...}`` (the seconds spent inside the C loop)."""
-    rows, c_seconds = [], 0.0
-    for index, params, world, seed in task.runs:
-        t0 = time.perf_counter()
-        m = loop.run_stats(task.samples, task.band, params=params, world=world, ude_off_at=task.ude_off_at, seed=seed)
-        c_seconds += time.perf_counter() - t0
-        rows.append({"index": index, **m})
-    return {"rows": rows, "c_seconds": c_seconds}
+    """Every run of ``task`` in one call of :meth:`~designer.engine.CompiledLoop.run_batch` (each
+    run's numbers are those :meth:`~designer.engine.CompiledLoop.run_stats` gives it alone);
+    returns ``{"rows": [...], "c_seconds": ...}`` (the seconds spent inside the C loop)."""
+    index, params, worlds, seeds = zip(*task.runs)
+    metrics, c_seconds = loop.run_batch(task.samples, task.band, params=params, worlds=worlds, seeds=seeds,
+                                        ude_off_at=task.ude_off_at, timed=True)  # fmt: skip
+    return {"rows": [{"index": i, **m} for i, m in zip(index, metrics)], "c_seconds": c_seconds}
