@@ -9,21 +9,27 @@ regenerated from the spec its manifest stores (:mod:`designer.verification.manif
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 
 from ._version import __version__
-from .checks import CheckResult, run_checks, worst
-from .codegen import BACKENDS, Target, artefacts
+from .checks import CheckResult, checked, worst
+from .codegen import Target, artefacts, family, file_names
 from .errors import DesignerError, SpecError
-from .ir import StepIR, build_io, lower
+from .ir import StepIR
+from .lowering import build_io, lower
 from .measured import Battery
+from .measured.robustness import RESULTS_CACHE, results_key
 from .measured.robustness import start as start_measurement
 from .model import Model, build_model, discrete_system
+from .model.rules import param_rules
 from .spec import Spec, parse_spec
+from .spec.load import FMI_VERSIONS
+from .util import strict_json
+from .util.cache import json_stored
 from .util.files import sha256
 
-__all__ = ["Build", "build", "manifest", "artefact_names", "artefact_family", "meta_of", "MANIFEST", "require_source"]
+__all__ = ["Build", "build", "manifest", "artefact_names", "artefact_family", "target_of", "MANIFEST", "require_source",
+           "FMU_FILE", "fmu_names", "fmu_family"]
 
 MANIFEST = "manifest.json"
 
@@ -45,13 +51,13 @@ class Build:
         return worst(self.checks) != "error"
 
 
-def meta_of(spec: Spec) -> dict:
-    """What every generated file's preamble quotes."""
-    return {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-
-
-def target_of(spec: Spec, ir: StepIR) -> Target:
-    return Target(ir, meta_of(spec), build_io(spec) if spec.io is not None else None)
+def target_of(spec: Spec, ir: StepIR, model: Model | None = None) -> Target:
+    """What the backends print ``spec``'s files from: its lowered step ``ir``, its preamble meta,
+    with [io] the maps of the fixed-rate entry, and the rules every run-time parameter value is
+    held to (:func:`designer.model.rules.param_rules` of ``model``, built from ``spec`` when not
+    given)."""
+    rules = param_rules(model if model is not None else build_model(spec))
+    return Target(ir, spec.meta, build_io(spec) if spec.io is not None else None, rules=rules)
 
 
 def require_source(spec: Spec) -> Spec:
@@ -102,7 +108,7 @@ def _same(a, b) -> bool:
         return repr(a) == repr(b)
 
 
-def build(spec: Spec, backends=tuple(BACKENDS), run_check: bool = True) -> Build:
+def build(spec: Spec, backends=None, run_check: bool = True) -> Build:
     """Build ``spec`` for ``backends`` (default: every one); no files when a check finds an error.
 
     Parameters
@@ -111,9 +117,11 @@ def build(spec: Spec, backends=tuple(BACKENDS), run_check: bool = True) -> Build
         The design; it must be what its own source text says (:func:`require_source`), so that
         the files and the manifest describe the spec they came from.
     backends : tuple of str, optional
-        Backend names of :data:`designer.codegen.BACKENDS` (default: all).
+        Backend names of :data:`designer.codegen.BACKENDS` (default: every registered one).
     run_check : bool, optional
-        Run the checks first (default); without, the files are generated unchecked.
+        Run the checks first (default; their results come from the cache when this spec was
+        checked before: :func:`designer.checks.checked`, and then no battery is built); without,
+        the files are generated unchecked.
 
     Returns
     -------
@@ -128,37 +136,52 @@ def build(spec: Spec, backends=tuple(BACKENDS), run_check: bool = True) -> Build
     require_source(spec)
     model = build_model(spec)
     ir = lower(model)  # the measured checks run this very step: lowered once
-    pending = start_measurement(spec, model, ir) if run_check else None
-    results = run_checks(model, ir, pending=pending) if run_check else []
+    stored = run_check and json_stored(RESULTS_CACHE, results_key(spec)) is not None
+    pending = start_measurement(spec, model, ir) if run_check and not stored else None
+    results = checked(model, ir, pending=pending) if run_check else []
     battery = pending.battery if pending is not None else None
     if worst(results) == "error":
         return Build(spec, model, results, None, {}, battery)
-    files = artefacts(target_of(spec, ir), backends)
+    files = artefacts(target_of(spec, ir, model), backends)
     files[MANIFEST] = manifest(spec, model, results, files)
     return Build(spec, model, results, ir, files, battery)
 
 
-def artefact_names(spec: Spec, backends=tuple(BACKENDS)) -> set[str]:
-    """The files ``build`` writes for ``spec``, manifest included (no check is run)."""
-    names = {f"{spec.name}.h", f"{spec.name}.c"} if "c" in backends else set()
-    if "c" in backends and spec.io is not None:
-        names |= {f"{spec.name}_isr.h", f"{spec.name}_isr.c"}
-    if "python" in backends:
-        names.add(f"{spec.name}_ref.py")
-    return names | {MANIFEST}
+def artefact_names(spec: Spec, backends=None) -> set[str]:
+    """The files ``build`` writes for ``spec``, manifest included (no check is run): what each
+    backend declares (:meth:`designer.codegen.Backend.file_names`)."""
+    return file_names(spec.name, spec.io is not None, backends) | {MANIFEST}
 
 
-def artefact_family(name: str) -> set[str]:
-    """Every controller file some design named ``name`` has (the ISR's only with [io]): what a
-    regeneration removes when the new design lacks it, and what ``verify`` refuses as stale."""
-    return {f"{name}{suffix}" for suffix in (".h", ".c", "_isr.h", "_isr.c", "_ref.py")}
+def artefact_family(name: str, backends=None) -> set[str]:
+    """Every file some design named ``name`` has from ``backends`` (default: every registered one;
+    the ISR's only with [io]): what a regeneration removes when the new design lacks it, and what
+    ``verify`` refuses as stale (:meth:`designer.codegen.Backend.family`)."""
+    return family(name, backends)
 
 
-def manifest(spec: Spec, model: Model, results, files) -> str:
-    """``manifest.json``'s text: the spec and its hash, the generator version, every file's hash, the
-    generated interface, the check results (``None``: the design was not checked -- a comparison
-    law of ``designer run`` -- and ``checks`` is null)."""
+#: the file of the FMU ``[export] fmu`` writes beside the controller's files, for one FMI version
+FMU_FILE = "{name}_fmi{fmi}.fmu"
+
+
+def fmu_names(spec: Spec) -> list[str]:
+    """The FMU files ``generate`` writes for ``spec`` (its ``[export] fmu``; none without)."""
+    return [FMU_FILE.format(name=spec.name, fmi=v) for v in spec.export.fmu]
+
+
+def fmu_family(name: str) -> set[str]:
+    """Every FMU file some design named ``name`` has (any FMI version): what a regeneration removes
+    when the new design lacks it, and what ``verify`` refuses when the manifest does not list it."""
+    return {FMU_FILE.format(name=name, fmi=v) for v in FMI_VERSIONS}
+
+
+def manifest(spec: Spec, model: Model, results, files, extra=None) -> str:
+    """``manifest.json``'s text: the spec and its hash, the generator version, every file's hash --
+    the generated ``files`` (name -> text) and the ``extra`` ones (name -> bytes: the FMUs built
+    from the verified files) -- the generated interface, the check results (``None``: the design was
+    not checked -- a comparison law of ``designer run`` -- and ``checks`` is null)."""
     ds = discrete_system(model)
+    files = {**{n: t for n, t in files.items() if n != MANIFEST}, **(extra or {})}
     doc = {
         "generator": "designer",
         "version": __version__,
@@ -171,9 +194,9 @@ def manifest(spec: Spec, model: Model, results, files) -> str:
             "params": [p.name for p in model.params],
             "states": [st.name for st in ds.states],
             "inputs": [i.name for i in model.inputs],
-            "outputs": [o for o, _, _ in ds.outputs],
+            "outputs": [o.name for o in ds.outputs],
         },
         "checks": None if results is None else [{k: v for k, v in r.as_dict().items() if k != "data"} for r in results],
         "spec_source": spec.source,
     }
-    return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"
+    return strict_json.dumps(doc, ensure_ascii=True) + "\n"

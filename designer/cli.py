@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -25,12 +27,25 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from ._version import __version__  # noqa: E402 -- after the thread settings above
-from .errors import DesignerError, SpecError  # noqa: E402
-from .measured.robustness import start as start_measurement  # noqa: E402
-from .model import build_model  # noqa: E402
-from .spec import load_spec  # noqa: E402
-from .util.files import check_out_dir, make_out_dir  # noqa: E402
+from ._version import __version__
+from .errors import DesignerError, SpecError
+from .measured.robustness import RESULTS_CACHE, results_key
+from .measured.robustness import start as start_measurement
+from .measured.worlds import declared_worlds
+from .model import build_model
+from .spec import load_spec
+from .util.cache import json_stored
+from .util.files import check_out_dir, make_out_dir
+from .util.progress import Activity
+
+
+def _emit_json(doc, default=None) -> None:
+    """Print ``doc`` as strict JSON (every ``--json``): a non-finite number is null, its reason in
+    ``null_reasons`` (:mod:`designer.util.strict_json`); ``default`` converts what JSON lacks."""
+    from .util import strict_json
+
+    plain = json.loads(json.dumps(doc, default=default))  # NaN/Infinity survive this round trip as floats
+    print(strict_json.dumps(plain))
 
 
 def _paths():
@@ -48,37 +63,39 @@ def default_spec() -> Path:
 def cmd_check(args) -> int:
     spec = load_spec(args.spec)
     model = build_model(spec)
-    pending = start_measurement(spec, model)
-    from .checks import format_results, run_checks, worst  # python-control loads while the battery runs
+    # the battery starts only for a spec not checked before (its results are in the cache else)
+    stored = json_stored(RESULTS_CACHE, results_key(spec)) is not None
+    pending = None if stored else start_measurement(spec, model)
+    from .checks import checked, format_results, worst  # python-control loads while the battery runs
 
-    results = run_checks(model, pending=pending)
+    results = checked(model, pending=pending)
     if args.json:
-        print(json.dumps({"name": spec.name, "checks": [r.as_dict() for r in results]}, indent=2, default=float))
+        worlds = [w.as_dict() for w in declared_worlds(spec)]  # the worlds the measured checks ran on
+        _emit_json({"name": spec.name, "checks": [r.as_dict() for r in results], "worlds": worlds}, default=float)
     else:
         print(format_results(model, results))
     return 1 if worst(results) == "error" else 0
 
 
 def cmd_generate(args) -> int:
-    from .build import artefact_family, build
+    from .app import generate
     from .checks import format_results
-    from .export import export_spec_fmus
-    from .util.files import write_files
 
     spec = load_spec(args.spec)
-    check_out_dir(args.out)  # before the checks: a --out that cannot be a directory is refused first
-    b = build(spec)
-    if not b.ok:
-        print(format_results(b.model, b.checks), file=sys.stderr)
-        print(f"designer: a check found an error; nothing written to {args.out}", file=sys.stderr)
+    done = generate(spec, args.out)
+    b = done.build
+    if not done.written:
+        if not b.ok:
+            print(format_results(b.model, b.checks), file=sys.stderr)
+        else:
+            print(done.report.format(), file=sys.stderr)
+        print(f"designer: {done.refused}; nothing written to {args.out}", file=sys.stderr)
         return 1
     for r in (r for r in b.checks if r.severity == "warning"):
         print(f"warning ({r.id}) {r.title}: {r.message}", file=sys.stderr)
-    # a file of an earlier design of this name that this one lacks (an ISR after [io] went) goes
-    out = write_files(b.files, args.out, remove=artefact_family(spec.name))
-    print(f"wrote {', '.join(sorted(b.files))} to {out}")
-    for path in export_spec_fmus(out):  # [export] fmu
-        print(f"wrote {path}")
+    print(f"wrote {', '.join(sorted(b.files))} to {done.out}")
+    for name in done.fmus:  # [export] fmu
+        print(f"wrote {done.out / name}")
     return 0
 
 
@@ -87,7 +104,7 @@ def cmd_verify(args) -> int:
 
     report = verify(args.dir, target=args.target)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
+        _emit_json(report.as_dict())
     else:
         print(report.format())
     return 0 if report.ok else 1
@@ -96,14 +113,16 @@ def cmd_verify(args) -> int:
 def cmd_simulate(args) -> int:
     from .app import summary_table
     from .sim import simulate
+    from .sim.tuned import load_tuned
     from .studies import switch_off
 
     spec = load_spec(args.spec)
+    tuned = load_tuned(args.tuned, spec) if args.tuned is not None else None
     make_out_dir(args.out)  # before the work: a --out that cannot be a directory is refused first
     doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json,
-                   studies=[switch_off.study(decompose_terms=args.decompose)])
+                   studies=[switch_off.study(decompose_terms=args.decompose)], tuned=tuned)
     if args.json:
-        print(json.dumps(doc, indent=2))
+        _emit_json(doc)
     else:
         print(summary_table(doc))
         print(f"figures and metrics.json in {args.out}")
@@ -111,29 +130,30 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import analyze, applies_to, jsonable, write_plots
+    from .analysis import analyze, applies_to, jsonable, not_applicable, write_plots
     from .analysis.summary import format_summary
 
     spec = load_spec(args.spec)
     check_out_dir(args.out)
     if not applies_to(spec):
-        raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
-                            f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
+        raise DesignerError(not_applicable(spec))
     result = analyze(build_model(spec))
     paths = write_plots(result, args.out)
     if args.json:
-        print(json.dumps(jsonable(result), indent=2, allow_nan=False))
+        _emit_json(jsonable(result, keep_nonfinite=True))
     else:
         print(format_summary(result, paths))
     return 0
 
 
 def cmd_claims(args) -> int:
+    from .sim.tuned import load_tuned
     from .studies.claims import claims, format_claims
 
-    doc = claims(load_spec(args.spec))
+    spec = load_spec(args.spec)
+    doc = claims(spec, tuned=load_tuned(args.tuned, spec) if args.tuned is not None else None)
     if args.json:
-        print(json.dumps(doc, indent=2, allow_nan=False))
+        _emit_json(doc)
     else:
         print(format_claims(doc))
     return 0
@@ -141,18 +161,67 @@ def cmd_claims(args) -> int:
 
 def cmd_sweep(args) -> int:
     from .sweep import format_sweep, public, sweep, write_sweep
+    from .util import strict_json
 
     spec = load_spec(args.spec)
     check_out_dir(args.out)  # before the runs, not after them
     doc = sweep(spec, args.samples, seed=args.seed, compare_all=args.compare == "all", grid=args.grid or (),
-                workers=args.workers, scheduler=args.scheduler, progress=not args.json)  # fmt: skip
+                workers=args.workers, scheduler=args.scheduler, progress=not args.json,
+                sensitivity_method=args.sensitivity)  # fmt: skip
     out = write_sweep(doc, args.out)
+    if args.sensitivity:  # its report page, after the figures it embeds are written
+        from .app.report import sensitivity_report
+        from .util.files import write_file
+
+        write_file(out / "report.html", sensitivity_report(spec, doc, out))
     if args.json:
-        print(json.dumps(public(doc), indent=2, allow_nan=False))
+        print(strict_json.dumps(public(doc)))  # what sweep.json holds: non-finite values null, with reasons
     else:
         print(format_sweep(doc))
         print(f"sweep.json, the per-run table and the figures in {out}")
     return 0
+
+
+def cmd_fit(args) -> int:
+    from .app.report import fit_report
+    from .fit import fit, fit_files, format_fit, parse_bounds, parse_columns, public, read_log
+    from .spec import parse_spec
+    from .util.files import write_files
+
+    spec = load_spec(args.spec)
+    check_out_dir(args.out)  # before the fit, not after it
+    log = read_log(args.data, parse_columns(args.columns)) if args.data is not None else None
+    doc = fit(spec, log, params=args.params, bounds=parse_bounds(args.bounds), fit_initial=args.fit_initial,
+              starts=args.starts)  # fmt: skip
+    files = fit_files(doc)
+    calibrated = parse_spec(doc["_calibrated"].encode("utf-8"), origin=doc["calibrated_spec"])
+    files["report.html"] = fit_report(calibrated, doc, files)
+    out = write_files(files, args.out, last="fit.json")
+    if args.json:
+        _emit_json(public(doc))
+    else:
+        print(format_fit(doc))
+        print(f"{doc['calibrated_spec']}, fit.json, the figures and report.html in {out}")
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from .app.report import tuning_report
+    from .tune import DEFAULT_BUDGET, format_tune, tune
+
+    spec = load_spec(args.spec)
+    check_out_dir(args.out)  # before the search, not after it
+    budget = DEFAULT_BUDGET if args.budget is None else args.budget
+    result = tune(spec, law=args.law, budget=budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                  progress=True)  # fmt: skip
+    out = result.write(args.out, extra={"report.html": tuning_report(spec, result)})
+    if args.json:
+        _emit_json(result.doc)
+    else:
+        print(format_tune(result.doc))
+        print(f"tune.json, the tuned specs, the Pareto figure and report.html in {out}")
+    # a law without a feasible design is the tool not doing its job for it (tune.json says why)
+    return 0 if len(result.feasible) == len(result.laws) else 1
 
 
 def cmd_export(args) -> int:
@@ -204,6 +273,8 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--decompose", action="store_true",
                     help="on the rig with estimator_off_at: the switch-off experiment over the model's terms and the "
                          "parameter search (switch_off_decomposition; designer run does it)")
+    sm.add_argument("--tuned", metavar="DIR", help="every law at the gains designer tune wrote into DIR (tune.json, "
+                                                   "<law>.toml)")
     sm.set_defaults(func=cmd_simulate)
 
     a = sub.add_parser("analyze", help="frequency response, margins, (T, k) map, limit cycles; figures into DIR")
@@ -215,6 +286,8 @@ def parser() -> argparse.ArgumentParser:
     cl = sub.add_parser("claims", help="the paper's claims judged on this design: verified, refuted, not checkable")
     cl.add_argument("spec")
     cl.add_argument("--json", action="store_true", help="the claims as JSON on stdout")
+    cl.add_argument("--tuned", metavar="DIR", help="judge the comparison claims on every law's tuned gains (designer "
+                                                   "tune's DIR)")
     cl.set_defaults(func=cmd_claims)
 
     sw = sub.add_parser("sweep", help="Monte Carlo over [uncertainty] and gain grids, on Dask")
@@ -226,9 +299,42 @@ def parser() -> argparse.ArgumentParser:
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="W", help="local Dask workers (default: one per core; 1: in-process)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sw.add_argument("--sensitivity", choices=("sobol", "morris"),
+                    help="indices of every metric over the [uncertainty] entries and the --grid ranges (SALib): "
+                         "--samples N is Saltelli's base sample, N (2D+2) runs (a power of two), or N Morris "
+                         "trajectories, N (D+1) runs")
     sw.add_argument("--out", required=True, metavar="DIR")
     sw.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
     sw.set_defaults(func=cmd_sweep)
+
+    ft = sub.add_parser("fit", help="fit the plant's parameters to a rig log (CSV or Parquet) or to [fit.targets]; the "
+                                    "calibrated spec into DIR")
+    ft.add_argument("spec")
+    ft.add_argument("--data", metavar="LOG", help="the log: columns t, x and u (open loop) or xd (closed loop), "
+                                                  "optionally ude_enable; without it the spec's [fit.targets]")
+    ft.add_argument("--params", metavar="NAME,...", help="the plant parameters to fit (default: the [uncertainty] "
+                                                         "entries that are plant parameters)")
+    ft.add_argument("--columns", metavar="t=COL,x=COL,...", help="the log's column of each signal")
+    ft.add_argument("--bounds", nargs="+", metavar="NAME=LO:HI", help="bounds of a fitted parameter")
+    ft.add_argument("--fit-initial", action="store_true", help="also fit the initial position x0 and velocity y0")
+    ft.add_argument("--starts", type=int, default=1, metavar="N", help="starting points of the solver (default 1: "
+                                                                        "the spec's values)")
+    ft.add_argument("--out", required=True, metavar="DIR")
+    ft.add_argument("--json", action="store_true", help="fit.json on stdout")
+    ft.set_defaults(func=cmd_fit)
+
+    tu = sub.add_parser("tune", help="search each law's gains for the spec's objective, checked; tuned specs into DIR")
+    tu.add_argument("spec")
+    tu.add_argument("--law", metavar="NAME", help="a law of the comparison (fosm, pid, ntsm_ude_classical, ...) or all "
+                                                  "(default: the spec's own)")
+    tu.add_argument("--budget", type=int, metavar="N", help="evaluations per law (default 100)")
+    tu.add_argument("--seed", type=int, help="seed of the sampler and the draws (default: [simulation] seed)")
+    where = tu.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="W", help="local Dask workers (default: one per core; 1: in-process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    tu.add_argument("--out", required=True, metavar="DIR")
+    tu.add_argument("--json", action="store_true", help="tune.json on stdout")
+    tu.set_defaults(func=cmd_tune)
 
     ex = sub.add_parser("export", help="the generated controller for other tools")
     exs = ex.add_subparsers(dest="format", required=True)
@@ -257,19 +363,59 @@ def _bad_argument(args) -> str | None:
     return None
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` (staging folders, worker
+    pools) runs as for an interrupt."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated
+
+
+def _stop(code: int, what: str) -> int:
+    """One line, then the exit code; worker threads still running C (a battery, a loop) are not
+    waited for -- the interpreter would join them before exiting."""
+    print(f"designer: {what}", file=sys.stderr)
+    if threading.active_count() > 1 and threading.current_thread() is threading.main_thread():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+#: what each command does, on the live line of a terminal's stderr while it works
+#: (:class:`designer.util.progress.Activity`: from 2 s on, until the command's own output)
+ACTIVITY = {
+    "check": "designer check: the proofs and the measured battery",
+    "generate": "designer generate: the checks, then the files",
+    "verify": "designer verify: compiling the C and testing it against the Python reference",
+    "simulate": "designer simulate: the closed loops",
+    "analyze": "designer analyze: frequency response, margins, (T, k) map, limit cycles",
+    "claims": "designer claims: measuring the paper's claims",
+    "sweep": "designer sweep: compiling the loops",
+    "fit": "designer fit: fitting the plant to the log",
+    "tune": "designer tune: searching the gains",
+    "export": "designer export: building the FMU",
+    "run": "designer run: working",
+}
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     bad = _bad_argument(args)
     if bad is not None:
         print(f"designer: invalid argument: {bad}", file=sys.stderr)
         return 2
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         with warnings.catch_warnings():
             # numerical warnings of numpy/scipy on an extreme design are not the user's business:
             # the checks grade what they found (DESIGNER_DEBUG=1 shows them)
             if not os.environ.get("DESIGNER_DEBUG"):
                 warnings.simplefilter("ignore")
-            return args.func(args)
+            with Activity(ACTIVITY.get(args.command, f"designer {args.command}")):
+                return args.func(args)
     except SpecError as exc:
         for e in getattr(exc, "errors", [exc]):  # SpecErrors: every independent error, one line each
             print(f"designer: invalid spec: {e.key}: {e.message}", file=sys.stderr)
@@ -282,8 +428,9 @@ def main(argv=None) -> int:
         print(f"designer: error: {' '.join(str(exc.strerror or exc).split())}{where}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("designer: interrupted", file=sys.stderr)
-        return 130
+        return _stop(130, "interrupted")
+    except Terminated:
+        return _stop(143, "terminated")
     except Exception as exc:  # an internal bug: one line unless asked for the traceback
         if os.environ.get("DESIGNER_DEBUG"):
             raise

@@ -35,20 +35,21 @@ import numpy as np
 import sympy as sp
 
 from ..analysis import analyze as _analyze
-from ..analysis import applies_to, write_plots
+from ..analysis import applies_to, not_applicable, write_plots
 from ..analysis.core import AnalysisResult
 from ..analysis.transfer import OUTPUTS as LOOP_OUTPUTS
 from ..analysis.transfer import error_tf, estimator_tf, filter_tf, linear_loop
-from ..build import Build, artefact_family, build, require_source
+from ..app.generate import generate
+from ..build import Build, build, require_source
 from ..checks import CheckResult, format_results, worst
 from ..errors import DesignerError, printable
-from ..export import export_spec_fmus
 from ..laws import style
 from ..model import Model, build_model, law_model
 from ..sim import simulate as _simulate
 from ..spec import Spec, load_spec, parse_spec
 from ..spec.edit import edited_text
-from ..util.files import write_files
+from ..tune import DEFAULT_BUDGET, TuneResult
+from ..tune import tune as _tune
 from ..verification import VerifyReport
 from ..verification import verify as _verify
 
@@ -624,13 +625,14 @@ class Design:
         designer.errors.DesignerError
             A check found an error (nothing is written), or the directory cannot be written.
         """
-        b = self._built()
-        if not b.ok:
-            errs = "; ".join(f"({r.id}) {r.title}: {r.message}" for r in b.checks if r.severity == "error")
-            raise DesignerError(f"{self.name}: a check found an error, nothing written to {out}: {errs}")
-        path = write_files(b.files, out, remove=artefact_family(self.name))
-        export_spec_fmus(path)
-        return path
+        done = generate(self._spec, out, built=self._built())
+        if not done.written:
+            if not done.build.ok:
+                errs = "; ".join(f"({r.id}) {r.title}: {r.message}" for r in done.build.checks if r.severity == "error")
+            else:
+                errs = done.report.format()
+            raise DesignerError(f"{self.name}: {done.refused}, nothing written to {out}: {errs}")
+        return done.out
 
     def transfer_functions(self) -> dict:
         """The design's linear systems as python-control objects with named signals.
@@ -758,12 +760,53 @@ class Design:
         """
         spec = self._spec
         if not applies_to(spec):
-            raise DesignerError("analyze: the estimator analysis is defined for the ntsm_ude law with the paper's "
-                                f"estimator, not {spec.law!r} / {spec.gains.get('estimator')!r}")  # fmt: skip
+            raise DesignerError(not_applicable(spec))
         with _quiet():
             result = _analyze(self.model, simulate=measure, grid_points=grid_points)
             if out is not None:
                 write_plots(result, out)
+        return result
+
+    def tune(self, law: str | None = None, *, budget: int = DEFAULT_BUDGET, seed: int | None = None,
+             workers: int | None = 1, scheduler: str | None = None, out=None, progress: bool = False) -> TuneResult:
+        """Search the law's gains for the ``[tune]`` objective (what ``designer tune`` runs).
+
+        Parameters
+        ----------
+        law : str, optional
+            A law of the comparison (``"fosm"``, ``"pid"``, ``"ntsm_ude_classical"``, ...), ``"all"``,
+            or None for the spec's own law.
+        budget : int, optional
+            Evaluations per law; the first is the law's own gains.
+        seed : int, optional
+            Of the sampler and the ``[uncertainty]`` draws (default ``[simulation] seed``); the same
+            seed gives the same gains at any number of workers.
+        workers : int, optional
+            1 (default): in this process; more: a local Dask cluster of that many processes.
+        scheduler : str, optional
+            An existing Dask scheduler's address instead.
+        out : str or pathlib.Path, optional
+            Also write ``tune.json``, ``<law>.toml`` of each feasible law and the Pareto figure there.
+        progress : bool, optional
+            Progress on stderr.
+
+        Returns
+        -------
+        designer.tune.TuneResult
+            ``.doc`` is tune.json; ``.specs[law]`` each tuned spec (load it with
+            ``Design(result.specs[law])``), ``.gains(law)`` its tuned gains, ``.feasible`` the laws
+            with a design that passes ``check``.
+
+        Raises
+        ------
+        designer.errors.SpecError
+            The spec has no ``[simulation]``, or ``law``, ``budget`` or ``workers`` is invalid.
+        """
+        with _quiet():
+            result = _tune(self._spec, law=law, budget=budget, seed=seed, workers=workers, scheduler=scheduler,
+                           progress=progress)  # fmt: skip
+        if out is not None:
+            result.write(out)
         return result
 
     def save(self, path) -> Path:

@@ -1,6 +1,7 @@
-"""The application: the main job, the report, the text summaries (imported only by the CLI)."""
+"""The application: the one generate sequence, the main job, the report, the text summaries."""
 
-from .report import write_report
+from .generate import Generation, generate
 from .job import run, summary_table
+from .report import write_report
 
-__all__ = ["run", "summary_table", "write_report"]
+__all__ = ["Generation", "generate", "run", "summary_table", "write_report"]

@@ -8,22 +8,22 @@ from pathlib import Path
 
 from ..analysis import analyze, applies_to
 from ..analysis.plots import start_plots
-from ..build import artefact_family, build
+from ..build import build
 from ..checks import format_results
+from ..laws import style
+from ..sim import simulate
+from ..spec import load_spec
 from ..studies import switch_off
 from ..studies.claims import claims as judge
 from ..studies.claims import claims_without_comparison
-from ..export import export_spec_fmus
-from ..laws import style
-from ..sim import simulate
 from ..studies.sensing import sensing_section
-from ..spec import load_spec
 from ..sweep import format_sweep, sweep, write_sweep
-from ..util.files import write_files
-from ..verification import verify
-from .report import write_report
+from ..util.files import staged_directory
+from .evidence import failure_section
+from .generate import generate
+from .report import verdict, write_report
 
-__all__ = ["run", "summary_table", "LINEAR_NOTE", "SWEEP_NOTE", "RUN_SWEEP_SAMPLES"]
+__all__ = ["LINEAR_NOTE", "RUN_SWEEP_SAMPLES", "SWEEP_NOTE", "run", "summary_table"]
 
 #: Monte Carlo draws of the sweep section of ``designer run`` (``designer sweep`` runs any number)
 RUN_SWEEP_SAMPLES = 16
@@ -44,17 +44,37 @@ LINEAR_NOTE = (
 )
 
 
+def _gains_text(table: dict, prefix: str = "") -> str:
+    """A law's gains table as the summary prints it (``rho = 150, filter.T = 0.02``)."""
+    parts = []
+    for k, v in table.items():
+        if isinstance(v, dict):
+            parts.append(_gains_text(v, f"{prefix}{k}."))
+        else:
+            parts.append(f"{prefix}{k} = {v:.4g}" if isinstance(v, float) else f"{prefix}{k} = {v}")
+    return ", ".join(p for p in parts if p)
+
+
 def summary_table(sim) -> str:
-    """The per-law metrics of a simulation as a text table."""
-    head = f"  {'law':<24} {'l2(e1)':>10} {'energy':>10} {'max|u|':>9} {'TV(u)/s':>10} {'settle[s]':>9} {'max|w-w^|':>10}"
+    """The per-law metrics of a simulation as a text table: the metrics, l2(e1) split at
+    transient_end (and, for NTSM+UDE, the l2 its surface imposes), whether the actuator limited u
+    (``sat``: the share of the run), and each law's gains."""
+    head = (f"  {'law':<24} {'l2(e1)':>10} {'l2 trans':>9} {'l2 steady':>9} {'l2 (5)':>8} {'energy':>10} "
+            f"{'max|u|':>9} {'sat':>6} {'TV(u)/s':>10} {'settle[s]':>9} {'max|w-w^|':>10}  gains")  # fmt: skip
     lines = [head]
     for key, m in sim["laws"].items():
         st = f"{m['settling_time']:.3g}" if m["settling_time"] is not None else "never"
         if m.get("diverged_at_sample") is not None:  # the loop stopped: its other figures cover the samples before
             st = f"diverged@{m['diverged_at_sample']}"
         we = f"{m['max_abs_w_error_steady']:.3g}" if "max_abs_w_error_steady" in m else "-"
-        lines.append(f"  {style(key)[0]:<24} {m['l2']:10.4g} {m['energy']:10.4g} {m['max_abs_u']:9.4g} "
-                     f"{m['tv_u_per_s']:10.4g} {st:>9} {we:>10}")  # fmt: skip
+        tr = f"{m['l2_transient']:.4g}" if "l2_transient" in m else "-"
+        ss = f"{m['l2_steady']:.3g}" if "l2_steady" in m else "-"
+        bound = f"{m['l2_surface']:.4g}" if "l2_surface" in m else "-"
+        sat = f"{m['saturated_fraction']:.1%}" if m.get("saturated") else "-"
+        lines.append(f"  {style(key)[0]:<24} {m['l2']:10.4g} {tr:>9} {ss:>9} {bound:>8} {m['energy']:10.4g} "
+                     f"{m['max_abs_u']:9.4g} {sat:>6} {m['tv_u_per_s']:10.4g} {st:>9} {we:>10}  {_gains_text(m.get('gains') or {})}")  # fmt: skip
+    if sim.get("tuned"):
+        lines.append(f"  {sim['tuned']['protocol']}")
     return "\n".join(lines)
 
 
@@ -77,54 +97,67 @@ def _sweep_section(spec, out_dir):
     return doc, write_sweep(doc, out_dir, table="csv")
 
 
-def run(spec_path, out_root) -> int:
-    """The main job: check, generate, verify, simulate, analyze, claims, report; the exit code."""
-    spec = load_spec(spec_path)
-    steps = 5 if spec.simulation is not None else 3
-    print(f"[1/{steps}] check     {spec_path}")
-    b = build(spec)
-    print(format_results(b.model, b.checks))
-    if not b.ok:
-        print("designer: a check found an error; stopping before generation", file=sys.stderr)
-        return 1
-    out = Path(out_root) / spec.name
+def _refused(spec, b, out: Path) -> int:
+    """A design a check refused: no code, but the report -- verdict first, the failing checks'
+    evidence drawn -- so the engineer sees the cycle or the divergence the check found."""
+    print("designer: a check found an error; nothing generated -- the report shows why", file=sys.stderr)
+    with staged_directory(out) as stage:
+        (stage / "evidence").mkdir()
+        section = failure_section(spec, b, stage / "evidence")
+        write_report(stage, spec, b.model.parts.title, b.checks, None, None, lead_sections=[section],
+                     summary=verdict(b.checks, generated=False))  # fmt: skip
+    print(f"report: {out / 'report.html'}")
+    return 1
+
+
+def _generated(spec, b, out: Path, steps: int):
+    """Generate and verify (before anything is written); the verification report, or None when
+    nothing could be written."""
     print(f"[2/{steps}] generate  {out}")
-    write_files(b.files, out, remove=artefact_family(spec.name))
-    print(f"[3/{steps}] verify    {out}")
-    report = verify(out)
-    print(report.format())
-    if report.ok:  # [export] fmu: from the directory just verified
-        for path in export_spec_fmus(out):
-            print(f"[+] export    {path}")
-    if applies_to(spec):
-        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
-        result = analyze(b.model, simulate=False)
-        # drawn in forked processes from here on: forked before any thread of this job starts
-        plots = start_plots(result, out / "analysis")
-    # the claims that need no comparison are measured (C, outside the GIL) beside what follows
+    print(f"[3/{steps}] verify    the files before they are written")
+    done = generate(spec, out, built=b, verify_first=True)
+    print(done.report.format())
+    if not done.written:
+        print(f"designer: {done.refused}; nothing written to {out}", file=sys.stderr)
+        return None
+    for name in done.fmus:  # [export] fmu: built from the verified files
+        print(f"[+] export    {out / name}")
+    return done.report
+
+
+def _background(spec, b, out: Path):
+    """The claims that need no comparison and the sweep section, started beside what follows
+    (their runs are C, outside the GIL); ``(measuring, sweeping or None)``."""
     background = ThreadPoolExecutor(max_workers=2)
     measuring = background.submit(claims_without_comparison, spec, b.checks, b.battery)
     sweeping = None
     if spec.uncertainty.entries and spec.simulation is not None:
         print(f"[+] sweep     {RUN_SWEEP_SAMPLES} draws from [uncertainty] (designer sweep for more), in the background")
-        # in-process (no cluster to start) and in C, written with its figures as soon as it is done:
-        # it runs beside the simulation, the analysis and the claims
+        # in-process (no cluster to start) and in C, written with its figures as soon as it is done
         sweeping = background.submit(_sweep_section, spec, out / "sweep")
     background.shutdown(wait=False)
-    sim = None
-    if spec.simulation is not None:
-        compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
-        print(f"[4/{steps}] simulate  {'all laws' if compare else spec.law}, {spec.simulation.duration:g} s")
-        # the spec's own law was checked above; the comparison laws are simulated, not checked, and
-        # the RK4 reference is the spec's law's (simulate --compare all checks and references all)
-        sim = simulate(spec, compare_all=compare, out_dir=out / "simulation", main_checks=b.checks, checks=False,
-                       reference="main", studies=[switch_off.study(decompose_terms=True)])
-        print(f"[5/{steps}] report    {out / 'report.html'}")
+    return measuring, sweeping
+
+
+def _simulated(spec, b, out: Path, steps: int):
+    """The scenario: every law on the nominal plant, the spec's own on the rig (None without a
+    [simulation])."""
+    if spec.simulation is None:
+        return None
+    compare = spec.simulation.plant_model == "nominal"  # the rig runs the spec's own law
+    print(f"[4/{steps}] simulate  {'all laws' if compare else spec.law}, {spec.simulation.duration:g} s")
+    # the spec's own law was checked above; the comparison laws are simulated, not checked, and
+    # the RK4 reference is the spec's law's (simulate --compare all checks and references all)
+    return simulate(spec, compare_all=compare, out_dir=out / "simulation", built=b, checks=False,
+                    reference="main", studies=[switch_off.study(decompose_terms=True)])
+
+
+def _sections(spec, out: Path, linear, sweeping) -> list[dict]:
+    """The report's sections beyond the checks and the simulation: the linear analysis, the
+    sensing path, the Monte Carlo draws."""
     extra = []
-    print("[+] claims    the paper's claims on this design")
-    six = sim is not None and len(sim["laws"]) >= 6
-    claims = judge(spec, checks=b.checks, sim=sim if six else None, battery=b.battery, measured=measuring.result())
-    if applies_to(spec):
+    if linear is not None:
+        result, plots = linear
         paths = plots.write()
         extra.append({
             "title": "Frequency response, margins and the (T, k) trade-off of the linearised loop",
@@ -144,18 +177,55 @@ def run(spec_path, out_root) -> int:
             "dir": where.name,
             "figures": [n for n in sorted(p.name for p in where.iterdir()) if n.endswith(".png")],
         })  # fmt: skip
-    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
+    return extra
+
+
+def _summary(spec, b, out: Path, report, sim) -> None:
     n_warn = sum(r.severity == "warning" for r in b.checks)
     print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
           f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
           f"C vs model {report.max_cmodel_rel:.3g})")  # fmt: skip
+    if sim is None:
+        return
+    eng = sim["engine"]
+    print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
+    print(summary_table(sim))
+    if "e1_rms_with_estimator" in sim:
+        print(f"estimator switched off at {sim['experiment']['estimator_off_at']:g} s: e1 RMS "
+              f"{sim['e1_rms_with_estimator']:.3g} m with, {sim['e1_rms_without_estimator']:.3g} m without "
+              f"(mean {sim['e1_mean_with_estimator']:.3g} / {sim['e1_mean_without_estimator']:.3g} m)")  # fmt: skip
+
+
+def run(spec_path, out_root) -> int:
+    """The main job: check, generate, verify, simulate, analyze, claims, report; the exit code
+    (1 when a check refused the design -- its report is written all the same -- or the
+    verification failed)."""
+    spec = load_spec(spec_path)
+    steps = 5 if spec.simulation is not None else 3
+    out = Path(out_root) / spec.name
+    print(f"[1/{steps}] check     {spec_path}")
+    b = build(spec)
+    print(format_results(b.model, b.checks))
+    if not b.ok:
+        return _refused(spec, b, out)
+    report = _generated(spec, b, out, steps)
+    if report is None:
+        return 1
+    linear = None
+    if applies_to(spec):
+        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
+        result = analyze(b.model, simulate=False)
+        # drawn in forked processes from here on: forked before any thread of this job starts
+        linear = (result, start_plots(result, out / "analysis"))
+    measuring, sweeping = _background(spec, b, out)
+    sim = _simulated(spec, b, out, steps)
     if sim is not None:
-        eng = sim["engine"]
-        print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
-        print(summary_table(sim))
-        if "e1_rms_with_estimator" in sim:
-            print(f"estimator switched off at {sim['experiment']['estimator_off_at']:g} s: e1 RMS "
-                  f"{sim['e1_rms_with_estimator']:.3g} m with, {sim['e1_rms_without_estimator']:.3g} m without "
-                  f"(mean {sim['e1_mean_with_estimator']:.3g} / {sim['e1_mean_without_estimator']:.3g} m)")  # fmt: skip
+        print(f"[5/{steps}] report    {out / 'report.html'}")
+    print("[+] claims    the paper's claims on this design")
+    six = sim is not None and len(sim["laws"]) >= 6
+    claims = judge(spec, checks=b.checks, sim=sim if six else None, battery=b.battery, measured=measuring.result())
+    extra = _sections(spec, out, linear, sweeping)
+    path = write_report(out, spec, b.model.parts.title, b.checks, report, sim, extra_sections=extra, claims=claims)
+    _summary(spec, b, out, report, sim)
     print(f"report: {path}")
     return 0 if report.ok else 1

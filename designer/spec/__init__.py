@@ -19,8 +19,9 @@ from .load import (
     load_spec,
     parse_spec,
 )
+from .tune import TuneSpec
 from .uncertainty import UncertaintySpec
 
 __all__ = ["load_spec", "parse_spec", "parse_expression", "Spec", "PlantSpec", "ActuatorSpec", "LimitsSpec",
            "CheckSpec", "DifferentiatorSpec", "IoSpec", "SimulationSpec", "AnalysisSpec", "RequirementsSpec",
-           "UncertaintySpec", "MAX_SPEC_BYTES"]  # fmt: skip
+           "UncertaintySpec", "TuneSpec", "MAX_SPEC_BYTES"]  # fmt: skip

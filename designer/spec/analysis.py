@@ -24,6 +24,10 @@ without them keeps working and the analysis still runs.
     max_step_overshoot = 0.2          # overshoot of w_hat for a step in w (Gf and measured)
     max_limit_cycle_amplitude = 1e-4  # a sustained |e1| the measured loop may keep (a limit cycle)
     max_velocity_error_ratio = 0.2    # RMS(y_hat - y)/RMS(y) of the [differentiator], measured
+    max_velocity_bias = 0.1           # |slope - 1| of y_hat on y (least squares) in the same runs
+
+Check (dif) applies its defaults where the last two are not stated: a ratio of at most 0.5 and a
+bias of at most 0.2 (:data:`designer.checks.common.DIF_DEFAULTS`).
 """
 
 from __future__ import annotations
@@ -73,6 +77,7 @@ class RequirementsSpec:
     max_step_overshoot: float | None = None
     max_limit_cycle_amplitude: float | None = None
     max_velocity_error_ratio: float | None = None
+    max_velocity_bias: float | None = None
 
     def stated(self) -> dict:
         """``{name: limit}`` of the requirements the spec states, in declaration order."""
@@ -125,8 +130,9 @@ def scenario_frequencies(disturbance, tsym, sample_time: float):
     return freqs, tuple(found[w] for w in freqs)
 
 
-def parse_analysis(t: Table | None, gains: dict, sample_time: float, scenario=None) -> AnalysisSpec:
-    """Validate ``[analysis]``; ``gains`` are the law's parsed gains (for the filter order).
+def parse_analysis(t: Table | None, estimator_filter, sample_time: float, scenario=None) -> AnalysisSpec:
+    """Validate ``[analysis]``; ``estimator_filter`` is the law's (:meth:`designer.laws.Law.estimator_filter`,
+    None for a law without one): only a second-order filter has a damping k to sweep.
 
     ``scenario``: the ``(frequencies, amplitudes)`` of the [simulation] disturbance
     (:func:`scenario_frequencies`), the defaults of the disturbance test signals; without one,
@@ -161,7 +167,7 @@ def parse_analysis(t: Table | None, gains: dict, sample_time: float, scenario=No
     t.used.add("grid_T")
     grid_k = None
     if t.has("grid_k"):
-        if gains.get("order") != 2:
+        if estimator_filter is None or estimator_filter.order != 2:
             raise SpecError(t.key("grid_k"), "only a second-order filter (order = 2) has a damping k to sweep")
         grid_k = _range(t, "grid_k")
     t.used.add("grid_k")
@@ -189,7 +195,8 @@ def parse_requirements(t: Table | None) -> RequirementsSpec:
             continue
         if f.name == "min_phase_margin_deg":
             vals[f.name] = t.number(f.name, gt=0.0, lt=180.0)
-        elif f.name == "max_step_overshoot":
+        elif f.name in ("max_step_overshoot", "min_gain_margin_db", "min_delay_margin_s"):
+            # a margin of 0 requires none: check (m) then measures no point on that side
             vals[f.name] = t.number(f.name, ge=0.0)
         else:
             vals[f.name] = t.number(f.name, gt=0.0)

@@ -119,6 +119,7 @@ def parse_custom(ctl: Table, plant) -> dict:
         return parse_expression(table.raw(name), key or table.key(name), names, LAW_FUNCTIONS)
 
     signals = [(n, expr(sgt, n)) for n in signal_names]
+    texts = [(("signals", n), sgt.raw(n)) for n in signal_names]
     sgt.finish()
     _acyclic(signals, sgt)
     inlined = _inlined_sizes(signals, sgt)
@@ -129,6 +130,7 @@ def parse_custom(ctl: Table, plant) -> dict:
             raise SpecError(st.key(n), 'a state is a table: { rate = "...", init = 0.0 }')
         e = Table(raw, st.key(n))
         rate = parse_expression(e.raw("rate"), e.key("rate"), names, LAW_FUNCTIONS)
+        texts.append((("states", n, "rate"), e.raw("rate")))
         _bounded_inline(rate, inlined, e.key("rate"))
         init = e.number("init", 0.0)
         if not math.isfinite(init) or abs(init) > GAIN_MAX:
@@ -140,11 +142,12 @@ def parse_custom(ctl: Table, plant) -> dict:
     lyapunov = None
     if lt is not None:
         lyapunov = expr(lt, "V")
+        texts.append((("lyapunov", "V"), lt.raw("V")))
         _bounded_inline(lyapunov, inlined, lt.key("V"))
         lt.finish()
     sign = lambda v: 1 if v > 0 else -1 if v < 0 else 0  # noqa: E731
     definition = CustomDefinition(tuple((n, sign(values[n])) for n in gain_names), tuple(states), tuple(signals),
-                                  lyapunov)  # fmt: skip
+                                  lyapunov, tuple(texts))  # fmt: skip
     return {"definition": definition, **values}
 
 

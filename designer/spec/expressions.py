@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ast
 import math
+from typing import ClassVar
 
 import mpmath
 import sympy as sp
@@ -143,73 +144,92 @@ class _Builder:
         """``(expr, value)``: the sympy expression and, for a constant, its mpmath value (else None)."""
         if depth > MAX_DEPTH:
             self.fail(f"expression is nested deeper than {MAX_DEPTH} levels")
-        d = depth + 1
-        if isinstance(node, ast.Constant):
-            return self.constant(node.value)
-        if isinstance(node, ast.Name):
-            if node.id in self.names:
-                return self.names[node.id], None
-            if node.id in CONSTANTS:
-                return CONSTANTS[node.id], mpmath.mpf(CONSTANTS[node.id].evalf(_DPS))
-            if node.id in FUNCTIONS:
-                self.fail(f"'{node.id}' is a function and must be called, e.g. {node.id}(x)")
-            allowed = ", ".join(sorted(self.names) + sorted(CONSTANTS))
-            self.fail(f"unknown name '{node.id}' (allowed: {allowed})")
-        if isinstance(node, ast.UnaryOp):
-            arg, val = self._build(node.operand, d)
-            if isinstance(node.op, ast.USub):
-                return self.checked(-arg), (None if val is None else -val)
-            if isinstance(node.op, ast.UAdd):
-                return arg, val
-            self.fail(f"operator {type(node.op).__name__} is not allowed")
-        if isinstance(node, ast.BinOp):
-            op = type(node.op)
-            if op is ast.BitXor:
-                self.fail("'^' is not a power here (it would bind looser than +); write ** instead")
-            if op not in _BINOPS:
-                self.fail(f"operator {op.__name__} is not allowed (use + - * / **)")
-            left, lv = self._build(node.left, d)
-            right, rv = self._build(node.right, d)
-            if op is ast.Pow:
-                return self.power(left, lv, right, rv, node)
-            if op is ast.Div and rv is not None and rv == 0:
-                self.fail(f"{ast.unparse(node)} is not a finite number: a division by zero")
-            value = None
-            if lv is not None and rv is not None:
-                value = self.bounded(_MP_BINOPS[op](lv, rv), node)
-            return self.checked(_BINOPS[op](left, right)), value
-        if isinstance(node, ast.Call):
-            if not isinstance(node.func, ast.Name):
-                self.fail("only plain math functions may be called (no attributes or methods)")
-            fname = node.func.id
-            if fname in self.extra:
-                arity, make = self.extra[fname]
-                if node.keywords or len(node.args) != arity:
-                    self.fail(f"'{fname}' takes {arity} positional argument(s), got {len(node.args)}")
-                return self.checked(make([self._build(a, d)[0] for a in node.args], self.fail)), None
-            if fname not in FUNCTIONS:
-                self.fail(f"call of '{fname}' is not allowed (allowed: {', '.join([*FUNCTIONS, *self.extra])})")
-            if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
-                self.fail(f"'{fname}' takes positional arguments only")
-            func, arity = FUNCTIONS[fname]
-            if len(node.args) != arity:
-                self.fail(f"'{fname}' takes {arity} argument(s), got {len(node.args)}")
-            built = [self._build(a, d) for a in node.args]
-            args = [e for e, _ in built]
-            value = None
-            if all(v is not None for _, v in built):
-                if fname == "atan2" and all(v == 0 for _, v in built):
-                    self.fail(f"constant sub-expression {ast.unparse(node)} is undefined: atan2(0, 0) is not a "
-                              "finite number")  # fmt: skip
-                try:
-                    raw = getattr(mpmath, catalogue.BY_NAME[fname].mpmath)(*[v for _, v in built])
-                except (ValueError, ZeroDivisionError, OverflowError):
-                    self.fail(f"constant sub-expression {ast.unparse(node)} is not a finite real number")
-                value = self.bounded(raw, node)
-            return self.checked(func(*args)), value
-        if isinstance(node, ast.Attribute):
-            self.fail("attribute access is not allowed in an expression")
-        self.fail(f"{type(node).__name__} is not allowed in an expression")
+        handler = self._NODES.get(type(node))
+        if handler is None:
+            self.fail(f"{type(node).__name__} is not allowed in an expression")
+        return handler(self, node, depth + 1)
+
+    def _constant_node(self, node, d):
+        return self.constant(node.value)
+
+    def _name(self, node, d):
+        if node.id in self.names:
+            return self.names[node.id], None
+        if node.id in CONSTANTS:
+            return CONSTANTS[node.id], mpmath.mpf(CONSTANTS[node.id].evalf(_DPS))
+        if node.id in FUNCTIONS:
+            self.fail(f"'{node.id}' is a function and must be called, e.g. {node.id}(x)")
+        allowed = ", ".join(sorted(self.names) + sorted(CONSTANTS))
+        self.fail(f"unknown name '{node.id}' (allowed: {allowed})")
+
+    def _unary(self, node, d):
+        arg, val = self._build(node.operand, d)
+        if isinstance(node.op, ast.USub):
+            return self.checked(-arg), (None if val is None else -val)
+        if isinstance(node.op, ast.UAdd):
+            return arg, val
+        self.fail(f"operator {type(node.op).__name__} is not allowed")
+
+    def _binop(self, node, d):
+        op = type(node.op)
+        if op is ast.BitXor:
+            self.fail("'^' is not a power here (it would bind looser than +); write ** instead")
+        if op not in _BINOPS:
+            self.fail(f"operator {op.__name__} is not allowed (use + - * / **)")
+        left, lv = self._build(node.left, d)
+        right, rv = self._build(node.right, d)
+        if op is ast.Pow:
+            return self.power(left, lv, right, rv, node)
+        if op is ast.Div and rv is not None and rv == 0:
+            self.fail(f"{ast.unparse(node)} is not a finite number: a division by zero")
+        value = None
+        if lv is not None and rv is not None:
+            value = self.bounded(_MP_BINOPS[op](lv, rv), node)
+        return self.checked(_BINOPS[op](left, right)), value
+
+    def _call(self, node, d):
+        if not isinstance(node.func, ast.Name):
+            self.fail("only plain math functions may be called (no attributes or methods)")
+        fname = node.func.id
+        if fname in self.extra:
+            return self._extra_call(fname, node, d)
+        if fname not in FUNCTIONS:
+            self.fail(f"call of '{fname}' is not allowed (allowed: {', '.join([*FUNCTIONS, *self.extra])})")
+        if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
+            self.fail(f"'{fname}' takes positional arguments only")
+        func, arity = FUNCTIONS[fname]
+        if len(node.args) != arity:
+            self.fail(f"'{fname}' takes {arity} argument(s), got {len(node.args)}")
+        built = [self._build(a, d) for a in node.args]
+        value = None
+        if all(v is not None for _, v in built):
+            value = self._call_value(fname, [v for _, v in built], node)
+        return self.checked(func(*[e for e, _ in built])), value
+
+    def _extra_call(self, fname, node, d):
+        """A call of one of the caller's ``functions`` (``sig``, ``sat``): never a constant."""
+        arity, make = self.extra[fname]
+        if node.keywords or len(node.args) != arity:
+            self.fail(f"'{fname}' takes {arity} positional argument(s), got {len(node.args)}")
+        return self.checked(make([self._build(a, d)[0] for a in node.args], self.fail)), None
+
+    def _call_value(self, fname, values, node):
+        """The mpmath value of the catalogue function ``fname`` at the constant arguments ``values``."""
+        if fname == "atan2" and all(v == 0 for v in values):
+            self.fail(f"constant sub-expression {ast.unparse(node)} is undefined: atan2(0, 0) is not a "
+                      "finite number")  # fmt: skip
+        try:
+            raw = getattr(mpmath, catalogue.BY_NAME[fname].mpmath)(*values)
+        except (ValueError, ZeroDivisionError, OverflowError):
+            self.fail(f"constant sub-expression {ast.unparse(node)} is not a finite real number")
+        return self.bounded(raw, node)
+
+    def _attribute(self, node, d):
+        self.fail("attribute access is not allowed in an expression")
+
+    #: syntax-node type -> the method building it; any other node is refused
+    _NODES: ClassVar[dict] = {ast.Constant: _constant_node, ast.Name: _name, ast.UnaryOp: _unary, ast.BinOp: _binop,
+                              ast.Call: _call, ast.Attribute: _attribute}  # fmt: skip
 
     def constant(self, value):
         if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -14,8 +14,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import sympy as sp
 
+from .._version import __version__
 from ..errors import SpecError, SpecErrors
 from ..laws import LAWS
 from ..laws.base import GAIN_MAX, GAIN_MIN
@@ -23,27 +25,36 @@ from ..laws.differentiator import KEYS as DIFFERENTIATOR_KEYS
 from ..laws.differentiator import KINDS as DIFFERENTIATOR_KINDS
 from ..laws.differentiator import high_gain_euler
 from ..plants import parse_pneumatic
-from ..plants.pneumatic import integrable
+from ..plants.pneumatic import integrable, parameter_bounds
 from ..symbolic import Step
 from ..symbolic.c_library import SYSTEM_HEADERS
 from ..symbolic.names import C_HEADERS, C_KEYWORDS
 from ..util.toml_table import Table, check_number
 from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements, scenario_frequencies
-from .units import parse_units
-from .uncertainty import UncertaintySpec, parse_uncertainty
 from .custom import parse_custom
 from .expressions import parse_expression
-from .names import check_param_name
+from .fit import FitSpec, parse_fit
+from .names import check_own_identifier, check_param_name
 from .source import MAX_SPEC_BYTES, parse_toml, read_spec_bytes
+from .tune import TuneSpec, parse_tune
+from .uncertainty import UncertaintySpec, parse_uncertainty, refuse_outside_domain, refuse_vanishing_gain
+from .units import parse_units
 
 MAX_NAME_LEN = 24
 #: parameters of a plant table: every check, the lowering and the generated struct carry each one
 #: (9000 of them, well within the spec's size limit, made check take two minutes)
 MAX_PLANT_PARAMS = 64
-#: the shortest sample time (1 GHz): the documented range of Ts is [MIN_SAMPLE_TIME, 1] s
+#: the shortest sample time (1 GHz): the documented range of Ts is [MIN_SAMPLE_TIME, MAX_SAMPLE_TIME] s
 MIN_SAMPLE_TIME = 1e-9
+#: the longest sample time of a real-time loop (also what a run-time Ts is held to: designer.model.rules)
+MAX_SAMPLE_TIME = 1.0
 #: samples of a run the spec states ([check] duration, [simulation] duration) at its Ts
 MAX_RUN_SAMPLES = 1_000_000
+#: the most [uncertainty] worlds [check] uncertainty_worlds may ask the measured battery for
+MAX_UNCERTAINTY_WORLDS = 64
+#: the largest seed of the random draws ([simulation] seed, designer sweep --seed): any
+#: non-negative integer below it is exact in every integer type the seed passes through
+MAX_SEED = 2**62
 #: the most plant solver steps (samples x [simulation] plant_substeps) of a stated run
 MAX_PLANT_STEPS = 20_000_000
 #: [simulation] plant_solver: how the true plant is integrated between samples, u held
@@ -98,6 +109,10 @@ class CheckSpec:
     initial_errors: tuple = DEFAULT_INITIAL_ERRORS
     duration: float = 30.0
     tolerance: float = 1e-4  # converged: final |e1| envelope below tolerance * |e(0)|
+    #: the [uncertainty] worlds the measured battery runs: "corners" (every corner of the ranges),
+    #: an integer N (N Latin-hypercube quantile draws), or None: the corners when there are at
+    #: most designer.measured.worlds.MAX_CORNERS of them, else that many draws
+    uncertainty_worlds: str | int | None = None
 
 
 @dataclass(frozen=True)
@@ -194,10 +209,18 @@ class Spec:
     export: ExportSpec = ExportSpec()  # [export], optional
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)  # [uncertainty], optional
     units: dict = field(default_factory=dict)  # [units], optional: name -> unit string
+    tune: TuneSpec = field(default_factory=TuneSpec)  # [tune], optional: designer tune's objective
+    fit: FitSpec = field(default_factory=FitSpec)  # [fit], optional: designer fit's summary targets
 
     @property
     def dtype(self) -> str:
         return "float" if self.precision == "float32" else "double"
+
+    @property
+    def meta(self) -> dict:
+        """What every generated file's do-not-edit preamble quotes: ``version`` (designer's),
+        ``name`` and ``spec_sha256`` (:func:`designer.codegen.render.preamble_lines`)."""
+        return {"version": __version__, "name": self.name, "spec_sha256": self.sha256}
 
 
 def load_spec(path) -> Spec:
@@ -253,12 +276,31 @@ def _remove(doc: dict, key: str) -> bool:
 _SELECTOR_KEYS = ("differentiator.kind", "simulation.plant_model")
 
 
-#: stand-ins for required keys, so that reading can go on past a bad value (never used as design)
-_STAND_INS = {"name": "spec", "sample_time": 1e-4, "plant.f": "0", "plant.g": "1", "controller.law": "ntsm_ude",
-              "controller.p": 5, "controller.q": 3, "controller.rho": 10.0, "controller.filter.order": 2,
-              "controller.filter.T": 0.02, "controller.filter.k": 2.0, "simulation.duration": 1.0}
+#: stand-ins for required keys, so that reading can go on past a bad value (never used as design);
+#: a [controller] gain's is its law's compare default, where the law places it (:func:`_stand_ins`)
+_STAND_INS = {"name": "spec", "sample_time": 1e-4, "plant.f": "0", "plant.g": "1", "controller.law": next(iter(LAWS)),
+              "simulation.duration": 1.0}
 #: optional tables nothing else in the spec depends on: one with a bad required key is set aside
-_INDEPENDENT_TABLES = ("actuator", "check", "limits", "analysis", "requirements", "export", "units")
+_INDEPENDENT_TABLES = ("actuator", "check", "limits", "analysis", "requirements", "export", "units", "tune", "fit")
+
+
+def _dotted(table: dict, prefix: str) -> dict:
+    out = {}
+    for k, v in table.items():
+        out.update(_dotted(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
+
+
+def _stand_ins(doc: dict) -> dict:
+    """:data:`_STAND_INS` and the document's law's gains: its compare defaults as the law writes its
+    ``[controller]`` table (:meth:`designer.laws.Law.to_table`); none for a law without defaults
+    (a custom law) or a ``law`` that names none."""
+    ctl = doc.get("controller")
+    key = ctl.get("law") if isinstance(ctl, dict) else None
+    law = LAWS.get(key) if isinstance(key, str) else None
+    if law is None or not law.defaults:
+        return _STAND_INS
+    return {**_STAND_INS, **_dotted(law.to_table(law.default_gains()), "controller.")}
 
 
 def _set_aside(doc: dict, key: str, seen_twice: bool) -> bool:
@@ -268,12 +310,13 @@ def _set_aside(doc: dict, key: str, seen_twice: bool) -> bool:
     if seen_twice:
         table = bare.split(".")[0]
         return table in _INDEPENDENT_TABLES and _remove(doc, table)
-    if bare in _STAND_INS and _remove(doc, bare):
+    stand_ins = _stand_ins(doc)
+    if bare in stand_ins and _remove(doc, bare):
         node = doc
         *path, last = bare.split(".")
         for part in path:
             node = node.setdefault(part, {})
-        node[last] = _STAND_INS[bare]
+        node[last] = stand_ins[bare]
         return True
     return _remove(doc, bare)
 
@@ -309,8 +352,8 @@ def _from_document(doc: dict, text: str, data: bytes, origin: str) -> Spec:
     top = Table(doc, "")
     name = _name(top.string("name"))
     ts = top.number("sample_time", gt=0.0)
-    if ts > 1.0:
-        raise SpecError("sample_time", f"must be at most 1 s for a real-time loop, got {ts!r}")
+    if ts > MAX_SAMPLE_TIME:
+        raise SpecError("sample_time", f"must be at most {MAX_SAMPLE_TIME:g} s for a real-time loop, got {ts!r}")
     if ts < MIN_SAMPLE_TIME:
         raise SpecError("sample_time", f"must be at least {MIN_SAMPLE_TIME:g} s, got {ts!r}")
     precision = top.string("precision", "float64", choices=("float64", "float32"))
@@ -325,6 +368,9 @@ def _from_document(doc: dict, text: str, data: bytes, origin: str) -> Spec:
     law = LAWS[law_key]
     plant = _plant(top.table("plant"), laws)
     gains = parse_custom(ctl, plant) if law_key == "custom" else law.parse(ctl)
+    if law_key == "custom":  # a signal is a local of <name>_step: none may hide the C's own names
+        for signal_name, _ in law.gain_record(gains).definition.signals:
+            check_own_identifier(signal_name, f"controller.signals.{signal_name}", name)
     ctl.finish()
 
     act = top.table("actuator", required=False)
@@ -353,16 +399,21 @@ def _from_document(doc: dict, text: str, data: bytes, origin: str) -> Spec:
         _within_samples("simulation.duration", simulation.duration, ts)
         _within_plant_steps(simulation, ts)
         _rig_integrable(simulation, ts)
+    _within_input_max(doc, limits, check, simulation, ts)
     scenario = (scenario_frequencies(simulation.disturbance, simulation.t, ts) if simulation is not None
                 else None)  # fmt: skip
-    analysis = parse_analysis(top.table("analysis", required=False), gains, ts, scenario)
+    analysis = parse_analysis(top.table("analysis", required=False), law.estimator_filter(gains), ts, scenario)
     requirements = parse_requirements(top.table("requirements", required=False))
     export = _export(top.table("export", required=False))
     uncertainty = parse_uncertainty(top.table("uncertainty", required=False), _true_plant_params(simulation),
                                     simulation.sensor_noise if simulation is not None else None)  # fmt: skip
+    _draws_can_run(uncertainty, simulation, limits)
     numeric_gains = {k for k, v in gains.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     unit_names = set(plant.params) | (numeric_gains - {"order"}) | set(_true_plant_params(simulation))
     units = parse_units(top.table("units", required=False), unit_names)
+    tune = parse_tune(top.table("tune", required=False), simulation.duration if simulation is not None else None)
+    fit = parse_fit(top.table("fit", required=False), simulation,
+                    _true_plant_params(simulation) if simulation is not None else plant.params)  # fmt: skip
     top.finish()
     return Spec(
         name=name,
@@ -383,6 +434,8 @@ def _from_document(doc: dict, text: str, data: bytes, origin: str) -> Spec:
         export=export,
         uncertainty=uncertainty,
         units=units,
+        tune=tune,
+        fit=fit,
         differentiator=differentiator,
         io=io,
     )
@@ -541,6 +594,57 @@ def _within_samples(key: str, duration: float, ts: float) -> None:
                              f"{MAX_RUN_SAMPLES:.0e} (at most {MAX_RUN_SAMPLES * ts:g} s at this Ts)")  # fmt: skip
 
 
+def _within_input_max(doc: dict, limits: LimitsSpec, check: CheckSpec, sim: SimulationSpec | None, ts: float) -> None:
+    """The spec's own runs start and stay within ``[limits] input_max``: the controller faults (1)
+    on every input beyond it and computes no u, so a ``[check]`` initial error, a ``[simulation]``
+    initial state or a reference value (x_d, x_d', x_d'' at any sample) beyond it would be a run
+    in which the controller never acts.  One error, keyed ``limits.input_max`` when the spec states
+    it (the message names the value it excludes), else the value's own key -- so that setting the
+    key aside, to read on, does not report the same conflict again."""
+    m = limits.input_max
+    stated = "input_max" in (doc.get("limits") or {})
+
+    def refuse(where, what, fix):
+        key = "limits.input_max" if stated else where
+        limit = f"[limits] input_max = {m:g}{'' if stated else ' (its default)'}"
+        raise SpecError(key, f"{where}: {what} is beyond {limit}: the controller faults on every such input and "
+                             f"computes no u; {fix}")  # fmt: skip
+
+    own_errors = "initial_errors" in (doc.get("check") or {})
+    for i, e in enumerate(check.initial_errors):
+        if not (abs(e[0]) <= m and abs(e[1]) <= m):
+            where = f"check.initial_errors[{i}]" if own_errors else "check.initial_errors (the default)"
+            refuse(where, f"the initial error ({e[0]:g}, {e[1]:g})", "raise input_max or start within it")
+    if sim is None:
+        return
+    for name, v in (("x0", sim.x0), ("y0", sim.y0)):
+        if not abs(v) <= m:
+            refuse(f"simulation.{name}", f"{v:g}", "raise input_max or start within it")
+    key = "simulation.reference" if "reference" in (doc.get("simulation") or {}) else "io.reference"
+    n = max(1, round(sim.duration / ts))
+    for order, label in ((0, "x_d"), (1, "x_d'"), (2, "x_d''")):
+        expr = sp.diff(sim.reference, sim.t, order) if order else sim.reference
+        if not expr.free_symbols:  # a constant: one value
+            peak, t_peak, t_first = abs(float(expr)), 0.0, 0.0
+        else:
+            fn = sp.lambdify(sim.t, expr, "numpy")
+            peak, t_peak, t_first = 0.0, 0.0, None
+            for k0 in range(0, n, 250_000):  # the sample instants the controller sees, in bounded chunks
+                t = np.arange(k0, min(n, k0 + 250_000), dtype=float) * ts
+                with np.errstate(all="ignore"):
+                    vals = np.abs(np.broadcast_to(np.asarray(fn(t), dtype=float), t.shape))
+                bad = ~(vals <= m)  # NaN counts as beyond
+                if bad.any() and t_first is None:
+                    t_first = float(t[int(np.argmax(bad))])
+                j = int(np.argmax(np.where(np.isnan(vals), np.inf, vals)))
+                if not vals[j] <= peak:
+                    peak, t_peak = float(vals[j]), float(t[j])
+        if not peak <= m:
+            first = "" if t_first in (None, t_peak) else f", first beyond it at t = {t_first:g} s"
+            refuse(key, f"{label} reaching {peak:g} (at t = {t_peak:g} s{first})", "raise input_max or change the "
+                   "reference")  # fmt: skip
+
+
 def _check(t: Table | None, ts: float) -> CheckSpec:
     # the default duration fits the run limit at any Ts (1 s of samples at Ts = 1e-6)
     default = min(CheckSpec.duration, MAX_RUN_SAMPLES * ts)
@@ -564,8 +668,18 @@ def _check(t: Table | None, ts: float) -> CheckSpec:
     duration = t.number("duration", default, gt=0.0, le=600.0)
     _within_samples(t.key("duration"), duration, ts)
     tol = t.number("tolerance", 1e-4, gt=0.0, lt=1.0)
+    worlds = None
+    if t.has("uncertainty_worlds"):
+        raw = t.raw("uncertainty_worlds")
+        if raw == "corners":
+            worlds = "corners"
+        elif isinstance(raw, str):
+            raise SpecError(t.key("uncertainty_worlds"), f'must be "corners" or a number of quantile draws '
+                                                         f'1..{MAX_UNCERTAINTY_WORLDS}, got {raw!r}')  # fmt: skip
+        else:
+            worlds = t.integer("uncertainty_worlds", ge=1, le=MAX_UNCERTAINTY_WORLDS)
     t.finish()
-    return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol)
+    return CheckSpec(initial_errors=errs, duration=duration, tolerance=tol, uncertainty_worlds=worlds)
 
 
 MAX_SIM_DURATION = 3600.0
@@ -592,12 +706,16 @@ def _reference(t: Table, default="0"):
     return reference, ref_text
 
 
+#: the FMI versions an FMU is exported in ([export] fmu, designer export fmu --fmi)
+FMI_VERSIONS = (2, 3)
+
+
 def _export(t: Table | None) -> ExportSpec:
     if t is None:
         return ExportSpec()
     raw = t.raw("fmu", [])
     versions = raw if isinstance(raw, list) else [raw]
-    if any(isinstance(v, bool) or not isinstance(v, int) or v not in (2, 3) for v in versions):
+    if any(isinstance(v, bool) or not isinstance(v, int) or v not in FMI_VERSIONS for v in versions):
         raise SpecError(t.key("fmu"), f"must be 2, 3 or a list of them (FMI 2.0, 3.0), got {raw!r}")
     if len(set(versions)) != len(versions):
         raise SpecError(t.key("fmu"), f"names an FMI version twice: {raw!r}")
@@ -629,6 +747,19 @@ def _io(t: Table | None) -> IoSpec | None:
     return IoSpec(ref, ref_text, **vals)
 
 
+def _draws_can_run(unc: UncertaintySpec, sim: SimulationSpec | None, limits: LimitsSpec) -> None:
+    """Every plant ``[uncertainty]`` can draw is one the loop can run: its input gain c g keeps
+    its sign over the ranges and the operating range, and a rig parameter stays in the domain
+    ``[simulation.pneumatic]`` accepts (:mod:`designer.spec.uncertainty`)."""
+    if sim is None or not unc.entries:
+        return
+    if sim.plant_model == "pneumatic":
+        refuse_outside_domain(unc, {k: parameter_bounds(k) for k in sim.pneumatic})
+        refuse_vanishing_gain(unc, None, {}, {}, limits.input_max)  # u reaches the valve through c alone
+    else:
+        refuse_vanishing_gain(unc, sim.plant.g, sim.plant.symbols, sim.plant.params, limits.input_max)
+
+
 def _true_plant_params(sim: SimulationSpec | None) -> dict:
     """``{name: nominal}`` of the true plant's parameters: the rig model's, or the scenario's plant."""
     if sim is None:
@@ -653,7 +784,7 @@ def _simulation(t: Table | None, nominal: PlantSpec, law_key: str, laws, io=None
     elif t.has("pneumatic"):
         raise SpecError(t.key("pneumatic"), 'only with plant_model = "pneumatic"')
     noise = t.number("sensor_noise", 0.0, ge=0.0)
-    seed = t.integer("seed", 1, ge=0, le=2**62)
+    seed = t.integer("seed", 1, ge=0, le=MAX_SEED)
     settle = t.number("settle_time", 10.0, ge=0.0)
     solver = t.string("plant_solver", "rk4")
     if solver not in PLANT_SOLVERS:

@@ -94,42 +94,67 @@ def _unquote(token: str) -> str:
     return token[1:-1] if token[:1] == "'" else token
 
 
+def _frame(path: list, array: bool = False) -> dict:
+    """An open inline table under ``path``, awaiting a key -- or, ``array``, an open array there,
+    holding values."""
+    return {"path": path, "key": [], "value": array, "array": array}
+
+
+def _opens(frames: list, token: str, path: list) -> bool:
+    """Whether ``token`` opens an inline table (``{``) or an array (``[``) under ``path``, pushed
+    onto ``frames``."""
+    if token not in ("{", "["):
+        return False
+    frames.append(_frame(path, array=token == "["))
+    return True
+
+
+def _array_token(frames: list, token: str, last):
+    """A token inside an array: only the tables and arrays it opens or closes matter."""
+    if not _opens(frames, token, frames[-1]["path"]) and token == "]" and len(frames) > 1:
+        frames.pop()
+    return last
+
+
+def _key_token(frames: list, token: str, last):
+    """A token where a key is expected: a part of the key, ``=`` (the key is assigned: the new
+    ``last``) or ``}``."""
+    top = frames[-1]
+    if token == "=":
+        last = top["path"] + top["key"]
+        top["value"], top["key"] = True, []
+    elif token == "}" and len(frames) > 1:
+        frames.pop()
+    elif token != ".":
+        top["key"].append(_unquote(token))
+    return last
+
+
+def _value_token(frames: list, token: str, last):
+    """A token in a value: a table or array opened under the key just assigned, ``,`` (the next
+    key follows) or ``}``."""
+    if _opens(frames, token, last or []):
+        return last
+    if token == ",":
+        frames[-1]["value"] = False
+    elif token == "}" and len(frames) > 1:
+        frames.pop()
+    return last
+
+
 def _inline_key(line: str, column: int) -> list[str] | None:
     """The dotted key last assigned before ``column`` (1-based) of ``line``, through the inline
     tables open there: ``a = { b = { c = 1, c = 2 } }`` at the second value gives a.b.c."""
-    frames = [{"path": [], "key": [], "value": False, "array": False}]
+    frames = [_frame([])]
     last = None
     for token in _TOKEN.findall(line[: max(column - 1, 0)]):
+        if token == "#":
+            break
+        if token.isspace():
+            continue
         top = frames[-1]
-        if token.isspace() or token == "#":
-            if token == "#":
-                break
-            continue
-        if top["array"]:
-            if token == "{":
-                frames.append({"path": top["path"], "key": [], "value": False, "array": False})
-            elif token == "[":
-                frames.append({"path": top["path"], "key": [], "value": True, "array": True})
-            elif token == "]" and len(frames) > 1:
-                frames.pop()
-            continue
-        if not top["value"]:
-            if token == "=":
-                last = top["path"] + top["key"]
-                top["value"], top["key"] = True, []
-            elif token == "}" and len(frames) > 1:
-                frames.pop()
-            elif token != ".":
-                top["key"].append(_unquote(token))
-            continue
-        if token == "{":
-            frames.append({"path": last or [], "key": [], "value": False, "array": False})
-        elif token == "[":
-            frames.append({"path": last or [], "key": [], "value": True, "array": True})
-        elif token == ",":
-            top["value"] = False
-        elif token == "}" and len(frames) > 1:
-            frames.pop()
+        step = _array_token if top["array"] else _value_token if top["value"] else _key_token
+        last = step(frames, token, last)
     return last
 
 

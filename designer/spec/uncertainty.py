@@ -9,6 +9,7 @@ Entries, one per name::
 
     m = { rel = 0.3 }                # uniform within +-30 % of the nominal value
     c = { min = 1.5, max = 2.5 }     # uniform on [min, max]
+    a = { min = 1e-12, max = 1e-9, log = true }  # log-uniform: uniform in ln a (0 < min), for decades
     k = { normal = 0.1 }             # normal, relative standard deviation 0.1, truncated at +-4 sd
 
 Names: the parameters of the true plant -- ``[simulation.plant.params]``, the nominal
@@ -26,19 +27,31 @@ Names: the parameters of the true plant -- ``[simulation.plant.params]``, the no
 
 A relative spread keeps the sign of the nominal value: ``rel`` must lie in [0, 1) and ``normal``
 in (0, 0.25) (so that 4 sd stay inside +-100 %).
+
+Every draw must be a plant the loop can run (:func:`refuse_vanishing_gain`,
+:func:`refuse_outside_domain`): the ranges may not make the true plant's input gain c g vanish or
+change sign -- proven by interval arithmetic (:mod:`designer.symbolic.intervals`) over the box of
+the ranges (each :meth:`Distribution.support`) and the operating range |x|, |y| <= ``[limits]
+input_max``, each range split into :data:`SPLITS` pieces to tame the arithmetic's over-estimate
+-- and a rig parameter's range must lie where ``[simulation.pneumatic]`` would accept its value.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
+import sympy as sp
 
 from ..errors import SpecError
+from ..symbolic.intervals import Undefined, interval
 from ..util.toml_table import Table, check_number
 
-__all__ = ["Distribution", "Uncertain", "UncertaintySpec", "KNOBS", "parse_uncertainty", "MAX_DELAY_SAMPLES"]
+__all__ = ["Distribution", "Uncertain", "UncertaintySpec", "KNOBS", "parse_uncertainty", "MAX_DELAY_SAMPLES",
+           "refuse_vanishing_gain", "refuse_outside_domain", "SPLITS", "MAX_BOXES"]  # fmt: skip
 
 #: knob name -> (the loop's world parameter, nominal value or None for "the spec's", integer)
 KNOBS = {
@@ -47,21 +60,28 @@ KNOBS = {
     "sensor_noise": ("noise", None, False),
     "disturbance_scale": ("dist_scale", 1.0, False),
 }
-#: the longest extra delay the simulated loop's buffer holds (designer.ir.world.Scenario.max_delay)
+#: the longest extra delay the simulated loop's buffer holds, samples (the lowering's Scenario.max_delay)
 MAX_DELAY_SAMPLES = 8192
 #: a normal draw is truncated at this many standard deviations
 TRUNCATE_SD = 4.0
+#: pieces each range is split into when the interval test of one entry alone decides: the
+#: arithmetic's over-estimate shrinks with the width of the intervals
+SPLITS = 16
+#: sub-boxes at most when all of g's uncertain entries are tested together
+MAX_BOXES = 256
 
 
 @dataclass(frozen=True)
 class Distribution:
     """One entry's law: ``kind`` is ``rel`` (uniform, +-a of nominal), ``range`` (uniform on
-    [a, b]) or ``normal`` (relative sd a, truncated at +-4 sd)."""
+    [a, b]; with ``log`` uniform in ln v on [ln a, ln b], 0 < a) or ``normal`` (relative sd a,
+    truncated at +-4 sd)."""
 
     kind: str
     a: float
     b: float = 0.0
     integer: bool = False
+    log: bool = False
 
     def draw(self, nominal: float, rng: np.random.Generator) -> float:
         """One value, from ``rng`` (the run's own generator)."""
@@ -74,9 +94,36 @@ class Distribution:
             v = nominal * (1.0 + self.a * z)
         elif self.integer:
             v = float(rng.integers(int(self.a), int(self.b) + 1))
+        elif self.log:
+            v = math.exp(math.log(self.a) + (math.log(self.b) - math.log(self.a)) * rng.random())
         else:
             v = self.a + (self.b - self.a) * rng.random()
         return v
+
+    def support(self, nominal: float) -> tuple[float, float]:
+        """``(lo, hi)``: every value :meth:`draw` can return for ``nominal``."""
+        if self.kind in ("rel", "normal"):
+            spread = self.a if self.kind == "rel" else self.a * TRUNCATE_SD
+            ends = (nominal * (1.0 - spread), nominal * (1.0 + spread))
+            return min(ends), max(ends)
+        return self.a, self.b
+
+    def quantile(self, nominal: float, p: float) -> float:
+        """The value at probability ``p`` in [0, 1] of this law (0 and 1: the ends of
+        :meth:`support`, the corners the measured battery runs); an integer range rounds to a
+        whole sample."""
+        p = min(1.0, max(0.0, float(p)))
+        if self.kind == "rel":
+            return nominal * (1.0 + self.a * (2.0 * p - 1.0))
+        if self.kind == "normal":
+            nd = NormalDist()
+            lo = nd.cdf(-TRUNCATE_SD)  # the truncated law's probability maps into [lo, 1 - lo], inside (0, 1)
+            z = nd.inv_cdf(lo + p * (1.0 - 2.0 * lo))
+            return nominal * (1.0 + self.a * max(-TRUNCATE_SD, min(TRUNCATE_SD, z)))
+        if self.log:
+            return math.exp(math.log(self.a) + (math.log(self.b) - math.log(self.a)) * p)
+        v = self.a + (self.b - self.a) * p
+        return float(round(v)) if self.integer else v
 
     def describe(self) -> str:
         """The entry as docs/simulation.md writes it."""
@@ -84,6 +131,8 @@ class Distribution:
             return f"uniform +-{self.a:g} (relative)"
         if self.kind == "normal":
             return f"normal, relative sd {self.a:g}, truncated at +-{TRUNCATE_SD:g} sd"
+        if self.log:
+            return f"log-uniform on [{self.a:g}, {self.b:g}]"
         return f"uniform{' integer' if self.integer else ''} on [{self.a:g}, {self.b:g}]"
 
 
@@ -140,7 +189,12 @@ def _entry(t: Table, name: str, nominal: float, integer: bool) -> Distribution:
         lo, hi = e.number("min"), e.number("max")
         if not hi > lo:
             raise SpecError(e.key("max"), f"must be greater than min ({lo!r}), got {hi!r}")
-        d = Distribution("range", lo, hi)
+        log = e.raw("log", False)
+        if not isinstance(log, bool):
+            raise SpecError(e.key("log"), f"must be true or false, got {log!r}")
+        if log and not lo > 0.0:
+            raise SpecError(e.key("min"), f"a log-uniform range (log = true) needs min > 0, got {lo!r}")
+        d = Distribution("range", lo, hi, log=log)
     if kind in ("rel", "normal") and nominal == 0.0 and d.a > 0.0:
         raise SpecError(key, f"a relative spread of a nominal value of 0 is 0: give {{ min = ..., max = ... }}")
     e.finish()
@@ -174,3 +228,117 @@ def parse_uncertainty(t: Table | None, plant_params: dict, sensor_noise: float |
         entries.append(Uncertain(name, world, nominal, law))
     t.finish()
     return UncertaintySpec(tuple(entries))
+
+
+def _pieces(lo: float, hi: float, n: int) -> list[tuple[float, float]]:
+    edges = np.linspace(lo, hi, n + 1) if hi > lo else np.array([lo, hi])
+    return [(float(a), float(b)) for a, b in itertools.pairwise(edges)]
+
+
+def _keeps_sign(gain: sp.Expr, ratio: sp.Expr, box: dict) -> str | None:
+    """None when interval arithmetic proves on ``box`` that ``gain`` (c g) is non-zero, or that
+    ``ratio`` (c g over the nominal g) is positive -- then c g has the nominal sign wherever the
+    nominal g is non-zero and vanishes nowhere else; else what it found instead."""
+    try:
+        r = interval(ratio, box)
+        if r.a > 0:
+            return None
+    except Undefined:
+        pass
+    try:
+        v = interval(gain, box)
+    except Undefined as exc:
+        return f"c g may be undefined there ({exc})"
+    if v.a > 0 or v.b < 0:
+        return None
+    return f"c g within [{float(v.a):.4g}, {float(v.b):.4g}], which holds 0"
+
+
+def refuse_vanishing_gain(unc: UncertaintySpec, g: sp.Expr | None, symbols: dict, params: dict,
+                          xy_bound: float) -> None:
+    """Refuse ``[uncertainty]`` ranges that can make the true plant's input gain c g vanish or
+    change sign (the compensation divides by the nominal g, so a true c g of the other sign
+    drives the loop away, and a vanishing one leaves it uncontrolled).
+
+    Parameters
+    ----------
+    unc : UncertaintySpec
+        The parsed table; its ``input_gain`` entry is c (nominal 1).
+    g : sympy.Expr or None
+        The true plant's g over ``symbols`` (None: the rig, whose input enters through the valve
+        model; then c alone must keep its sign).
+    symbols : dict
+        ``{name: symbol}`` of g: ``x``, ``y`` and the true plant's parameters.
+    params : dict
+        ``{name: nominal value}`` of the true plant's parameters (those without an entry stay
+        at it).
+    xy_bound : float
+        The operating range |x|, |y| <= ``[limits] input_max``, where g is evaluated.
+
+    Raises
+    ------
+    SpecError
+        ``uncertainty.<name>``, the entry whose range alone can do it (or the first entry of g
+        when only their ranges together can).
+    """
+    g = sp.S.One if g is None else g
+    shown = sp.Symbol("input_gain") * g if any(e.name == "input_gain" for e in unc.entries) else g  # the message's
+    uncertain = {e.name for e in unc.entries}
+    g = g.xreplace({symbols[n]: sp.Rational(v) for n, v in params.items() if n in symbols and n not in uncertain})
+    free = g.free_symbols
+    by_symbol = {symbols[e.name]: e for e in unc.entries if e.name in symbols and symbols[e.name] in free}
+    c = next((e for e in unc.entries if e.name == "input_gain"), None)
+    if c is None and not by_symbol:
+        return
+    c_sym = sp.Dummy("c", real=True)
+    entries = dict(by_symbol)
+    if c is not None:
+        entries[c_sym] = c
+    nominal = {s: sp.Rational(e.nominal) for s, e in by_symbol.items()}
+    gain = (c_sym if c is not None else sp.S.One) * g
+    g0 = g.xreplace(nominal)
+    ratio = sp.cancel(gain / g0) if g0 != 0 else sp.nan
+    base = {s: (-xy_bound, xy_bound) for s in (symbols.get("x"), symbols.get("y")) if s is not None and s in free}
+    at_nominal = {s: (float(v), float(v)) for s, v in nominal.items()}
+    if c is not None:
+        at_nominal[c_sym] = (c.nominal, c.nominal)
+    where = f" and |x|, |y| <= {xy_bound:g} ([limits] input_max)" if base else ""
+    expr = f"{'c g' if c is not None else 'g'} = {shown}"
+
+    def refuse(entry, found, alone):
+        lo, hi = entry.law.support(entry.nominal)
+        scope = "its range" if alone else "the ranges of " + ", ".join(e.name for e in entries.values()) + " together"
+        raise SpecError(f"uncertainty.{entry.name}",
+                        f"{scope} ({lo:g} .. {hi:g} for {entry.name}) can make the true plant's input gain vanish or "
+                        f"change sign: interval arithmetic over the ranges{where} cannot show that {expr} keeps the "
+                        f"sign of its nominal value ({found}); narrow the range")  # fmt: skip
+
+    for s, e in entries.items():  # each entry alone, the others at their nominal values
+        for piece in _pieces(*e.law.support(e.nominal), SPLITS):
+            found = _keeps_sign(gain, ratio, {**base, **at_nominal, s: piece})
+            if found is not None:
+                refuse(e, found, alone=True)
+    if len(entries) > 1:  # together: a product of their ranges may reach what none does alone
+        k = max(1, int(MAX_BOXES ** (1.0 / len(entries))))
+        axes = [[(s, p) for p in _pieces(*e.law.support(e.nominal), k)] for s, e in entries.items()]
+        for cell in itertools.product(*axes):
+            found = _keeps_sign(gain, ratio, {**base, **dict(cell)})
+            if found is not None:
+                refuse(next(iter(entries.values())), found, alone=False)
+
+
+def refuse_outside_domain(unc: UncertaintySpec, bounds: dict) -> None:
+    """Refuse an entry whose range leaves its parameter's domain: ``bounds`` maps a name to the
+    keyword bounds of :func:`~designer.util.toml_table.check_number` its value must meet (the
+    rig's parameters: :func:`designer.plants.pneumatic.parameter_bounds`), and both ends of the
+    range a draw can reach are held to them."""
+    for e in unc.entries:
+        if e.name not in bounds:
+            continue
+        lo, hi = e.law.support(e.nominal)
+        for end in (lo, hi):
+            try:
+                check_number(end, e.name, **bounds[e.name])
+            except SpecError as exc:
+                raise SpecError(f"uncertainty.{e.name}", f"draws reach {end:g} ({lo:g} .. {hi:g}), where the value "
+                                                         f"{exc.message}") from None  # fmt: skip

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -40,6 +41,16 @@ FLAGS = {
     # process cannot bind each other's <name>_step
     "fmu": ("-fvisibility=hidden",),
     "sanitize": ("-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"),
+    # the closed-loop engine's library, whose batch entry runs many loops per call in vector lanes
+    # (templates/c/batch.c.jinja): `#pragma omp simd` without the OpenMP runtime; the controller's
+    # step inlined into the batch loop (a shared library's functions are interposable otherwise);
+    # and two assumptions that let the compiler turn the loop's branches into selects and libm's
+    # sqrt into an instruction without changing one result: no FP trap is ever observed, libm sets
+    # no errno.  Never fast-math: every operation stays the IEEE operation the C spells out.
+    "vector": ("-fopenmp-simd", "-fno-semantic-interposition", "-fno-trapping-math", "-fno-math-errno"),
+    # x86-64's level 3 (AVX2: four doubles a vector), on a host that has it (host_vector_flags);
+    # its FMA instructions are never used for a * b + c: "exact" forbids the contraction
+    "vector_x86_64_v3": ("-march=x86-64-v3",),
 }
 
 
@@ -55,6 +66,28 @@ _KEY = re.compile(r"[0-9a-f]{32}\Z")
 CACHE_ENTRIES = 64
 #: how many lines of a failed compilation the error message keeps
 ERROR_LINES = 40
+
+
+#: the CPU features of x86-64 level 3 as /proc/cpuinfo names them (abm: LZCNT)
+X86_64_V3_FEATURES = frozenset({"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"})
+
+
+@lru_cache(maxsize=1)
+def host_vector_flags() -> tuple[str, ...]:
+    """The flags of the engine's library on this host: :data:`FLAGS` ``"vector"``, plus
+    ``"vector_x86_64_v3"`` on an x86-64 Linux host whose CPU has every feature of that level
+    (elsewhere the same C builds for the baseline: the batch loop is portable C)."""
+    extra = FLAGS["vector"]
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return extra
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return extra
+    line = next((ln for ln in text.splitlines() if ln.startswith("flags")), "")
+    if X86_64_V3_FEATURES <= set(line.partition(":")[2].split()):
+        return extra + FLAGS["vector_x86_64_v3"]
+    return extra
 
 
 def compiler() -> str:
@@ -75,7 +108,13 @@ def compiler_version(cc: str | None = None) -> str:
 
 
 def cache_dir() -> Path:
-    """``$DESIGNER_CACHE_DIR``, else the user cache directory (``$XDG_CACHE_HOME/designer``)."""
+    """The one root of every on-disk cache of the tool: ``$DESIGNER_CACHE_DIR`` when set, else the
+    user cache directory (``$XDG_CACHE_HOME/designer``, ``~/.cache/designer``).
+
+    Under it: the compiled shared libraries (this module), ``proofs/`` (the symbolic proofs,
+    :mod:`designer.util.cache`) and ``templates/`` (Jinja2's bytecode,
+    :mod:`designer.codegen.render`) -- so setting the variable moves them all (the tests point it
+    at a fresh temporary directory)."""
     base = os.environ.get("DESIGNER_CACHE_DIR")
     if base:
         return Path(base)
@@ -110,18 +149,20 @@ def compile_object(sources: dict[str, str], main: str, extra=()) -> None:
         _run([compiler(), *STRICT, *extra, "-c", str(w / main), "-o", str(w / "out.o")], main)
 
 
-def compile_shared(sources: dict[str, str], what: str, libname: str = "lib", cache: bool = True, extra=()) -> Path:
+def compile_shared(sources: dict[str, str], what: str, libname: str = "lib", cache: bool = True, extra=(),
+                   units=None) -> Path:  # fmt: skip
     """Build ``sources`` (file name -> C text; headers included) into a shared library.
 
     The files are written into a private directory (never compiled from a caller's folder, so
     no other file can be picked up by an include), compiled with ``FLAGS["strict"]`` and
     ``FLAGS["shared"]``, and the library is returned from the cache when the same sources were
-    built before.
+    built before.  ``units``: the translation units among the sources (default: every ``.c``
+    file; a ``.c`` file left out is only included by another).
     """
     cc = compiler()
     opts = (*STRICT, *FLAGS["shared"], *extra)
     h = hashlib.sha256()
-    for part in (compiler_version(cc), " ".join(opts)):
+    for part in (compiler_version(cc), " ".join(opts), "" if units is None else " ".join(sorted(units))):
         h.update(part.encode() + b"\0")
     for name in sorted(sources):
         h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
@@ -136,7 +177,7 @@ def compile_shared(sources: dict[str, str], what: str, libname: str = "lib", cac
         for name, text in sources.items():
             (w / name).write_text(text, encoding="utf-8")
         out = w / f"{libname}.so"
-        cfiles = [str(w / n) for n in sorted(sources) if n.endswith(".c")]
+        cfiles = [str(w / n) for n in sorted(sources) if n.endswith(".c") and (units is None or n in units)]
         _run([cc, *opts, "-o", str(out), *cfiles, "-lm"], what)
         if not cache:
             keep = Path(tempfile.mkdtemp(prefix="designer-lib-"))

@@ -6,8 +6,12 @@ notebook leaves the user's matplotlib setup alone.
 
 from __future__ import annotations
 
+import ctypes
 import io
 import multiprocessing
+import os
+import signal
+import sys
 
 import matplotlib
 from matplotlib.figure import Figure
@@ -44,6 +48,29 @@ def _render(i: int) -> bytes:
     return png(fn(*args))
 
 
+#: prctl(2)'s PR_SET_PDEATHSIG (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent: int) -> None:
+    """A figure worker leaves the interrupt to its parent (which then ends the pool): a Ctrl-C
+    that reached a worker would otherwise be lost in it, or leave it drawing after the parent
+    is gone; it also dies with its parent, whatever ends the parent, and never holds the
+    caller's pipes open (its output goes nowhere: only the PNG bytes come back)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent was gone before the death signal was armed
+        os._exit(1)
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(devnull, fd)
+    os.close(devnull)
+
+
 class Rendering:
     """Figures being drawn in forked processes while the caller goes on (:func:`start_render`)."""
 
@@ -54,7 +81,9 @@ class Rendering:
         if workers > 1 and len(self._jobs) > 1 and "fork" in multiprocessing.get_all_start_methods():
             _JOBS = self._jobs
             try:  # the workers are forked here, each with its copy of the jobs
-                self._pool = multiprocessing.get_context("fork").Pool(min(workers, len(self._jobs)))
+                self._pool = multiprocessing.get_context("fork").Pool(min(workers, len(self._jobs)),
+                                                                      initializer=_worker_init,
+                                                                      initargs=(os.getpid(),))
             finally:
                 _JOBS = []
             self._async = self._pool.map_async(_render, range(len(self._jobs)))
@@ -64,9 +93,18 @@ class Rendering:
         if self._pool is None:
             return [png(fn(*args)) for fn, args in self._jobs]
         try:
-            return self._async.get()
-        finally:
-            self._pool.close()
+            out = self._async.get()
+        except BaseException:  # an interrupt or an error: no worker outlives the call
+            self.cancel()
+            raise
+        self._pool.close()
+        self._pool.join()
+        return out
+
+    def cancel(self) -> None:
+        """End the workers now (nothing is drawn any more)."""
+        if self._pool is not None:
+            self._pool.terminate()
             self._pool.join()
 
 

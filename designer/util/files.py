@@ -17,11 +17,12 @@ import hashlib
 import os
 import secrets
 import shutil
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import DesignerError
 
-__all__ = ["write_files", "write_file", "sha256", "STAGE_PREFIX", "check_out_dir", "make_out_dir"]
+__all__ = ["write_files", "write_file", "staged_directory", "sha256", "STAGE_PREFIX", "check_out_dir", "make_out_dir"]
 
 
 def sha256(data) -> str:
@@ -173,3 +174,49 @@ def write_file(path, data: bytes) -> Path:
         if tmp.exists():
             tmp.unlink()
     return out
+
+
+def _tree(root: Path) -> dict:
+    """``{relative path: bytes}`` of every file below ``root``."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@contextmanager
+def staged_directory(out_dir, last: str | None = None):
+    """A private folder to write a whole output into, moved into ``out_dir`` only when the block
+    ends normally (:func:`write_files`' all-or-nothing move, ``last`` last); on an exception -- a
+    full disk, an interrupt -- the folder goes and ``out_dir`` is as it was.
+
+    Yields
+    ------
+    pathlib.Path
+        The folder to write into (subfolders allowed).
+    """
+    out = check_out_dir(out_dir)
+    parent = out.absolute().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        _clean_stale(parent, f"{out.name}.")
+        stage = _stage(parent, f"{out.name}.")
+    except OSError as exc:
+        raise DesignerError(f"cannot write into {str(parent)!r}: {exc.strerror or exc}") from None
+    try:
+        yield stage
+        files = _tree(stage)
+        for sub in sorted({Path(n).parent for n in files} - {Path(".")}):
+            try:
+                (out / sub).mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise DesignerError(f"cannot create {str(out / sub)!r}: {exc.strerror or exc}") from None
+        _move_tree(files, out, last)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _move_tree(files: dict, out: Path, last: str | None) -> None:
+    """Write ``files`` (relative paths) into ``out``: one staged write per folder."""
+    by_folder: dict = {}
+    for name, data in files.items():
+        by_folder.setdefault(str(Path(name).parent), {})[Path(name).name] = data
+    for folder in sorted(by_folder, key=lambda f: f == "."):  # the top folder (its ``last``) last
+        write_files(by_folder[folder], out / folder if folder != "." else out, last=last or "")

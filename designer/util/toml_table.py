@@ -7,10 +7,24 @@ reader did not ask for, so a misspelt key is an error rather than a silently ign
 from __future__ import annotations
 
 import math
+import sys
 
 from ..errors import SpecError
 
+__all__ = ["Table", "check_number", "shown", "SHOWN_DIGITS"]
+
 _MISSING = object()
+#: an integer with more digits than this is shown by its size, not its digits (a message is one line)
+SHOWN_DIGITS = 20
+
+
+def shown(v) -> str:
+    """``repr(v)``, but a huge integer as ``an integer of about 1e400`` (TOML integers are unbounded;
+    ``str`` of one beyond 4300 digits would even raise)."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 10**SHOWN_DIGITS:
+        exponent = math.floor(math.log10(abs(v)))  # log10 takes any int; floor: "about" (10**k - 1 shows as 1ek)
+        return f"an integer of about {'-' if v < 0 else ''}1e{exponent}"
+    return repr(v)
 
 
 def _typename(v):
@@ -34,12 +48,16 @@ class Table:
         self.used: set[str] = set()
 
     def key(self, name: str) -> str:
+        """The dotted key of ``name`` in this table (what an error names)."""
         return f"{self.path}.{name}" if self.path else name
 
     def has(self, name: str) -> bool:
+        """Whether the table states ``name`` (not marking it read)."""
         return name in self.data
 
     def raw(self, name, default=_MISSING):
+        """The value of ``name`` as TOML gave it (``default`` when absent; without one, absent is an
+        error), marked read."""
         self.used.add(name)
         if name not in self.data:
             if default is _MISSING:
@@ -48,21 +66,24 @@ class Table:
         return self.data[name]
 
     def number(self, name, default=_MISSING, *, gt=None, ge=None, lt=None, le=None) -> float:
+        """``name`` as a finite float within the bounds (:func:`check_number`)."""
         v = self.raw(name, default)
         return check_number(v, self.key(name), gt=gt, ge=ge, lt=lt, le=le, span=self.span)
 
     def integer(self, name, default=_MISSING, *, ge=None, le=None) -> int:
+        """``name`` as an integer (not a boolean, not a float) within the bounds."""
         v = self.raw(name, default)
         k = self.key(name)
         if isinstance(v, bool) or not isinstance(v, int):
-            raise SpecError(k, f"must be an integer, got {_typename(v)} {v!r}")
+            raise SpecError(k, f"must be an integer, got {_typename(v)} {shown(v)}")
         if ge is not None and v < ge:
-            raise SpecError(k, f"must be >= {ge}, got {v}")
+            raise SpecError(k, f"must be >= {ge}, got {shown(v)}")
         if le is not None and v > le:
-            raise SpecError(k, f"must be <= {le}, got {v}")
+            raise SpecError(k, f"must be <= {le}, got {shown(v)}")
         return v
 
     def string(self, name, default=_MISSING, *, choices=None) -> str:
+        """``name`` as a string, one of ``choices`` when given."""
         v = self.raw(name, default)
         k = self.key(name)
         if not isinstance(v, str):
@@ -72,12 +93,14 @@ class Table:
         return v
 
     def table(self, name, required=True) -> "Table | None":
+        """The sub-table ``name`` as a :class:`Table` (None when absent and not ``required``)."""
         if name not in self.data and not required:
             self.used.add(name)
             return None
         return Table(self.raw(name), self.key(name), self.span)
 
     def array(self, name, default=_MISSING) -> list:
+        """``name`` as a list (its items are the caller's to check)."""
         v = self.raw(name, default)
         if not isinstance(v, list):
             raise SpecError(self.key(name), f"must be an array, got {_typename(v)}")
@@ -93,10 +116,18 @@ class Table:
 
 def check_number(v, key, *, gt=None, ge=None, lt=None, le=None, span=None) -> float:
     """A finite real TOML number (integer or float, not boolean) within the given bounds (and, with
-    ``span = (lo, hi)``, 0 or of magnitude within [lo, hi])."""
+    ``span = (lo, hi)``, 0 or of magnitude within [lo, hi]).
+
+    Every number of a spec is read here (:meth:`Table.number` and the readers of arrays and
+    inline tables), so this is where a TOML integer beyond a double's range -- TOML's integers
+    are unbounded, ``float()`` of one raises ``OverflowError`` -- becomes the key's error."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise SpecError(key, f"must be a number, got {_typename(v)} {v!r}")
-    v = float(v)
+        raise SpecError(key, f"must be a number, got {_typename(v)} {shown(v)}")
+    try:
+        v = float(v)
+    except OverflowError:
+        raise SpecError(key, f"must be a finite number within a double's range (|v| <= {sys.float_info.max:.4g}), "
+                             f"got {shown(v)}") from None  # fmt: skip
     if not math.isfinite(v):
         raise SpecError(key, f"must be a finite number, got {v}")
     if gt is not None and not v > gt:
