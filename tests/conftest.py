@@ -24,18 +24,27 @@ IN_CI = bool(os.environ.get("CI"))
 # controlling process makes the folder; the xdist workers (and every CLI subprocess) inherit it
 # through the environment, so they share one cache within the run.
 _TEST_CACHE_VAR = "DESIGNER_TEST_CACHE_DIR"
-if not (os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get(_TEST_CACHE_VAR)):
+# A developer may keep one across runs by setting DESIGNER_TEST_CACHE_DIR (safe: every key is the
+# content it stands for -- the package's bytes and the dependencies' versions for a proof, the C
+# source and the compiler's flags for a library); CI and a plain `pytest` start from an empty one.
+if not os.environ.get(_TEST_CACHE_VAR):
     os.environ[_TEST_CACHE_VAR] = tempfile.mkdtemp(prefix="designer-test-cache-")
+    os.environ["DESIGNER_TEST_CACHE_TEMPORARY"] = "1"  # the workers inherit it
     # the process that made the folder removes it when it exits, after its workers are gone
     atexit.register(shutil.rmtree, os.environ[_TEST_CACHE_VAR], ignore_errors=True)
 TEST_CACHE = Path(os.environ[_TEST_CACHE_VAR])
+#: True when this run uses the developer's cache (DESIGNER_TEST_CACHE_DIR set before pytest started)
+TEST_CACHE_KEPT = not os.environ.get("DESIGNER_TEST_CACHE_TEMPORARY")
 os.environ["DESIGNER_CACHE_DIR"] = str(TEST_CACHE)
 
 BASE = {
     "name": "t_ctl",
     "sample_time": 1.0e-4,
     "plant": {"f": "0", "g": "1", "params": {}},
-    "controller": {"law": "ntsm_ude", "p": 5, "q": 3, "rho": 50.0, "filter": {"order": 2, "T": 0.01, "k": 2.0}},
+    # the gains of examples/paper_sim.toml: the measured loop holds at (m)'s default perturbations
+    # (input gain x0.5 and x2, one sample of delay), so a spec built on BASE generates; rho = 50,
+    # T = 0.01 cycles at half the input gain (issue 23: (m) is an error there)
+    "controller": {"law": "ntsm_ude", "p": 5, "q": 3, "rho": 150.0, "filter": {"order": 2, "T": 0.02, "k": 2.0}},
     "check": {"duration": 5.0},
 }
 
@@ -125,3 +134,15 @@ def corpus(tmp_path_factory):
         return cache[key]
 
     return get
+
+
+_SMALLEST_NORMAL = sys.float_info.min
+
+
+@pytest.fixture(autouse=True)
+def _the_process_keeps_ieee_subnormals():
+    """Fails the test that leaves this process flushing subnormals to zero (a shared library built
+    with -ffast-math sets FTZ/DAZ for the whole process when it is loaded): every later test's
+    arithmetic would change, and a bit-exact comparison fail far from its cause."""
+    yield
+    assert _SMALLEST_NORMAL / 2.0 != 0.0, "this test left the process flushing subnormals to zero (FTZ/DAZ)"

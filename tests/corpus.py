@@ -10,24 +10,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from conftest import ROOT, make_spec, to_toml
-from designer._version import __version__
-from designer.codegen import c as cgen
 from designer.build import build
-from designer.laws import LAWS
+from designer.codegen import Target
+from designer.codegen.c import BACKEND as C
+from designer.laws import LAWS, VARIANTS
 from designer.spec import load_spec, parse_spec
 
 SIM = {"duration": 2.0, "x0": 0.5, "reference": "sin(t)", "disturbance": "0.5 + 0.5*sin(2*t) + 0.3*sin(5*t)"}
 
-#: corpus key -> (law, extra controller keys)
-LAW_VARIANTS = {
-    "ntsm_ude": ("ntsm_ude", {}),
-    "ntsm_ude_classical": ("ntsm_ude", {"estimator": "classical"}),
-    "fosm": ("fosm", {}),
-    "ntsmc": ("ntsmc", {}),
-    "pid": ("pid", {}),
-    "ftsmc": ("ftsmc", {}),
-    "cftc": ("cftc", {}),
-}
+#: corpus key -> (law, extra controller keys): every variant of the registry, with the keys it forces
+LAW_VARIANTS = {v.key: (v.law, dict(v.forced)) for v in VARIANTS}
 EXAMPLE_NAMES = sorted(p.name for p in (ROOT / "generated").iterdir() if p.is_dir())
 KEYS = EXAMPLE_NAMES + [f"law_{k}" for k in LAW_VARIANTS]
 
@@ -71,14 +63,15 @@ def materialise(key: str, root: Path) -> Entry:
         for fname, text in b.files.items():
             (d / fname).write_text(text, encoding="utf-8")
     b = build(spec, run_check=False)
-    meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-    extra = {**cgen.generate_harness(b.ir, meta), **cgen.generate_eva_driver(b.ir, meta)}
+    target = Target(b.ir, spec.meta)
+    extra = {**C.tool("harness", target), **C.tool("eva", target)}
     if spec.simulation is not None:
         from designer.engine import BASE_COLUMNS
-        from designer.ir import build_scenario
+        from designer.lowering import build_scenario
 
-        columns = BASE_COLUMNS + tuple(n for n, _, _ in b.ir.outputs)
-        extra.update(cgen.generate_sim(build_scenario(spec), b.ir, columns, meta))
+        columns = BASE_COLUMNS + tuple(o.name for o in b.ir.outputs)
+        world = Target(b.ir, spec.meta, world=build_scenario(spec), columns=columns)
+        extra.update(C.tool("sim", world))
     for fname, text in extra.items():
         (d / fname).write_text(text, encoding="utf-8")
     return Entry(key, spec.name, d, spec)

@@ -19,15 +19,19 @@ from designer.analysis import core, describing, discrete, response, tk_map
 from designer.analysis import transfer as tr
 from designer.analysis.margins import freqresp, margins
 from designer.checks import run_checks
-from designer.checks.ntsm_ude import linear_loop as check_linear_loop
 from designer.cli import main
 from designer.errors import SpecError
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 
 
+#: the gains this module's closed forms are written for (rho, T, k = 50, 0.01, 2), stated here rather
+#: than taken from conftest's BASE, which may change
+GAINS = {"controller.rho": 50.0, "controller.filter.T": 0.01, "controller.filter.k": 2.0}
+
+
 def model_of(**changes):
-    return build_model(parse_spec(to_toml(make_spec(**changes)).encode()))
+    return build_model(parse_spec(to_toml(make_spec(**{**GAINS, **changes})).encode()))
 
 
 def linear(**changes):  # p = q: the loop is linear and every figure has a closed form
@@ -77,7 +81,7 @@ def test_loop_poles_are_the_check_l_jacobian_and_the_closed_form():
     m = linear()
     L = tr.linear_loop(m)
     cl = np.sort_complex(ct.feedback(L.loop(), 1).poles())
-    _, J = check_linear_loop(m)
+    _, J = tr.error_jacobian(m)
     jac = np.sort_complex(np.linalg.eigvals(np.array(J.subs(m.param_values), dtype=float)))
     cubic = np.roots([T**2, 2 * T * k + rho * T**2, 2 * T * k * rho, rho])
     ref = np.sort_complex(np.concatenate([[-1.0], cubic]))
@@ -197,6 +201,7 @@ def test_euler_bounds_closed_forms(k):
     assert res["euler_max_Ts_estimator"] == pytest.approx(min(filt, T / k), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_euler_bound_21_and_loop_bound_matches_check_l():
     m = linear(**FIRST)
     res = core.linear_figures(m, full=False)
@@ -347,6 +352,7 @@ def test_claim_k_cost_matches_the_bandwidth_closed_form():
     assert c["holds_at_design"] is True
 
 
+@pytest.mark.slow
 def test_unstable_design_is_analysed_honestly():
     """p = q, k = 0.3, rho = 2: 4k^2 + 2kT rho < 1, the loop is unstable; analyze still reports."""
     m = linear(**{"controller.rho": 2.0, "controller.filter.k": 0.3})
@@ -394,7 +400,7 @@ def test_bad_analysis_tables(changes, key, write_spec, capsys):
 @pytest.mark.slow
 def test_requirements_pass_and_fail(write_spec, capsys):
     """Each requirement is judged on the worst of the linear and the measured figures."""
-    ok = make_spec(**{"requirements": {"max_estimation_error_ratio": 0.25, "max_un_peak": 25.0,
+    ok = make_spec(**GAINS, **{"requirements": {"max_estimation_error_ratio": 0.25, "max_un_peak": 25.0,
                                        "min_gain_margin_db": 1.0, "min_delay_margin_s": 1e-3,
                                        "max_step_overshoot": 1.0, "min_phase_margin_deg": 30.0}})  # fmt: skip
     r = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(ok).encode())))}
@@ -404,11 +410,11 @@ def test_requirements_pass_and_fail(write_spec, capsys):
     assert all(v.severity == "pass" and v.status == "measured" for v in measured.values()), measured
     # p != q: only the frozen linearisation speaks to the phase margin -- not a proof
     assert reqs["req.min_phase_margin_deg"].severity == "warning" and reqs["req.min_phase_margin_deg"].status == "unproven"
-    lin = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(make_spec(**{
+    lin = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(make_spec(**GAINS, **{
         "controller.p": 3, "controller.q": 3, "requirements": {"min_phase_margin_deg": 30.0}})).encode())))}  # fmt: skip
     assert lin["req.min_phase_margin_deg"].severity == "pass" and lin["req.min_phase_margin_deg"].status == "proven"
-    bad = make_spec(**{"requirements": {"max_un_peak": 5.0, "min_phase_margin_deg": 80.0, "max_step_overshoot": 0.01,
-                                        "min_gain_margin_db": 6.0}})  # fmt: skip
+    bad = make_spec(**GAINS, **{"requirements": {"max_un_peak": 5.0, "min_phase_margin_deg": 80.0,
+                                                 "max_step_overshoot": 0.01, "min_gain_margin_db": 6.0}})  # fmt: skip
     r = {c.id: c for c in run_checks(build_model(parse_spec(to_toml(bad).encode())))}
     assert r["req.max_un_peak"].severity == "error" and "VIOLATED" in r["req.max_un_peak"].message
     assert r["req.min_phase_margin_deg"].severity == "error"

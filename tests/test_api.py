@@ -265,6 +265,7 @@ def test_transfer_functions_need_the_ntsm_ude_law():
 
 
 # --------------------------------------------------------------------------- check, generate, verify
+@pytest.mark.slow
 def test_check_generate_and_verify(paper, tmp_path):
     results = paper.check()
     assert len(results) > 5 and results.ok and results.worst in SEVERITIES
@@ -288,6 +289,7 @@ def test_check_generate_and_verify(paper, tmp_path):
         designer.verify(out)
 
 
+@pytest.mark.slow
 def test_generate_refuses_a_design_a_check_rejects(tmp_path):
     d = designer.load(to_toml(make_spec(**{"controller.filter.T": 0.5, "controller.filter.k": 0.05,
                                            "sample_time": 0.2})))  # fmt: skip
@@ -302,7 +304,7 @@ def test_generate_refuses_a_design_a_check_rejects(tmp_path):
 def test_simulate_keeps_the_time_series(paper):
     d = paper.with_params(**{"simulation.duration": 1.0})
     res = d.simulate(compare=["fosm"])
-    assert list(res.keys()) == ["ntsm_ude", "fosm"] and len(res) == 2
+    assert list(res.keys()) == [d.spec.law, "fosm"] and len(res) == 2  # the spec's own law first
     ts = d.spec.sample_time
     for key in res:
         run = res[key]

@@ -10,11 +10,14 @@ compared with a run that never saw it.
 from __future__ import annotations
 
 import itertools
+import json
 import math
+import os
 import random
 import re
 import shutil
 import subprocess
+import sys
 from functools import cache
 from pathlib import Path
 
@@ -22,17 +25,20 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, IN_CI, ROOT, make_spec, need_tool, to_toml
 
+from designer.build import build
 from designer.cli import main
-from designer.codegen import c as cgen
+from designer.codegen import Target
+from designer.codegen.c import BACKEND as C
 from designer.engine.loop import Loop
 from designer.errors import SpecError
-from designer.ir import lower
+from designer.lowering import lower
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 from designer.spec.load import MAX_NAME_LEN, NAME_RE
 from designer.symbolic.c_library import C99_LIBRARY, C_LIBRARY_NAMES, SYSTEM_HEADERS
-from designer.symbolic.names import C_KEYWORDS
+from designer.symbolic.names import C_KEYWORDS, CONFIG_FAULT_FIELD, FAULT_CONFIG
 from designer.util.cc import FLAGS, STRICT, compile_shared
+from designer.util.files import write_files
 from designer.verification.host import CController
 from designer.verification.manifest import load_generated
 from designer.verification.sequences import verify_sequences
@@ -86,7 +92,7 @@ def _c_files() -> dict[str, dict[str, str]]:
            for n in ("pneumatic_rig.h", "pneumatic_rig_isr.h", "pneumatic_rig_isr.c")}  # fmt: skip
     loop = Loop(load_spec(EXAMPLES / "paper_sim.toml"), compile=False)
     sim = loop.print_sources(structural=False)
-    harness = cgen.generate_harness(loop.ir, loop.meta)
+    harness = C.tool("harness", loop.target())
     assert set(sim) >= {"paper_sim_sim.c", "paper_sim.h"}
     return {
         "paper_sim.c": ps,
@@ -161,7 +167,7 @@ def _trace(cc, example, extra, monkeypatch, cache_dir, source=None) -> np.ndarra
     srcs = {f"{name}.h": gen.text(f"{name}.h"), f"{name}.c": source if source is not None else gen.text(f"{name}.c")}
     lib = compile_shared(srcs, f"{name}.c", libname=f"lib{name}", extra=extra)
     ctl = CController(lib, gen.ir)
-    snames = [s for s, _, _ in gen.ir.states]
+    snames = [st.name for st in gen.ir.states]
     parts = [np.hstack(ctl.run_with_states(seq.inputs, snames, seq.states)) for seq in seqs]
     return np.ascontiguousarray(np.vstack(parts), dtype=np.float64)
 
@@ -364,7 +370,7 @@ def test_spec_name_is_only_a_prefix(cc, tmp_path):
     need_tool(cc)
     for name in ("linux", "sqrt"):
         spec = parse_spec(to_toml(make_spec(name=name)).encode())
-        files = cgen.generate(lower(build_model(spec)), {"version": "t", "name": name, "spec_sha256": spec.sha256})
+        files = C.artefacts(Target(lower(build_model(spec)), spec.meta))
         d = tmp_path / name
         d.mkdir()
         for fname, text in files.items():
@@ -721,3 +727,86 @@ def test_input_max_is_tunable_at_run_time(tmp_path, monkeypatch):
     ref.retune()
     assert ref.step(*row[:5], ude_enable=1).fault == 1 and ref.step(*row10[:5], ude_enable=1).fault == 0
     assert _paper()[0].reference.Controller(input_max=10.0).step(*row[:5], ude_enable=1).fault == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 23, item 5: builds that would change the numbers without a word
+# ---------------------------------------------------------------------------------------------
+
+
+@cache
+def _fresh(example: str) -> dict[str, str]:
+    """The files generate prints for ``example`` now (its checks not run: the subject is the C)."""
+    return build(load_spec(EXAMPLES / f"{example}.toml"), run_check=False).files
+
+
+def _fresh_c_files() -> dict[str, dict[str, str]]:
+    """As :func:`_c_files`, with the controller and ISR printed now rather than committed."""
+    ps, rig = _fresh("paper_sim"), _fresh("pneumatic_rig")
+    return {**_c_files(),
+            "paper_sim.c": {n: ps[n] for n in ("paper_sim.c", "paper_sim.h")},
+            "pneumatic_rig_isr.c": {n: rig[n] for n in ("pneumatic_rig.h", "pneumatic_rig_isr.h", "pneumatic_rig_isr.c")}}  # fmt: skip
+
+
+@pytest.mark.parametrize(("cc", "fname"), [("gcc", "paper_sim.c"), ("gcc", "pneumatic_rig_isr.c"), ("gcc", "paper_sim_sim.c"),
+                                           ("gcc", "paper_sim_harness.c"), ("g++", "paper_sim.c")])  # fmt: skip
+def test_single_precision_constants_are_refused(cc, fname, tmp_path):
+    """-fsingle-precision-constant rounds every unsuffixed constant to float: each generated C file
+    refuses to compile under it (C99 and C++), naming its check; the same command without the flag
+    builds clean (-pedantic -Werror)."""
+    need_tool(cc)
+    sources = _fresh_c_files()[fname]
+    for n, text in sources.items():
+        (tmp_path / n).write_text(text)
+    base = [*STRICT] if cc == "gcc" else ["-x", "c++", *FLAGS["opt"], *FLAGS["warnings"]]
+    check = fname.replace(".", "_") + "_double_constants"
+    ok = _run([cc, *base, "-fsyntax-only", fname], cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    res = _run([cc, *base, "-fsingle-precision-constant", "-fsyntax-only", fname], cwd=tmp_path)
+    assert res.returncode != 0 and check in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("flags", [("-ffast-math", "-U__FAST_MATH__", "-U__FINITE_MATH_ONLY__"),
+                                   ("-ffinite-math-only", "-U__FINITE_MATH_ONLY__")])  # fmt: skip
+def test_a_build_whose_nan_equals_itself_faults_every_step(flags, tmp_path, monkeypatch):
+    """A fast-math build with its macros undefined passes every #error, and its NaN guards are gone:
+    init sees a NaN compare equal to itself and every step is then a fault (FAULT_CONFIG, u held at
+    0), on the very rows the normal build runs without a fault."""
+    need_tool("gcc")
+    gen = load_generated(write_files(_fresh("paper_sim"), tmp_path / "paper_sim"))
+    rows = verify_sequences(gen.model, gen.reference)[0].inputs
+    monkeypatch.setenv("DESIGNER_CACHE_DIR", str(tmp_path / "cache"))
+    sources = {n: gen.text(n) for n in ("paper_sim.h", "paper_sim.c")}
+    normal = CController(compile_shared(sources, "paper_sim.c", libname="libpaper_sim"), gen.ir)
+    fcol = normal.outputs.index("fault")
+    assert getattr(normal.state, CONFIG_FAULT_FIELD) == 0 and not np.any(normal.run(rows[:500])[:, fcol])
+    # the fast-math library runs in a child process: loading it sets flush-to-zero and
+    # denormals-are-zero for the whole process (gcc links crtfastmath.o into it), which would
+    # change the arithmetic of every later test in this one
+    child = subprocess.run([sys.executable, "-c", _FAST_MATH_CHILD, str(tmp_path / "paper_sim"), *flags],
+                           capture_output=True, text=True, timeout=300, env=dict(os.environ))  # fmt: skip
+    assert child.returncode == 0, child.stderr
+    got = json.loads(child.stdout)
+    assert got["config_fault"] == FAULT_CONFIG
+    assert all(f == FAULT_CONFIG for f in got["fault"]) and all(u == 0.0 for u in got["u"]) and len(got["u"]) == 500
+
+
+#: the fast-math half of test_a_build_whose_nan_equals_itself_faults_every_step, for a child process
+_FAST_MATH_CHILD = """
+import json, sys
+from pathlib import Path
+from designer.symbolic.names import CONFIG_FAULT_FIELD
+from designer.util.cc import compile_shared
+from designer.verification.host import CController
+from designer.verification.manifest import load_generated
+from designer.verification.sequences import verify_sequences
+gen = load_generated(Path(sys.argv[1]))
+rows = verify_sequences(gen.model, gen.reference)[0].inputs
+sources = {n: gen.text(n) for n in ("paper_sim.h", "paper_sim.c")}
+fast = CController(compile_shared(sources, "paper_sim.c", libname="libpaper_sim_fast", extra=tuple(sys.argv[2:])),
+                   gen.ir)
+out = fast.run(rows[:500])
+print(json.dumps({"config_fault": int(getattr(fast.state, CONFIG_FAULT_FIELD)),
+                  "fault": out[:, fast.outputs.index("fault")].tolist(),
+                  "u": out[:, fast.outputs.index("u")].tolist()}))
+"""

@@ -59,6 +59,7 @@ def _independent_code_hash(root: Path) -> str:
     return h.hexdigest()
 
 
+@pytest.mark.slow  # a copy of the package and three runs of its checks in fresh processes (~40 s)
 def test_an_edit_to_any_module_a_proof_calls_is_a_miss(tmp_path):
     """In a copy of the package run through the CLI: empty cache -> entries written; again -> the
     same entries read (none rewritten); a comment appended to numeric/error_loop.py, then to
@@ -161,10 +162,12 @@ def test_designer_cache_dir_moves_the_proofs(tmp_path, monkeypatch):
 
 
 def test_the_tests_use_a_temporary_cache():
-    from conftest import TEST_CACHE
+    from conftest import TEST_CACHE, TEST_CACHE_KEPT
 
     assert Path(os.environ["DESIGNER_CACHE_DIR"]) == TEST_CACHE
     assert cache.cache_dir() == TEST_CACHE
+    if TEST_CACHE_KEPT:
+        pytest.skip("DESIGNER_TEST_CACHE_DIR is set: this run uses the developer's cache on purpose")
     assert Path(TEST_CACHE).resolve().is_relative_to(Path(__import__("tempfile").gettempdir()).resolve())
 
 
@@ -179,7 +182,9 @@ def test_empty_and_warm_cache_give_the_same_verdicts(tmp_path):
     of the package: the working tree may change between the runs, which would (rightly) miss."""
     store = tmp_path / "cache"
     env = _env(_copy_checkout(tmp_path / "checkout"), store)
-    specs = sorted(EXAMPLES.glob("*.toml"))
+    # every example but the rig: its check is ~130 s of measured batteries on ten worlds, none of
+    # which the proof cache holds; its proofs are the NTSM+UDE law's, which paper_sim's run covers
+    specs = sorted(p for p in EXAMPLES.glob("*.toml") if p.stem != "pneumatic_rig")
     assert len(specs) >= 5
     # cwd: not the checkout (python -m puts the cwd first on sys.path, before PYTHONPATH)
     cold = {s.name: _check_json(s, env, tmp_path) for s in specs}

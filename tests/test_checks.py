@@ -15,12 +15,16 @@ from designer.symbolic.lti import hurwitz_conditions
 from designer.model import build_model
 from designer.spec import load_spec, parse_spec
 
-IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "l.sim", "est"]
+#: (dom), the step defined on verify's inputs, sits between the linear claim (l) and the measured loop
+IDS = ["a", "g0", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "dom", "l.sim", "est"]
 #: the frequency-response checks appended after them (designer/analysis/checks.py)
 ANALYSIS_IDS = ["fr", "m", "df"]
 #: the examples are tuned on the measured loop: no warning (the paper's claims are judged by
 #: designer claims, not here); the rig states its accepted cycle as a requirement
 EXPECTED_WARNINGS = {"paper_sim": set(), "pendulum": set(), "pneumatic_rig": set()}
+#: the checks an example fails as shipped: none -- the rig states the band it holds on every
+#: world it declares (5 mm; the 2 mm band fails on its own model, tests/test_verdicts.py)
+EXPECTED_ERRORS = {}
 EXPECTED_REQUIREMENTS = {"pneumatic_rig": ["req.max_limit_cycle_amplitude"]}
 
 
@@ -30,11 +34,13 @@ def results_for(doc):
 
 
 #: the examples whose law is written in the spec: their checks are (a), (g0), the derived sigma'
-#: (c.sigma), the Lyapunov claim where the spec states one (c.V) and the measured ones; the
-#: chattering first-order sliding mode holds a cycle (l.sim warns, as for the built-in FOSM)
-CUSTOM_EXAMPLES = {"custom_fosm": (["a", "g0", "c.sigma", "c.V", "l.sim", "est", "m"], {"l.sim"}),
-                   "custom_ntsm_ude": (["a", "g0", "c.sigma", "l.sim", "est", "m"], set()),
-                   "super_twisting": (["a", "g0", "c.sigma", "l.sim", "est", "m"], set())}  # fmt: skip
+#: (c.sigma), the Lyapunov claim where the spec states one (c.V) and the measured ones, (dom)
+#: first; the
+#: chattering first-order sliding mode holds a cycle of 1e-4, within the absolute cycle bound (a
+#: tenth of its 0.01 settling band): (l.sim) passes
+CUSTOM_EXAMPLES = {"custom_fosm": (["a", "g0", "c.sigma", "c.V", "dom", "l.sim", "est", "m"], set()),
+                   "custom_ntsm_ude": (["a", "g0", "c.sigma", "dom", "l.sim", "est", "m"], set()),
+                   "super_twisting": (["a", "g0", "c.sigma", "dom", "l.sim", "est", "m"], set())}  # fmt: skip
 NTSM_EXAMPLES = [p for p in sorted(EXAMPLES.glob("*.toml")) if p.stem not in CUSTOM_EXAMPLES]
 
 
@@ -55,10 +61,13 @@ def test_examples_pass_every_check(path):
     res = run_checks(build_model(spec))
     assert [r.id for r in res] == IDS + ANALYSIS_IDS + EXPECTED_REQUIREMENTS.get(path.stem, []) + (
         ["dif"] if spec.differentiator else [])
-    assert all(r.severity == "pass" for r in res if r.id in IDS), [(r.id, r.message) for r in res if r.severity != "pass"]
+    failing = EXPECTED_ERRORS.get(path.stem, set())
+    errors = {r.id: r.message for r in res if r.severity == "error"}
+    assert set(errors) == failing, errors
+    assert all(r.severity == "pass" for r in res if r.id in IDS and r.id not in failing), [
+        (r.id, r.message) for r in res if r.severity != "pass"]
     warned = {r.id for r in res if r.severity == "warning"}
     assert warned == EXPECTED_WARNINGS[path.stem], [(r.id, r.message) for r in res if r.severity != "pass"]
-    assert worst(res) != "error"
 
 
 def test_linear_case_p_equals_q():
@@ -68,13 +77,17 @@ def test_linear_case_p_equals_q():
     assert r["j"].severity == "warning" and "linear surface" in r["j"].message
     assert r["f"].severity == "warning"
     assert r["l"].severity == "pass"
-    # independently: e1' = e2, sigma = e1 + e2, sigma' = -rho sigma + u_n, u_n = -rho sigma/(T^2 s^2 + 2Tks)
-    rho, T, k = sp.symbols("rho T k", positive=True)
-    cubic = T**2 * s**3 + (2 * T * k + rho * T**2) * s**2 + 2 * T * k * rho * s + rho
-    char = sp.sympify(r["l"].data["characteristic_polynomial"], locals={"rho": rho, "T": T, "k": k, "s": s})
-    assert sp.simplify(char * T**2 - (s + 1) * cubic) == 0
-    conds = [sp.sympify(c, locals={"rho": rho, "T": T, "k": k}) for c in r["l"].data["hurwitz_conditions"]]
-    assert any(sp.simplify(c - (4 * k**2 + 2 * k * T * rho - 1)) == 0 for c in conds)
+    # independently, with the surface gain beta: e1' = e2, sigma = e1 + beta e2 = (1 + beta s) e1,
+    # u_eq = -e2/beta - rho sigma, so sigma' = beta (-rho sigma + u_n), u_n = -rho sigma/(T^2 s^2 + 2Tks):
+    # s (T^2 s^2 + 2Tks) = -beta rho (T^2 s^2 + 2Tks + 1); Routh on the cubic: 4k^2 + 2kT beta rho > 1
+    rho, T, k, beta = sp.symbols("rho T k beta", positive=True)
+    names = {"rho": rho, "T": T, "k": k, "s": s, "beta": beta}
+    cubic = T**2 * s**3 + (2 * T * k + beta * rho * T**2) * s**2 + 2 * T * k * beta * rho * s + beta * rho
+    char = sp.sympify(r["l"].data["characteristic_polynomial"], locals=names)
+    ratio = sp.cancel(char / ((beta * s + 1) * cubic))  # the same polynomial up to its normalisation
+    assert s not in ratio.free_symbols and ratio != 0
+    conds = [sp.sympify(c, locals=names) for c in r["l"].data["hurwitz_conditions"]]
+    assert any(sp.simplify(c - (4 * k**2 + 2 * k * T * beta * rho - 1)) == 0 for c in conds)
 
 
 @pytest.mark.slow
@@ -116,6 +129,7 @@ def test_ts_above_euler_bound_is_error(write_spec, capsys):
     assert main(["check", str(write_spec(doc))]) == 1
 
 
+@pytest.mark.slow
 def test_first_order_filter():
     doc = make_spec(**{"controller.filter": {"order": 1, "T": 0.01}})
     r = results_for(doc)
@@ -124,6 +138,7 @@ def test_first_order_filter():
     assert r["k"].data["euler_max_Ts_filter"] == pytest.approx(0.02)  # Ts < 2T
 
 
+@pytest.mark.slow
 def test_g_vanishing_in_the_operating_range_is_an_error():
     # cos(x) = 0 at x = pi/2, inside |x| <= input_max: the step would fault there
     doc = make_spec(**{"plant.g": "cos(x)"})
@@ -132,6 +147,7 @@ def test_g_vanishing_in_the_operating_range_is_an_error():
     assert r["a"].severity == "pass"
 
 
+@pytest.mark.slow
 def test_g_not_provably_nonzero():
     # exp(x) - x > 0 everywhere, but the interval enclosure over |x| <= 1e3 holds 0 and the grid
     # finds no zero: neither proven nor violated
@@ -140,6 +156,7 @@ def test_g_not_provably_nonzero():
     assert r["g0"].severity == "warning" and r["g0"].status == "unproven"
 
 
+@pytest.mark.slow
 def test_pendulum_compensation():
     doc = make_spec(**{"plant.f": "-(g0/l)*sin(x) - c*y", "plant.g": "1/(m*l**2)",
                        "plant.params": {"g0": 9.81, "l": 0.5, "c": 0.1, "m": 1.0}})  # fmt: skip

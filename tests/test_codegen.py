@@ -1,16 +1,27 @@
 """Generated C and Python: strict compilation, layout rules, determinism, the timing contract."""
 
+import hashlib
 import math
 import subprocess
+from types import MappingProxyType
 
 import pytest
-
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
-from designer.build import build
-from designer.util.files import write_files
+
+import designer
+from designer.build import MANIFEST, artefact_family, artefact_names, build, target_of
+from designer.codegen import BACKENDS, Backend, Target, artefacts
+from designer.codegen.c import BACKEND as C
+from designer.codegen.python import BACKEND as PY
+from designer.codegen.python import PyPrinter
+from designer.engine import Loop
+from designer.errors import DesignerError
+from designer.lowering import lower
+from designer.model import build_model
 from designer.spec import load_spec, parse_spec
-from designer.verification import CController, load_reference, open_controller
 from designer.util.cc import flags
+from designer.util.files import write_files
+from designer.verification import CController, load_generated, load_reference, open_controller
 
 #: the project's flags (designer/util/cc.py) with the static-analysis warnings; -O comes per test
 STRICT = list(flags("std", "warnings", "warnings_extra", "exact"))
@@ -69,7 +80,7 @@ def test_no_globals_no_heap(generated, tmp_path):
     undefined = {f[1] for f in (ln.split() for ln in lines) if len(f) == 2 and f[0] == "U"}
     assert not [n for n, k in defined.items() if k in "BbDdCcGgSs"], defined  # no data: no state in globals
     assert not undefined & {"malloc", "calloc", "realloc", "free"}, undefined
-    api = {f"{spec.name}_{fn}" for fn in ("params_default", "init", "reset", "retune", "step")}
+    api = {f"{spec.name}_{fn}" for fn in ("params_default", "params_check", "init", "reset", "retune", "step")}
     assert {n for n, k in defined.items() if k == "T"} == api  # helpers are static
 
 
@@ -166,3 +177,116 @@ def test_saturation(tmp_path):
     ref = load_reference(out)
     o = ref.Controller().step(100.0, 0.0, 0.0, 0.0, 0.0)
     assert o.u == -100.0 and o.u_raw < -100.0
+
+
+# --------------------------------------------------------------------------- the backends' declarations
+class _Listing(Backend):
+    """A one-file backend, registered for a test only: the step's assignment names, one a line."""
+
+    name = "listing"
+    templates = "listing"
+    files = MappingProxyType({"listing": "{name}_step.txt"})
+
+    def printer(self, names, dtype="double"):
+        return PyPrinter(names, "_")
+
+    def artefacts(self, target):
+        return {self.file("listing", target.ir.name): "".join(f"{a.name}\n" for a in target.ir.body)}
+
+
+def _design_files(name: str, io: bool) -> set[str]:
+    """The files of a design as CONTRACT sections 3 and 4 name them."""
+    return {f"{name}.h", f"{name}.c", f"{name}_ref.py"} | ({f"{name}_isr.h", f"{name}_isr.c"} if io else set())
+
+
+@pytest.mark.parametrize("key", ["paper_sim", "pneumatic_rig"])
+def test_each_backend_writes_exactly_the_files_it_declares(key):
+    """Without and with [io]: each backend writes the files it declares, and the design's files
+    (what build writes, lists and removes) are the contract's, derived from the declarations."""
+    spec = SPECS[key]()
+    b = build(spec, run_check=False)
+    io = spec.io is not None
+    assert io == (key == "pneumatic_rig")
+    target = target_of(spec, b.ir)
+    for backend in BACKENDS.values():
+        assert set(backend.artefacts(target)) == set(backend.file_names(spec.name, io))
+    assert set(b.files) == artefact_names(spec) == _design_files(spec.name, io) | {MANIFEST}
+    assert artefact_family(spec.name) == _design_files(spec.name, True)
+
+
+def test_a_backend_writing_files_it_does_not_declare_is_refused(monkeypatch):
+    class Undeclared(_Listing):
+        def artefacts(self, target):
+            return {"listing.txt": ""}
+
+    monkeypatch.setitem(BACKENDS, "listing", Undeclared())
+    spec = SPECS["paper_sim"]()
+    target = Target(lower(build_model(spec)), spec.meta)
+    refusal = r"listing backend wrote \['listing.txt'\] but declares \['paper_sim_step.txt'\]"
+    with pytest.raises(ValueError, match=refusal):
+        artefacts(target, ("c", "listing"))
+
+
+def test_a_registered_backend_is_built_listed_verified_and_removed(monkeypatch, tmp_path):
+    """A backend in the registry: build writes its file, artefact_names lists it, the directory's
+    check regenerates and compares it (an edit is refused), a directory of the C and Python alone
+    is accepted, the backend's file left beside it refused as stale and removed on regeneration."""
+    monkeypatch.setitem(BACKENDS, "listing", _Listing())
+    spec = SPECS["paper_sim"]()
+    b = build(spec, run_check=False)
+    step = "paper_sim_step.txt"
+    assert set(b.files) == artefact_names(spec) == _design_files(spec.name, False) | {MANIFEST, step}
+    assert b.files[step].splitlines()[:2] == ["e1", "e2"]  # the step's first signals (errors of section II)
+    out = write_files(b.files, tmp_path / "all" / spec.name)
+    assert load_generated(out).has(step)
+    (out / step).write_text(b.files[step] + "e3\n")
+    with pytest.raises(DesignerError, match=f"{step} is not what designer"):
+        load_generated(out)
+
+    alone = build(spec, backends=("c", "python"), run_check=False)
+    assert step not in alone.files
+    out2 = write_files(alone.files, tmp_path / "two" / spec.name)
+    assert not load_generated(out2).has(step)
+    (out2 / step).write_text(b.files[step])
+    with pytest.raises(DesignerError, match=f"{step} in .* is not part of this design"):
+        load_generated(out2)
+    write_files(alone.files, out2, remove=artefact_family(spec.name))
+    assert not (out2 / step).exists() and load_generated(out2).files.keys() == alone.files.keys() - {MANIFEST}
+
+
+def test_every_tool_file_is_named_as_declared():
+    """The tools' files (printed on request, never part of a design) are the names each backend
+    declares; a role no backend prints is refused, by a backend with tools and one without."""
+    loop = Loop(SPECS["pneumatic_rig"](), compile=False)  # [io] and a differentiator: every tool applies
+    target, name = loop.target(), loop.spec.name
+    options = {"helpers_test": {"helpers": ("sig",), "source": f"{name}.c.inc"}, "sensing": {"sim_source": "x.inc"}}
+    known = {"sim": "_sim.c", "harness": "_harness.c", "eva": "_eva.c", "soak": "_soak.c",
+             "helpers_test": "_helpers_test.c", "sensing": "_sensing.c"}  # fmt: skip
+    assert set(known) <= set(C.tools)
+    for role in C.tools:
+        files = C.tool(role, target, **options.get(role, {}))
+        assert set(files) == {C.file(role, name)}, role
+        if role in known:
+            assert C.file(role, name) == name + known[role]
+        text = files[C.file(role, name)]
+        assert text.startswith("/*") and spec_sha(loop.spec) in text, role  # the do-not-edit preamble
+    assert set(PY.tool("sim", target)) == {PY.file("sim", name)} == {f"{name}_sim.py"}
+    with pytest.raises(ValueError, match="prints no 'fmu' tool file"):
+        C.tool("fmu", target)
+    with pytest.raises(ValueError, match="the listing backend prints no 'sim' tool file"):
+        _Listing().tool("sim", target)
+    with pytest.raises(ValueError, match="needs the simulated world"):
+        C.tool("sim", Target(loop.ir, loop.meta))
+
+
+def spec_sha(spec) -> str:
+    return hashlib.sha256(spec.source.encode()).hexdigest()
+
+
+def test_spec_meta_is_what_every_preamble_quotes():
+    """Spec.meta: the generator's version, the name, the sha256 of the spec file's bytes."""
+    spec = SPECS["paper_sim"]()
+    sha = hashlib.sha256((EXAMPLES / "paper_sim.toml").read_bytes()).hexdigest()
+    assert spec.meta == {"version": designer.__version__, "name": "paper_sim", "spec_sha256": sha}
+    text = C.artefacts(Target(lower(build_model(spec)), spec.meta))["paper_sim.h"]
+    assert f"Spec 'paper_sim', sha256 {sha}." in text and f"designer {designer.__version__} " in text

@@ -102,6 +102,7 @@ def test_super_twisting_checks_and_simulates(tmp_path, capsys):
     assert list(doc["laws"])[0] == "custom" and len(doc["laws"]) == 8
 
 
+@pytest.mark.slow
 def test_sigma_dot_is_derived_and_the_lyapunov_candidate_proven():
     """FOSM restated: sigma' = (1 - beta) e2 - rho sign(sigma) + w, and V = sigma^2/2 has
     V' = -rho |sigma| <= 0 at beta = 1 (the spec's gains)."""

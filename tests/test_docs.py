@@ -201,6 +201,7 @@ def _missing_site_packages():
     return missing
 
 
+@pytest.mark.slow
 def test_site_builds_strict(tmp_path):
     """``mkdocs build --strict``: every warning (a broken link or anchor, a page missing from the
     nav, a docstring mkdocstrings cannot parse) fails the build."""

@@ -54,7 +54,13 @@ def test_nonfinite_input_holds_u_and_state(both, field, bad):
 
 
 @pytest.mark.slow
-def test_numeric_fault_and_recovery(tmp_path):
+def test_a_parameter_outside_its_rule_is_refused_and_recovered_from(tmp_path):
+    """T = 0 (1/T^2 infinite) was once a numeric fault of the step; the run-time rules now refuse
+    it before it reaches the step: retune refuses it and keeps the old parameters (the step runs
+    on, fault 0), a reset with it makes every step FAULT_CONFIG with u = 0 -- in the C and the
+    Python alike -- and a valid T recovers both."""
+    from designer.symbolic.names import FAULT_CONFIG
+
     need_tool("gcc")
     spec = load_spec(EXAMPLES / "paper_sim.toml")
     b = build(spec)
@@ -62,17 +68,23 @@ def test_numeric_fault_and_recovery(tmp_path):
     ref = load_reference(out)
     cctl = open_controller(out)
     py = ref.Controller()
-    py.params.T = 0.0  # 1/T^2 = inf: a non-finite intermediate
-    py.retune()  # a parameter changed at run time: the derived Ts/T^2 with it
+    py.params.T = 0.0
+    assert py.retune() != 0  # refused: the state keeps the spec's T
+    assert py.step(0.2, 0.0, 0.0, 0.0, 0.0).fault == 0
+    py.reset()  # reset takes the refused parameters: every step is a configuration fault
     cctl.params.T = 0.0
+    cctl.reset()
+    for _ in range(3):
+        o = py.step(0.2, 0.0, 0.0, 0.0, 0.0)
+        c = dict(zip(cctl.outputs, cctl.step_row((0.2, 0.0, 0.0, 0.0, 0.0, 1))))
+        assert o.fault == c["fault"] == FAULT_CONFIG and o.u == c["u"] == 0.0  # nothing valid yet: 0
+    assert py.state.zf0 == py.state.zf1 == 0.0
+    py.params.T = cctl.params.T = spec.gains["T"]
+    py.reset()
     cctl.reset()
     o = py.step(0.2, 0.0, 0.0, 0.0, 0.0)
     c = dict(zip(cctl.outputs, cctl.step_row((0.2, 0.0, 0.0, 0.0, 0.0, 1))))
-    assert o.fault == c["fault"] == 2 and o.u == c["u"] == 0.0  # nothing valid yet: 0
-    assert py.state.zf0 == py.state.zf1 == 0.0
-    py.params.T = 0.01
-    py.retune()
-    assert py.step(0.2, 0.0, 0.0, 0.0, 0.0).fault == 0
+    assert o.fault == c["fault"] == 0 and o.u == c["u"] != 0.0
 
 
 def test_state_bound(tmp_path):
@@ -122,3 +134,32 @@ def test_anti_windup_pid(tmp_path):
     assert sat > 1.5
     assert with_aw < pd_only + 0.01  # the saturated PD's own overshoot, none added by windup
     assert without > pd_only + 0.5
+
+
+def test_studies_judge_the_plant_not_the_controllers_e1():
+    """The bug class: a faulting step reports e1 = 0, and a figure read from that column calls the
+    loop converged.  The switch-off metrics, the default column of a run and the switch-off study
+    read the plant's x - x_d; here the controller's e1 column is 0 throughout and x - x_d is not."""
+    import numpy as np
+
+    from designer.engine import PLANT_ERROR
+    from designer.engine.compiled import CompiledLoop
+    from designer.sim import switch_off_metrics
+    from designer.studies import switch_off
+
+    spec = load_spec(EXAMPLES / "pneumatic_rig.toml")
+    sim = spec.simulation
+    ts = spec.sample_time
+    t = np.arange(0.0, sim.duration, 100 * ts)
+    xd = 0.08 * np.sin(0.2 * t)
+    x = xd + 0.003 * np.cos(3.0 * t)  # the plant's own error: 3 mm, whatever the controller says
+    columns = ("t", "e1", "x", "xd")
+    log = np.column_stack([t, np.zeros_like(t), x, xd])
+    got = switch_off_metrics(spec, columns, log)
+    on = (t >= sim.settle_time) & (t < sim.estimator_off_at)
+    assert got["e1_rms_with_estimator"] == pytest.approx(float(np.sqrt(np.mean((x - xd)[on] ** 2))), rel=1e-12)
+    assert got["e1_rms_with_estimator"] > 1e-3
+    assert PLANT_ERROR in switch_off.COLUMNS and "e1" not in switch_off.COLUMNS
+    import inspect
+
+    assert inspect.signature(CompiledLoop.run).parameters["cols"].default == ("t", PLANT_ERROR)

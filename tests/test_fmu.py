@@ -185,7 +185,7 @@ def test_fmus_validate_and_ship_the_verified_sources(name, fmi, gen_dirs, export
     assert md.coSimulation.canHandleVariableCommunicationStepSize is False
     var = {v.name: v for v in md.modelVariables}
     assert var["Ts"].variability == "fixed" and float(var["Ts"].start) == spec.sample_time
-    gains = [n for n, _, _ in load_generated(gen_dirs[name]).ir.params if n != "Ts"]
+    gains = [p.name for p in load_generated(gen_dirs[name]).ir.params if p.name != "Ts"]
     assert gains and all(var[g].causality == "parameter" and var[g].variability == "tunable" for g in gains)
     assert {n for n, v in var.items() if v.causality == "input"} == {"x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable"}
     assert {"u", "sigma", "w_hat", "fault"} <= {n for n, v in var.items() if v.causality == "output"}
@@ -221,7 +221,7 @@ def test_controller_fmu_equals_the_python_reference(name, fmi, gen_dirs, exporte
     output of every sample within verify's bound of the Python reference, non-finite values equal."""
     gen = load_generated(gen_dirs[name])
     fmu, _, _ = exported(name, fmi)
-    outputs = [o for o, _, _ in gen.ir.outputs]
+    outputs = [o.name for o in gen.ir.outputs]
     assert outputs[-1] == "fault"
     worst = 0.0
     for seq in verify_sequences(gen.model, gen.reference):
@@ -249,12 +249,13 @@ def test_an_importer_rebuilds_the_binary_from_the_sources(fmi, gen_dirs, exporte
     shutil.rmtree(d, ignore_errors=True)
     gen = load_generated(gen_dirs["paper_sim"])
     rows = verify_sequences(gen.model, gen.reference)[1].inputs[:300]
-    outputs = [o for o, _, _ in gen.ir.outputs]
+    outputs = [o.name for o in gen.ir.outputs]
     a = _run_controller(fmu, rows, gen.spec.sample_time, outputs)
     b = _run_controller(rebuilt, rows, gen.spec.sample_time, outputs)
     assert _rel(a, b)[0] <= REL_BOUND
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 def test_start_values_are_the_c_defaults_and_steps_are_checked(fmi, gen_dirs, exported):
     """The XML start values are what the C starts with; Ts is fixed after initialization; a step
@@ -314,7 +315,7 @@ def test_tuning_through_fmi_acts_as_retune(name, fmi, gen_dirs, exported):
     ts = gen.spec.sample_time
     rows = verify_sequences(gen.model, gen.reference)[0].inputs[:1000]
     n, half = len(rows), len(rows) // 2
-    defaults = {p: float(v) for p, v, _ in gen.ir.params}
+    defaults = {p.name: float(p.value) for p in gen.ir.params}
     rho = np.where(np.arange(n) < half, defaults["rho"], 0.4 * defaults["rho"])
     sig = np.zeros(n, dtype=[("time", np.float64), ("x", np.float64), ("y", np.float64), ("xd", np.float64),
                              ("xd_dot", np.float64), ("xd_ddot", np.float64), ("ude_enable", np.bool_),
@@ -500,6 +501,7 @@ def test_export_option_of_generate(fmpy_tools, write_spec, tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.slow
 def test_same_directory_same_bytes(gen_dirs, tmp_path):
     """Deterministic: exporting again gives the same file (fixed zip times, the cached binary)."""
     need_tool("gcc")

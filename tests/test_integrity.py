@@ -23,9 +23,10 @@ import tomllib
 import pytest
 from conftest import EXAMPLES, need_tool, to_toml
 
-from designer.build import MANIFEST, artefact_names
+from designer.build import MANIFEST, artefact_names, build
 from designer.cli import main
 from designer.spec import load_spec
+from designer.util.files import write_files
 
 #: compiles, cross-builds or runs whole commands: the full suite's, not the fast subset's
 pytestmark = pytest.mark.slow
@@ -46,8 +47,11 @@ def pristine(tmp_path_factory):
     """name -> a directory ``designer generate`` wrote (paper_sim; pneumatic_rig, with [io])."""
     root = tmp_path_factory.mktemp("pristine")
     out = {}
+    assert main(["generate", str(EXAMPLES / "paper_sim.toml"), "--out", str(root / "paper_sim")]) == 0
+    # the rig as shipped fails (l.sim) on its own model (issue 22), so generate refuses it: its
+    # directory is written from the same build without the checks -- the files are the subject here
+    write_files(build(load_spec(EXAMPLES / "pneumatic_rig.toml"), run_check=False).files, root / "pneumatic_rig")
     for name in ("paper_sim", "pneumatic_rig"):
-        assert main(["generate", str(EXAMPLES / f"{name}.toml"), "--out", str(root / name)]) == 0
         out[name] = root / name
     return out
 

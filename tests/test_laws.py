@@ -1,4 +1,6 @@
-"""The five Section V laws and the classical estimator: checks, generated code, behaviour."""
+"""Every law of the registry (:data:`designer.laws.LAWS`) -- the five Section V laws, the proposed
+one with both estimators, and any law added to it: round trip of its spec table, checks,
+generated code, behaviour."""
 
 import math
 
@@ -15,6 +17,8 @@ from designer.spec import parse_spec
 from designer.verification import REL_BOUND, load_reference, verify
 
 SIM = {"duration": 2.0, "x0": 0.5, "reference": "sin(t)", "disturbance": "0.5 + 0.5*sin(2*t) + 0.3*sin(5*t)"}
+#: every law of the registry with compare defaults (a custom law's definition is the spec's own)
+DEFAULTED = [k for k, law in LAWS.items() if law.defaults]
 
 
 def law_spec(law, **gains):
@@ -23,23 +27,25 @@ def law_spec(law, **gains):
     return parse_spec(to_toml(doc).encode())
 
 
-#: the law's own identities each Section V law must prove (not assume): the sliding-mode
-#: derivations of the four surface laws, the closed-loop Hurwitz proof of PID
-OWN_PROOFS = {"fosm": ("sm.a", "sm.b", "sm.c"), "ntsmc": ("sm.a", "sm.b", "sm.c"), "pid": ("l",),
-              "ftsmc": ("sm.a", "sm.b"), "cftc": ("sm.a", "sm.b")}  # fmt: skip
+#: the law's own identities each law must prove (not assume) at its defaults: the paper's
+#: derivations (b)-(k) of the proposed law, the sliding-mode derivations of the four Section V
+#: surface laws, the closed-loop Hurwitz proof of PID (a law added to the registry proves at least (a))
+OWN_PROOFS = {"ntsm_ude": ("b", "c", "d", "e", "f", "g", "h", "i", "j", "k"), "fosm": ("sm.a", "sm.b", "sm.c"),
+              "ntsmc": ("sm.a", "sm.b", "sm.c"), "pid": ("l",), "ftsmc": ("sm.a", "sm.b"), "cftc": ("sm.a", "sm.b")}  # fmt: skip
 
 
-@pytest.mark.parametrize("law", sorted(OWN_PROOFS))
-def test_section_v_gains_pass_proofs(law):
+# the proposed law's checks add the linear estimator analysis and its (T, k) map (some 17 s): slow
+@pytest.mark.parametrize("law", [pytest.param(k, marks=pytest.mark.slow) if k == "ntsm_ude" else k for k in DEFAULTED])
+def test_default_gains_pass_proofs(law):
     res = {r.id: r for r in run_checks(build_model(law_spec(law)))}
     assert res["a"].severity == "pass"
     assert not [r for r in res.values() if r.severity == "error"], [(r.id, r.message) for r in res.values()]
-    for cid in OWN_PROOFS[law]:
+    for cid in OWN_PROOFS.get(law, ()):
         assert res[cid].status == "proven" and res[cid].severity == "pass", (cid, res[cid].message)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["fosm", "ntsmc", "pid", "ftsmc", "cftc"])
+@pytest.mark.parametrize("law", DEFAULTED)
 def test_generate_and_verify_each_law(law, tmp_path):
     need_tool("gcc")
     b = build(law_spec(law))
@@ -93,8 +99,9 @@ def test_ftsmc_compensator_tracks_constant_disturbance(tmp_path):
     assert abs(x) < 1e-3
 
 
-def _constant_w_run(estimator, tmp_path, seconds):
-    spec = parse_spec(to_toml(make_spec(**{"name": f"e_{estimator}", "controller.estimator": estimator})).encode())
+def _constant_w_run(estimator, tmp_path, seconds, **gains):
+    changes = {"name": f"e_{estimator}", "controller.estimator": estimator, **gains}
+    spec = parse_spec(to_toml(make_spec(**changes)).encode())
     ctl = _ref(spec, tmp_path).Controller()
     x = y = 0.0
     ts = 1e-4
@@ -115,7 +122,8 @@ def test_classical_estimator_converges_to_constant_w(tmp_path):
 def test_paper_estimator_circles_constant_w(tmp_path):
     """Measured, not assumed: with (11) the estimate of a constant w = 0.7 keeps oscillating
     around it (an integral of sigma through a gain that vanishes near e2 = 0), slowly."""
-    w_hat, xs = _constant_w_run("paper", tmp_path, 20.0)
+    # the paper's own gains (rho = 50, T = 0.01), not the tests' base spec
+    w_hat, xs = _constant_w_run("paper", tmp_path, 20.0, **{"controller.rho": 50.0, "controller.filter.T": 0.01})
     tail = w_hat[len(w_hat) // 2 :]
     assert sum(tail) / len(tail) == pytest.approx(0.7, abs=0.02)
     assert max(tail) - min(tail) > 0.05  # still circling after 20 s
@@ -128,7 +136,8 @@ def test_classical_estimator_is_gf_of_w(tmp_path):
     spec = parse_spec(to_toml(make_spec(**{"name": "cl", "controller.estimator": "classical"})).encode())
     ref = _ref(spec, tmp_path)
     ctl = ref.Controller()
-    ts, om, T, k = 1e-4, 20.0, 0.01, 2.0
+    ts, om = 1e-4, 20.0
+    T, k = spec.gains["T"], spec.gains["k"]
     e2, t = 0.0, 0.0
     samples = []
     for i in range(60000):

@@ -32,6 +32,78 @@ def test_import_contracts_hold():
     assert "0 broken" in res.stdout
 
 
+def test_the_backends_load_nothing_of_the_spec_model_laws_or_plants():
+    """``import designer.codegen`` (the package's ``__init__`` included) loads no module of the
+    spec, the model, the laws, the plants or the lowering: the IR it prints holds records only."""
+    code = "import designer.codegen, sys; print('\\n'.join(m for m in sys.modules if m.startswith('designer')))"
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    loaded = set(res.stdout.split())
+    assert {"designer.codegen", "designer.ir"} <= loaded, loaded  # the probe saw the package load
+    for pkg in ("designer.spec", "designer.model", "designer.laws", "designer.plants", "designer.lowering"):
+        assert not {m for m in loaded if m == pkg or m.startswith(pkg + ".")}, (pkg, sorted(loaded))
+
+
+def _cycle(edges: dict) -> list | None:
+    """One cycle of the directed graph ``edges`` (node -> successors) as a path ``[a, ..., a]``,
+    or None: a depth-first search (iterative, no recursion limit) that meets a node still on its
+    path."""
+    state = {}  # node -> 1 on the current path, 2 done
+    for root in sorted(edges):
+        if root in state:
+            continue
+        path, stack = [root], [iter(sorted(edges.get(root, ())))]
+        state[root] = 1
+        while stack:
+            nxt = next(stack[-1], None)
+            if nxt is None:
+                state[path.pop()] = 2
+                stack.pop()
+            elif state.get(nxt) == 1:
+                return path[path.index(nxt):] + [nxt]
+            elif nxt not in state:
+                state[nxt] = 1
+                path.append(nxt)
+                stack.append(iter(sorted(edges.get(nxt, ()))))
+    return None
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    """The search below can say no: a cycle two edges off the first root, a self-import, none."""
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"d", "b"}, "d": set()}) == ["b", "c", "b"]
+    assert _cycle({"a": {"a"}}) == ["a", "a"]
+    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def _import_graph():
+    try:
+        import grimp
+    except ImportError:
+        if IN_CI:
+            pytest.fail("grimp (import-linter's graph) is required in CI (pip install '.[test]')")
+        pytest.skip("grimp not installed (pip install '.[test]')")
+    # grimp reads every import statement, those inside functions too
+    graph = grimp.build_graph("designer", include_external_packages=False)
+    return {m: set(graph.find_modules_directly_imported_by(m)) for m in graph.modules}
+
+
+def test_no_import_cycle_among_modules_or_first_level_packages():
+    """No cycle among designer's modules, nor among its first-level packages (``designer.x``: a
+    package with its submodules, or a top module), function-level imports counted."""
+    modules = _import_graph()
+    assert len(modules) > 100 and "designer.codegen.backend" in modules["designer.codegen"]  # a real graph
+    assert _cycle(modules) is None
+
+    def first_level(m):
+        return ".".join(m.split(".")[:2])
+
+    packages = {}
+    for m, imported in modules.items():
+        here = first_level(m)
+        packages.setdefault(here, set()).update(first_level(n) for n in imported if first_level(n) != here)
+    assert "designer.ir" in packages["designer.codegen"] and "designer.codegen" not in packages["designer.ir"]
+    assert _cycle(packages) is None
+
+
 def _modules():
     for info in pkgutil.walk_packages([str(PACKAGE)], prefix="designer."):
         if info.name.endswith("__main__"):
@@ -150,9 +222,7 @@ def test_a_parameter_may_not_take_a_law_name(law, name, write_spec, capsys):
     symbol as the law's state and generate exited 3.  Now the law's own names are reserved."""
     from designer.laws import LAWS
 
-    gains = LAWS[law].default_gains()
-    ctl = {"law": law, **({k: v for k, v in gains.items() if k not in ("order", "T", "k", "estimator")}
-                          | ({"filter": {"order": 2, "T": gains["T"], "k": gains["k"]}} if law == "ntsm_ude" else {}))}
+    ctl = {"law": law, **LAWS[law].to_table(LAWS[law].default_gains())}  # the law writes its own table
     doc = make_spec(**{"controller": ctl, "plant.params": {name: 1.0}, "plant.f": f"-{name}*x"})
     assert main(["generate", str(write_spec(doc)), "--out", str(write_spec(doc).parent / "o")]) == 2
     err = capsys.readouterr().err

@@ -93,3 +93,25 @@ def test_cube_root_is_the_generated_helper_not_libm(tmp_path):
     res = subprocess.run(["gcc", *flags("opt", "exact"), "-S", "-o", "-", str(out / "paper_sim.c")],
                          capture_output=True, text=True, check=True)  # fmt: skip
     assert "call\tpow" not in res.stdout and "call\tcbrt" not in res.stdout  # no libm root in the step
+
+
+def test_the_lowered_rows_are_records_read_by_attribute():
+    """The IR's rows are typed records: every field by name, no positional unpacking (a row grown by
+    a field cannot silently shift another), and each the model's own value."""
+    from designer.ir import InputField, OutputField, ParamField, StateField
+    from designer.lowering import lower
+    from designer.model import build_model, discrete_system
+
+    spec = load_spec(EXAMPLES / "paper_sim.toml")
+    model = build_model(spec)
+    ir, ds = lower(model), discrete_system(model)
+    assert all(type(r) is ParamField for r in ir.params) and all(type(r) is InputField for r in ir.inputs)
+    assert all(type(r) is StateField for r in ir.states) and all(type(r) is OutputField for r in ir.outputs)
+    assert [(p.name, p.value, p.doc) for p in ir.params] == [(p.name, p.value, p.doc) for p in model.params]
+    assert [(i.name, i.ctype) for i in ir.inputs] == [(i.name, i.ctype) for i in model.inputs]
+    assert [st.name for st in ir.states] == [st.name for st in ds.states]
+    assert [o.name for o in ir.outputs] == [*model.outputs, "fault"] == [o.name for o in ds.outputs]
+    assert {u.state for u in ir.updates} == {st.name for st in ds.states}
+    assert ir.guard.fault == ds.fault and ir.guard.hold == ds.hold
+    with pytest.raises(TypeError):
+        name, value, doc = ir.params[0]

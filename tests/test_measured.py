@@ -190,7 +190,9 @@ def test_no_shipped_check_passes_unproven(example_checks):
             continue
         if spec.gains["p"] != spec.gains["q"]:
             assert by_id["l"].status == "measured", (name, by_id["l"].message)
-        assert by_id["l.sim"].status == "measured"
+        # measured on every declared world: the rig too, now that it states the 5 mm band it holds
+        # (the old 2 mm design, violated on its own model, is tests/test_verdicts.py's failing case)
+        assert by_id["l.sim"].status == "measured", (name, by_id["l.sim"].message)
 
 
 @pytest.mark.slow
@@ -239,8 +241,12 @@ def test_a_stated_cycle_amplitude_accepts_a_bounded_cycle(tmp_path):
 
 @pytest.mark.slow
 def test_examples_still_generate(tmp_path):
+    # every shipped example generates: the rig states the band it holds (5 mm, its cycle and its
+    # differentiator's errors in [requirements]) on every world it declares; the old 2 mm design,
+    # which generate refuses, is kept as a failing case in tests/test_verdicts.py
+    refused = set()
     for p in sorted(EXAMPLES.glob("*.toml")):
-        assert main(["generate", str(p), "--out", str(tmp_path / p.stem)]) == 0, p
+        assert main(["generate", str(p), "--out", str(tmp_path / p.stem)]) == (1 if p.stem in refused else 0), p
 
 
 # --------------------------------------------------------------------------- the rig's margin
@@ -255,8 +261,11 @@ def test_rig_gain_margin_brackets_the_boundary():
     # nominal point itself fails, and there is no margin (before, the search assumed it held and
     # bisected next to 1); against a 5 mm band it holds and the upper margin is a boundary
     text = (EXAMPLES / "pneumatic_rig.toml").read_text()
-    for band_text, nominal in (("settling_band = 0.002", False), ("settling_band = 0.005", True)):
-        spec = parse_spec(text.replace("settling_band = 0.002", band_text).encode())
+    shipped = "settling_band = 0.005"  # the example states the 5 mm band it holds
+    assert text.count(shipped) == 1
+    for band_text, nominal in (("settling_band = 0.002", False), (shipped, True)):
+        spec = parse_spec(text.replace(shipped, band_text).encode())
+        assert spec.simulation.settling_band == float(band_text.split("=")[1])
         loop = Loop(spec)
         sim = spec.simulation
         n = loop.samples(sim.estimator_off_at)
@@ -291,10 +300,15 @@ def test_claims_l2_best_agrees_with_simulate(tmp_path, capsys):
                 "k_tradeoff", "filter24_vs_21", "estimator_off_error"):  # fmt: skip
         assert cid in ids
     assert all(set(c) >= {"id", "text", "verdict", "evidence"} for c in doc["claims"])
-    assert all(c["verdict"] in ("verified", "refuted", "not_checkable") for c in doc["claims"])
+    assert all(c["verdict"] in ("verified", "refuted", "not_checkable", "conditional", "inconclusive")
+               for c in doc["claims"])  # fmt: skip
+    by_id = {c["id"]: c for c in doc["claims"]}
+    assert by_id["reaching"]["verdict"] == "conditional"  # (d) assumes w_hat = w
     assert main(["simulate", str(spec), "--compare", "all", "--out", str(tmp_path / "sim"), "--json"]) == 0
     sim = json.loads(capsys.readouterr().out)
-    six = {k: sim["laws"][k]["l2"] for k in ("ntsm_ude", "fosm", "ntsmc", "pid", "ftsmc", "cftc")}
+    from designer.studies.claims import COMPARED
+
+    six = {k: sim["laws"][k]["l2"] for k in COMPARED}
     best = min(six, key=six.get)
     l2 = next(c for c in doc["claims"] if c["id"] == "l2_best")
     assert l2["verdict"] == ("verified" if best == "ntsm_ude" else "refuted")
@@ -333,19 +347,20 @@ def test_loop_knobs_against_the_python_twin(tmp_path):
 
 @pytest.mark.slow
 def test_battery_runs_every_law():
-    for law in ("fosm", "ntsmc", "pid", "ftsmc", "cftc"):
-        from designer.laws import LAWS
-        from designer.util.toml_table import Table
+    from designer.laws import LAWS
+    from designer.util.toml_table import Table
 
+    for law in (k for k, lw in LAWS.items() if lw.defaults):  # every law with compare defaults
         gains = LAWS[law].parse_compare(Table({}, "x"))
-        ctl = {"law": law, **{k: v for k, v in gains.items()}}
+        ctl = {"law": law, **LAWS[law].to_table(gains)}  # the law writes its own [controller] table
         spec = spec_of(controller=ctl)
         results = {r.id: r for r in run_checks(build_model(spec))}
         lsim = results["l.sim"]
         assert lsim.status == "measured" and lsim.severity != "error", (law, lsim.message)
         # the switching laws cannot settle below their sampled band: measured, and said so
-        kinds = {r["kind"] for r in lsim.data["runs"]}
-        assert (lsim.severity == "warning") == ("chattering" in kinds), (law, kinds)
+        # (chatter within the absolute cycle bound holds: it passes)
+        loud = [r for r in lsim.data["runs"] if r["kind"] == "chattering" and r["amplitude"] > lsim.data["cycle_bound"]]
+        assert (lsim.severity == "warning") == bool(loud), (law, lsim.message)
         assert results["est"].status == "measured"
 
 

@@ -72,13 +72,15 @@ def _m(desc, old, new, regex=False):
 # the guard and the held u are printed alike for every design: {N} is the design's name
 _GUARD = [
     _m("NaN/inf test of the input x removed (a NaN x passes the range test)",
-       "(fabs(in->x) <= params->input_max)", "!(fabs(in->x) > params->input_max)"),
-    _m("input guard of xd_ddot: <= input_max -> < input_max", "(fabs(in->xd_ddot) <= params->input_max)",
-       "(fabs(in->xd_ddot) < params->input_max)"),
-    _m("input guard of xd: a literal 1e4 for input_max", "(fabs(in->xd) <= params->input_max)",
+       "(fabs(in->x) <= state->input_max)", "!(fabs(in->x) > state->input_max)"),
+    _m("input guard of xd_ddot: <= input_max -> < input_max", "(fabs(in->xd_ddot) <= state->input_max)",
+       "(fabs(in->xd_ddot) < state->input_max)"),
+    _m("input guard of xd: a literal 1e4 for input_max", "(fabs(in->xd) <= state->input_max)",
        "(fabs(in->xd) <= 1e4)"),
     _m("input_max in params_default 1e3 -> 1e4", "params->input_max = 1000.0;", "params->input_max = 10000.0;"),
-    _m("numeric fault guard (NaN of the intermediates) removed", r"\(\(0\.0\*[^=]*\) == 0\.0\)", "(1)", True),
+    # the step's guard (0.0*u + ...): params_check's finiteness tests are written alike (0.0*params->...)
+    _m("numeric fault guard (NaN of the intermediates) removed", r"\(\(0\.0\*(?!params->)[^=]*\) == 0\.0\)", "(1)",
+       True),
     _m("numeric fault guard inverted", "== 0.0) ? 0.0 : 2.0)", "!= 0.0) ? 0.0 : 2.0)"),
     _m("fault codes 1 <-> 2 swapped", "? 0.0 : 2.0) : 1.0)", "? 0.0 : 1.0) : 2.0)"),
     _m("u_last hold on a fault removed (u = 0 instead)", "out->u = state->u_last;", "out->u = 0.0;"),
@@ -101,17 +103,17 @@ def _clamp_removed(name, state):
 
 def _clamp_bound(name, state):
     return _m(f"state_max of {state}'s clamp -> literal 1e3",
-              re.escape(f"{name}_clamp({state}_euler, ") + r"(state->pre\d+), params->state_max\)",
+              re.escape(f"{name}_clamp({state}_euler, ") + r"(state->pre\d+), state->state_max\)",
               f"{name}_clamp({state}_euler, \\1, 1000.0)", True)
 
 
 _SAT = [
-    _m("saturation removed", re.compile(r"const double u = (\w+)_clamp\(u_raw, params->u_min, params->u_max\);"),
+    _m("saturation removed", re.compile(r"const double u = (\w+)_clamp\(u_raw, state->u_min, state->u_max\);"),
        "const double u = u_raw;", True),
-    _m("saturation upper bound u_max -> 101 (literal)", "(u_raw, params->u_min, params->u_max)",
-       "(u_raw, params->u_min, 101.0)"),
-    _m("saturation lower bound u_min -> -99 (literal)", "(u_raw, params->u_min, params->u_max)",
-       "(u_raw, -99.0, params->u_max)"),
+    _m("saturation upper bound u_max -> 101 (literal)", "(u_raw, state->u_min, state->u_max)",
+       "(u_raw, state->u_min, 101.0)"),
+    _m("saturation lower bound u_min -> -99 (literal)", "(u_raw, state->u_min, state->u_max)",
+       "(u_raw, -99.0, state->u_max)"),
     _m("u_max in params_default changed", "params->u_max = ", "params->u_max = 1.0e-9 + "),
 ]
 
@@ -145,11 +147,11 @@ def mutants(key: str, name: str) -> list:
             _clamp_bound(name, "zf1"),
             *_GUARD, *_SAT, *_CBRT,
             _m("anti-windup removed: the estimator fed with u_raw instead of the applied u",
-               "const double v = in->xd_ddot - cse0 - u;", "const double v = in->xd_ddot - cse0 - u_raw;"),
-            _m("Ts in zf0's Euler step changed in its last digit", "state->zf1*params->Ts", f"state->zf1*{TS_NEXT}"),
+               "const double v = cse0 + in->xd_ddot - u;", "const double v = cse0 + in->xd_ddot - u_raw;"),
+            _m("Ts in zf0's Euler step changed in its last digit", "state->zf1*state->Ts", f"state->zf1*{TS_NEXT}"),
             _m("operator + -> - in tau", "const double tau = u_eq + u_n;", "const double tau = u_eq - u_n;"),
-            _m("operator + -> - in zf0's Euler step", "state->zf0 + state->zf1*params->Ts",
-               "state->zf0 - state->zf1*params->Ts"),
+            _m("operator + -> - in zf0's Euler step", "state->zf0 + state->zf1*state->Ts",
+               "state->zf0 - state->zf1*state->Ts"),
             _m("sign branch of e2^(1/3) removed", "((-e2 > 0.0) ? -cbrt_e2 : cbrt_e2)", "(cbrt_e2)"),
             _m("ude_enable switch inverted", "((in->ude_enable != 0) ? -w_hat : 0.0)",
                "((in->ude_enable == 0) ? -w_hat : 0.0)"),
@@ -167,9 +169,9 @@ def mutants(key: str, name: str) -> list:
             _m("differentiator: exponent 1/2 -> 1/3", f"{name}_sig(zd_err, (1.0/2.0))", f"{name}_sig(zd_err, (1.0/3.0))"),
             _m("differentiator: L in params_default changed in its last digit", "params->dif_L = 20.0;",
                f"params->dif_L = {math.nextafter(20.0, 21.0)!r};"),
-            _m("Ts in zd0's Euler step changed in its last digit", "state->zd0 + params->Ts*(",
+            _m("Ts in zd0's Euler step changed in its last digit", "state->zd0 + state->Ts*(",
                f"state->zd0 + {TS_NEXT}*("),
-            _m("operator + -> - in zd0's Euler step", "state->zd0 + params->Ts*(", "state->zd0 - params->Ts*("),
+            _m("operator + -> - in zd0's Euler step", "state->zd0 + state->Ts*(", "state->zd0 - state->Ts*("),
             _m("u_eq's e2 = 0 branch: pow_e2 > 0 -> >= 0 (0/0)", "((pow_e2 > 0.0) ? e2/pow_e2 : 0.0)",
                "((pow_e2 >= 0.0) ? e2/pow_e2 : 0.0)"),
             _m("sliding variable's power 2/17 -> 2/19", "pow(abs_e2, (2.0/17.0))", "pow(abs_e2, (2.0/19.0))"),
@@ -186,15 +188,15 @@ def mutants(key: str, name: str) -> list:
             *(_clamp_removed(name, st) for st in ("zi", "zd")), _clamp_bound(name, "zd"),
             *_GUARD_CORE, *_SAT[:2], _SIG[0],
             _m("anti-windup removed: the estimator integrates u_raw instead of the applied u",
-               "state->zi + u*params->Ts", "state->zi + u_raw*params->Ts"),
-            _m("Ts in zi's Euler step changed in its last digit", "state->zi + u*params->Ts",
+               "state->zi + u*state->Ts", "state->zi + u_raw*state->Ts"),
+            _m("Ts in zi's Euler step changed in its last digit", "state->zi + u*state->Ts",
                f"state->zi + u*{TS_NEXT}"),
             _m("operator - -> + in the estimator's z = y - zi", "const double z = in->y - state->zi;",
                "const double z = in->y + state->zi;"),
             _m("ude_enable switch inverted", "((in->ude_enable != 0) ? -w_hat : 0.0)",
                "((in->ude_enable == 0) ? -w_hat : 0.0)"),
             _m("exponent alpha of sig(e2, alpha) -> alpha/(2-alpha) (precomputed)",
-               f"{name}_sig(e2, params->alpha)", f"{name}_sig(e2, state->pre1)"),
+               f"{name}_sig(e2, state->alpha)", f"{name}_sig(e2, state->pre1)"),
         ]
     raise KeyError(key)
 

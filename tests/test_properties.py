@@ -85,12 +85,15 @@ def controller(draw):
         if draw(st.booleans()):
             ctl["estimator"] = draw(st.sampled_from(["paper", "classical"]))
         return ctl
-    ranges = {"ntsmc": {"beta": (1.05, 1.95)}, "ftsmc": {"alpha": (0.1, 0.9), "h": (0.001, 0.05)},
-              "cftc": {"gamma": (1.05, 1.95), "power": (0.1, 0.9)}}  # fmt: skip
     ctl = {"law": law}
-    for gain, default in LAWS[law].defaults.items():
-        lo, hi = ranges.get(law, {}).get(gain, (0.5 * default, 2.0 * default))
-        ctl[gain] = draw(_num(lo, hi))
+    for gain in LAWS[law].gains:  # the declared bounds: inside an interval, else a tenth to twice the default
+        default = LAWS[law].defaults[gain.name]
+        if gain.lo is not None and gain.hi is not None:
+            margin = 0.1 * (gain.hi - gain.lo)
+            lo, hi = gain.lo + margin, gain.hi - margin
+        else:
+            lo, hi = 0.1 * default, 2.0 * default
+        ctl[gain.name] = draw(_num(lo, hi))
     return ctl
 
 

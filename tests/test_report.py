@@ -5,6 +5,8 @@ Chromium is driven over its DevTools protocol: every request the page makes is r
 page itself says whether each image decoded (``naturalWidth``).
 """
 
+import base64
+import io
 import json
 import re
 import shutil
@@ -14,6 +16,8 @@ import time
 import urllib.request
 from html.parser import HTMLParser
 
+import matplotlib.image
+import numpy as np
 import pytest
 
 from conftest import EXAMPLES, IN_CI, make_spec, need_tool
@@ -98,6 +102,7 @@ def test_verdict_grades_from_the_checks():
     assert v["stable (measured)"] is True
 
 
+@pytest.mark.slow
 def test_a_warning_carries_a_hint(tmp_path):
     """A design that warns: the report's checks table has a "what to change" column for it."""
     from designer.app.report import write_report
@@ -126,17 +131,17 @@ def _chromium():
     return need_tool("chromium")
 
 
-@pytest.mark.slow
-def test_report_in_headless_chromium(report, tmp_path):
-    """Chromium loads the file: every image decodes and nothing but the file itself is requested."""
-    websocket = pytest.importorskip("websocket", reason="websocket-client (a test dependency) is not installed") \
-        if not IN_CI else __import__("websocket")  # fmt: skip
-    exe = _chromium()
-    port = _free_port()
-    proc = subprocess.Popen([exe, "--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                             f"--remote-debugging-port={port}", f"--user-data-dir={tmp_path / 'profile'}",
-                             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
-    try:
+class _Chromium:
+    """A real headless Chromium driven over its DevTools protocol (every event kept)."""
+
+    def __init__(self, tmp_path, width=1280, height=900):
+        websocket = pytest.importorskip("websocket", reason="websocket-client (a test dependency) is not installed") \
+            if not IN_CI else __import__("websocket")  # fmt: skip
+        port = _free_port()
+        self.proc = subprocess.Popen([_chromium(), "--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                                      f"--remote-debugging-port={port}", f"--user-data-dir={tmp_path / 'profile'}",
+                                      f"--window-size={width},{height}", "about:blank"], stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL)  # fmt: skip
         targets = None
         for _ in range(200):
             try:
@@ -148,38 +153,90 @@ def test_report_in_headless_chromium(report, tmp_path):
                 pass
             time.sleep(0.1)
         assert targets, "chromium did not open its DevTools endpoint"
-        ws = websocket.create_connection(targets[0]["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
-        ids = iter(range(1, 10**6))
-        events = []
+        self.ws = websocket.create_connection(targets[0]["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
+        self.ids = iter(range(1, 10**6))
+        self.events = []
+        self.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=False)
 
-        def call(method, **params):
-            i = next(ids)
-            ws.send(json.dumps({"id": i, "method": method, "params": params}))
-            while True:
-                msg = json.loads(ws.recv())
-                if msg.get("id") == i:
-                    assert "error" not in msg, msg
-                    return msg.get("result", {})
-                events.append(msg)
+    def call(self, method, **params):
+        i = next(self.ids)
+        self.ws.send(json.dumps({"id": i, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == i:
+                assert "error" not in msg, msg
+                return msg.get("result", {})
+            self.events.append(msg)
 
-        call("Network.enable")
-        call("Page.enable")
-        url = report.as_uri()
-        call("Page.navigate", url=url)
+    def open(self, path):
+        self.call("Network.enable")
+        self.call("Page.enable")
+        self.call("Page.navigate", url=path.as_uri())
         deadline = time.time() + 60
-        while not any(e.get("method") == "Page.loadEventFired" for e in events):
+        while not any(e.get("method") == "Page.loadEventFired" for e in self.events):
             assert time.time() < deadline, "the report did not finish loading"
-            events.append(json.loads(ws.recv()))
-        res = call("Runtime.evaluate", returnByValue=True, expression=(
-            "JSON.stringify(Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight]))"))
-        images = json.loads(res["result"]["value"])
-        ws.close()
+            self.events.append(json.loads(self.ws.recv()))
+
+    def evaluate(self, expression):
+        return json.loads(self.call("Runtime.evaluate", returnByValue=True,
+                                    expression=f"JSON.stringify({expression})")["result"]["value"])
+
+    def close(self):
+        self.ws.close()
+        self.proc.kill()
+        self.proc.wait()
+
+
+@pytest.mark.slow
+def test_report_in_headless_chromium(report, tmp_path):
+    """Chromium loads the file: every image decodes and nothing but the file itself is requested."""
+    browser = _Chromium(tmp_path)
+    try:
+        browser.open(report)
+        images = browser.evaluate("Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight])")
+        events, url = browser.events, report.as_uri()
     finally:
-        proc.kill()
-        proc.wait()
+        browser.close()
     assert len(images) >= 19
     broken = [i for i, (done, w, h) in enumerate(images) if not (done and w > 0 and h > 0)]
     assert not broken, f"images that did not decode: {broken}"
     requested = [e["params"]["request"]["url"] for e in events if e.get("method") == "Network.requestWillBeSent"]
     outside = [u for u in requested if u != url and not u.startswith("data:")]
     assert url in requested and not outside, outside
+
+
+LIMIT_CYCLE = make_spec(**{"controller.rho": 50.0, "controller.filter.k": 0.5})
+
+
+@pytest.mark.slow
+def test_a_refused_design_gets_a_report_whose_first_screen_shows_why(tmp_path, write_spec):
+    """Issue 24 item 1: ``designer run`` on a limit-cycling design exits 1, generates nothing, and
+    writes the report; its first screen (1280 x 900) says it was not generated and shows the cycle
+    the check found -- a figure that decoded, drawn from the plant's state."""
+    need_tool("gcc")
+    spec = write_spec(LIMIT_CYCLE)
+    out = tmp_path / "runs"
+    assert main(["run", str(spec), "--out", str(out)]) == 1
+    page = out / "t_ctl" / "report.html"
+    assert sorted(p.name for p in page.parent.iterdir()) == ["evidence", "report.html"]  # no code
+    browser = _Chromium(tmp_path, 1280, 900)
+    try:
+        browser.open(page)
+        first = browser.evaluate("""(() => {
+            const h = Array.from(document.querySelectorAll("h2")).find(e => e.textContent.startsWith("Not generated"));
+            const img = Array.from(document.images).find(i => i.alt.includes("limit cycle"));
+            const r = img.getBoundingClientRect();
+            return {heading: h ? h.getBoundingClientRect().top : null, top: r.top, bottom: r.bottom,
+                    decoded: img.complete && img.naturalWidth > 0,
+                    verdict: document.getElementById("verdict").innerText};
+        })()""")
+        shot = base64.b64decode(browser.call("Page.captureScreenshot", format="png")["data"])
+    finally:
+        browser.close()
+    assert "refused" in first["verdict"] and "NO" in first["verdict"]
+    assert first["heading"] is not None and 0 <= first["heading"] < 900
+    assert first["decoded"] and 0 <= first["top"] < 900, first
+    # the screenshot's figure region is drawn, not blank: many distinct colours where the cycle is
+    pixels = matplotlib.image.imread(io.BytesIO(shot))
+    region = pixels[int(first["top"]):min(900, int(first["bottom"])), :, :3]
+    assert region.size and len(np.unique(region.reshape(-1, 3), axis=0)) > 50

@@ -117,6 +117,13 @@ CHECKED = "checked"  # exit 0 or 1: the design was checked (a clean verdict, wha
 ERROR = "error"  # exit 1: a check found an error
 
 
+def beyond_input_max(*keys: str) -> tuple[str, ...]:
+    """Exit 2 with one line per key, in order, each naming its key and refusing a value beyond
+    ``[limits] input_max``: a run the controller would fault on at every such sample (it
+    computes no u), refused at load (designer/spec/load.py, _within_input_max)."""
+    return keys
+
+
 def _corpus() -> list[tuple[str, object, str]]:
     """``(id, spec document or TOML text, expectation)``: CHECKED, ERROR, or the key an exit 2
     must name."""
@@ -191,11 +198,15 @@ def _corpus() -> list[tuple[str, object, str]]:
     add("Ts=1e-9 check 1 s", spec(sample_time=1e-9), "check.duration")
     # [simulation] with odd references and disturbances (check runs the scenario on the nominal plant)
     sims = [
-        ({"reference": "1e300*t"}, CHECKED), ({"reference": "exp(t)"}, CHECKED), ({"reference": "t**64"}, CHECKED),
-        ({"reference": "sin(1e6*t)"}, CHECKED), ({"disturbance": "1e300"}, CHECKED),
+        # beyond the default input_max = 1000 within the 1 s run: x_d = 1e300 t from the second sample,
+        # x_d'' = 64*63 t^62 > 1000 for t > (1000/4032)^(1/62) = 0.978 s, x_d' = 1e6 cos(1e6 t) at t = 0;
+        # exp(t) stays below e < 1000 with its derivatives
+        ({"reference": "1e300*t"}, beyond_input_max("simulation.reference")), ({"reference": "exp(t)"}, CHECKED),
+        ({"reference": "t**64"}, beyond_input_max("simulation.reference")),
+        ({"reference": "sin(1e6*t)"}, beyond_input_max("simulation.reference")), ({"disturbance": "1e300"}, CHECKED),
         ({"disturbance": "sign(t - 0.5)"}, CHECKED), ({"disturbance": "1/(t - 0.5)"}, CHECKED),
         ({"disturbance": "log(t)"}, CHECKED), ({"disturbance": "x**64*exp(y)"}, CHECKED),
-        ({"reference": "1e300*sin(t)", "x0": 1e300}, CHECKED), ({"reference": "abs(t)"}, "simulation.reference"),
+        ({"reference": "1e300*sin(t)", "x0": 1e300}, beyond_input_max("simulation.x0", "simulation.reference")), ({"reference": "abs(t)"}, "simulation.reference"),
         ({"disturbance": "sin(t)/(1 - 1)"}, "simulation.disturbance"), ({"duration": 1e-4}, CHECKED),
         ({"duration": 3600.0}, "simulation.duration"),
     ]  # fmt: skip
@@ -212,12 +223,17 @@ def _corpus() -> list[tuple[str, object, str]]:
     for extra, expect in f32:
         add(f"f32 {extra}", spec(precision="float32", **extra), expect)
     # other numbers at their extremes
-    for extra in ({"limits": {"input_max": 1e300}}, {"limits": {"state_max": 1e300}}, {"limits": {"input_max": 1e-300}},
-                  {"actuator": {"u_min": -1e300, "u_max": 1e300}}, {"actuator": {"u_min": -1e-300, "u_max": 1e-300}},
-                  {"check": {"duration": 0.5, "initial_errors": [[1e300, 0.0]]}},
-                  {"check": {"duration": 0.5, "initial_errors": [[1e-300, -1e-300]]}},
-                  {"check": {"duration": 0.5, "tolerance": 1e-300}}):  # fmt: skip
-        add(f"extreme {extra}", spec(**extra))
+    # a start beyond input_max (the default initial error (1, 0) against input_max = 1e-300, which
+    # the spec states: keyed limits.input_max; an initial error of 1e300 against the default 1000)
+    for extra, expect in (({"limits": {"input_max": 1e300}}, CHECKED), ({"limits": {"state_max": 1e300}}, CHECKED),
+                          ({"limits": {"input_max": 1e-300}}, beyond_input_max("limits.input_max")),
+                          ({"actuator": {"u_min": -1e300, "u_max": 1e300}}, CHECKED),
+                          ({"actuator": {"u_min": -1e-300, "u_max": 1e-300}}, CHECKED),
+                          ({"check": {"duration": 0.5, "initial_errors": [[1e300, 0.0]]}},
+                           beyond_input_max("check.initial_errors[0]")),
+                          ({"check": {"duration": 0.5, "initial_errors": [[1e-300, -1e-300]]}}, CHECKED),
+                          ({"check": {"duration": 0.5, "tolerance": 1e-300}}, CHECKED)):  # fmt: skip
+        add(f"extreme {extra}", spec(**extra), expect)
     return rows
 
 
@@ -244,19 +260,24 @@ def test_corpus_never_internal_error(tmp_path, capsys):
     summary and exits 1 exactly when a check is an error; generate agrees with check and writes
     everything or nothing."""
     failures = []
-    t0 = time.monotonic()
     for i, (rid, doc, expect) in enumerate(CORPUS):
         path = tmp_path / f"s{i}.toml"
         path.write_text(doc if isinstance(doc, str) else to_toml(doc))
         try:
             rc, out, err = run_main(["check", path], capsys)
             assert_no_internal_error(rc, out, err)
-            if rc == 2:
+            if rc == 2 and isinstance(expect, tuple):  # refused for a value beyond input_max, each key named
+                lines = err.split("\n")
+                assert lines[-1] == "" and len(lines) == len(expect) + 1, f"expected {len(expect)} line(s): {err!r}"
+                for line, key in zip(lines, expect):
+                    assert assert_spec_error(line + "\n") == key, f"names {line}, expected {key}"
+                    assert "is beyond [limits] input_max" in line and "faults" in line, line
+            elif rc == 2:
                 key = assert_spec_error(err)
                 assert expect not in (CHECKED, ERROR), f"a valid design was refused: {err.strip()}"
                 assert key == expect, f"names {key}, expected {expect}"
             else:
-                assert expect in (CHECKED, ERROR), f"expected exit 2 naming {expect}, got {rc}"
+                assert rc != 2 and expect in (CHECKED, ERROR), f"expected exit 2 naming {expect}, got {rc}"
                 assert SUMMARY.search(out), out[-400:]
                 errors = [ln for ln in out.splitlines() if ln.startswith("  error ")]
                 assert (rc == 1) == bool(errors), out[-400:]
@@ -276,7 +297,8 @@ def test_corpus_never_internal_error(tmp_path, capsys):
     hidden = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
     assert not hidden, f"staging folders left behind: {hidden}"
     assert not failures, "\n".join(failures)
-    assert time.monotonic() - t0 < 240  # bounded (about 60 s on one core)
+    # each command is bounded by its own timeout (_designer); the corpus's wall time is a figure
+    # of the machine, not a verdict (speed goals live in benchmarks/)
 
 
 # --------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import pytest
 from conftest import EXAMPLES, make_spec, need_tool, to_toml
 from designer.cli import main
 from designer.engine import BASE_COLUMNS, Loop
+from designer.laws import VARIANTS
 from designer.sim import metrics, simulate, variants
 from designer.sim.reference import reference_run
 from designer.spec import load_spec, parse_spec
@@ -29,10 +30,12 @@ def builds():
     return [(k, Loop(s)) for k, s in variants(short_spec(), True)]
 
 
+@pytest.mark.slow
 def test_seven_variants(builds):
-    assert [k for k, _ in builds] == ["ntsm_ude", "ntsm_ude_classical", "fosm", "ntsmc", "pid", "ftsmc", "cftc"]
+    assert [k for k, _ in builds] == [v.key for v in VARIANTS]  # the registry's variants, in its order
 
 
+@pytest.mark.slow
 def test_c_loop_matches_python_loop(builds):
     """The loop in C and the same loop around the Python reference give the same trajectories."""
     for key, b in builds:
@@ -77,7 +80,7 @@ def _log(columns, **cols):
     return out
 
 
-COLS = list(BASE_COLUMNS) + ["u", "sigma", "w_hat", "e1", "e2"]
+COLS = list(BASE_COLUMNS) + ["u", "sigma", "w_hat", "e1", "e2", "fault"]
 
 
 def test_metrics_closed_forms():
@@ -86,7 +89,8 @@ def test_metrics_closed_forms():
     e1 = 0.3 * np.sin(2 * math.pi * t)  # ten full periods: RMS = 0.3/sqrt(2)
     u = np.where((t // 0.5) % 2 == 0, 1.0, -1.0)  # square wave, 19 switches of 2
     w = np.full_like(t, 0.5)
-    m = metrics.compute(_log(COLS, t=t, e1=e1, u=u, w=w, w_hat=w - 0.1), COLS, ts, 0.01, True)
+    # the metrics judge the plant's x - x_d (x_d = 0 here), not the controller's output e1
+    m = metrics.compute(_log(COLS, t=t, x=e1, u=u, w=w, w_hat=w - 0.1), COLS, ts, 0.01, True)
     assert m["l2"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-9)
     assert m["energy"] == pytest.approx(tf, rel=1e-12)
     assert m["max_abs_u"] == 1.0
@@ -99,8 +103,13 @@ def test_settling_time_closed_form():
     ts = 1e-4
     t = np.arange(100000) * ts
     e1 = np.exp(-t)
-    m = metrics.compute(_log(COLS, t=t, e1=e1), COLS, ts, 0.01, False)
+    m = metrics.compute(_log(COLS, t=t, x=e1), COLS, ts, 0.01, False)
     assert m["settling_time"] == pytest.approx(math.log(100), abs=ts)
+    # one faulted sample: the controller stopped acting there, the run has not settled
+    fault = np.zeros_like(t)
+    fault[500] = 1.0
+    m = metrics.compute(_log(COLS, t=t, x=e1, fault=fault), COLS, ts, 0.01, False)
+    assert m["fault_samples"] == 1 and m["settling_time"] is None
 
 
 @pytest.mark.slow
@@ -139,7 +148,7 @@ def test_simulate_cli(tmp_path, write_spec, capsys):
     assert list(out["laws"]) == ["ntsm_ude"]
     assert main(["simulate", str(path), "--compare", "all", "--out", str(tmp_path / "o2"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert {"ntsm_ude", "fosm", "ntsmc", "pid", "ftsmc", "cftc"} <= set(out["laws"])
+    assert {v.key for v in VARIANTS} <= set(out["laws"])
 
 
 def test_simulate_without_section(tmp_path, write_spec, capsys):

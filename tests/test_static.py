@@ -29,19 +29,19 @@ OPTS = ["-O0", "-O2", "-O3"]
 
 #: measured MISRA C:2012 findings per controller and rule (cppcheck 2.10 misra addon); docs/validation.md table
 MISRA = {
-    "paper_sim": {"12.1": 5, "2.5": 6, "21.15": 2, "8.7": 2},
-    "pendulum": {"12.1": 7, "2.5": 6, "21.15": 2, "8.7": 2},
-    "pneumatic_rig": {"12.1": 9, "2.5": 6, "8.7": 2},
-    "law_ntsm_ude": {"12.1": 6, "2.5": 6, "21.15": 2, "8.7": 2},
-    "law_ntsm_ude_classical": {"12.1": 5, "2.5": 6, "21.15": 2, "8.7": 2},
-    "law_fosm": {"12.1": 2, "2.5": 4, "8.7": 2},
-    "law_ntsmc": {"12.1": 3, "2.5": 4, "8.7": 2},
-    "law_pid": {"12.1": 3, "2.5": 4, "8.7": 2},
-    "law_ftsmc": {"12.1": 4, "2.5": 4, "8.7": 2},
-    "law_cftc": {"12.1": 3, "2.5": 4, "8.7": 2},
-    "custom_fosm": {"12.1": 2, "2.5": 4, "8.7": 2},
-    "custom_ntsm_ude": {"12.1": 5, "2.5": 4, "21.15": 2, "8.7": 2},
-    "super_twisting": {"12.1": 4, "2.5": 4, "8.7": 2},
+    "custom_fosm": {"12.1": 2, "2.3": 1, "2.5": 4, "8.7": 1},
+    "custom_ntsm_ude": {"12.1": 5, "2.3": 1, "2.5": 4, "21.15": 2, "8.7": 1},
+    "paper_sim": {"12.1": 5, "2.3": 1, "2.5": 6, "21.15": 2, "8.7": 1},
+    "pendulum": {"12.1": 7, "2.3": 1, "2.5": 6, "21.15": 2, "8.7": 1},
+    "pneumatic_rig": {"12.1": 9, "2.3": 1, "2.5": 6, "8.7": 1},
+    "super_twisting": {"12.1": 4, "2.3": 1, "2.5": 4, "8.7": 1},
+    "law_ntsm_ude": {"12.1": 6, "2.3": 1, "2.5": 6, "21.15": 2, "8.7": 1},
+    "law_ntsm_ude_classical": {"12.1": 5, "2.3": 1, "2.5": 6, "21.15": 2, "8.7": 1},
+    "law_fosm": {"12.1": 2, "2.3": 1, "2.5": 4, "8.7": 1},
+    "law_ntsmc": {"12.1": 3, "2.3": 1, "2.5": 4, "8.7": 1},
+    "law_pid": {"12.1": 3, "2.3": 1, "2.5": 4, "8.7": 1},
+    "law_ftsmc": {"12.1": 4, "2.3": 1, "2.5": 4, "8.7": 1},
+    "law_cftc": {"12.1": 2, "2.3": 1, "2.5": 4, "8.7": 1},
 }
 #: Frama-C EVA alarms left per controller (docs/validation.md): none, except one where the lowering takes
 #: both signed powers of e2 from one pow: |e2|/R with R = |e2|^d is bounded (by max(1, |e2|))
@@ -77,6 +77,7 @@ def _cppcheck(args, src, include):
     return res, found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS)
 def test_cppcheck_no_errors(corpus, key):
     e = corpus(key)
@@ -90,6 +91,7 @@ def test_cppcheck_no_errors(corpus, key):
         assert {f[1] for f in found} <= {"unusedFunction", "knownConditionTrueFalse", "duplicateValueTernary"}, found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS)
 def test_misra_findings_documented(corpus, key):
     e = corpus(key)
@@ -98,16 +100,18 @@ def test_misra_findings_documented(corpus, key):
     counts = Counter(re.sub(r"^misra-c2012-", "", f[1]) for f in found if f[1].startswith("misra"))
     other = [f for f in found if not f[1].startswith("misra")]
     assert not other, other
-    worse = {rule: n for rule, n in counts.items() if n > MISRA[key].get(rule, 0)}
-    assert not worse, f"MISRA findings above the numbers of docs/validation.md for {key}: {dict(counts)}"
+    # equal, not only at most: the table of docs/validation.md is what this run measures
+    assert dict(counts) == MISRA[key], f"MISRA findings differ from docs/validation.md for {key}: {dict(counts)}"
 
 
 def _eva(entry):
     tool = need_tool("frama-c")
-    spec_of = []
-    if f"{entry.name}_cbrt(" in entry.controller.read_text():
-        # the cube root's bit-level body is beyond EVA's domains: it uses the root's ACSL contract
-        spec_of = ["-eva-use-spec", f"{entry.name}_cbrt"]
+    text = entry.controller.read_text()
+    # the build probe's volatile NaN is an alarm to EVA (its semantics are IEEE, what the probe
+    # checks): it uses the probe's ACSL contract; so it does the cube root's, whose bit-level body
+    # is beyond EVA's domains
+    specs = [f"{entry.name}_{fn}" for fn in ("nan_equal", "cbrt") if f"{entry.name}_{fn}(" in text]
+    spec_of = ["-eva-use-spec", ",".join(specs)] if specs else []
     res = _run([tool, "-eva", "-eva-precision", EVA_PRECISION, *spec_of, str(entry.dir / f"{entry.name}_eva.c"),
                 str(entry.controller)], cwd=entry.dir)  # fmt: skip
     out = res.stdout + res.stderr
@@ -128,15 +132,14 @@ def test_frama_c_eva_alarms(corpus, key):
 def test_frama_c_eva_can_fail(tmp_path):
     """|inputs| <= 1e300 lets e1 = x - xd overflow: EVA must say so."""
     from corpus import Entry
-    from designer._version import __version__
-    from designer.codegen import c as cgen
     from designer.build import build
+    from designer.codegen import Target
+    from designer.codegen.c import BACKEND as C
     from designer.spec import parse_spec
 
     spec = parse_spec(to_toml(make_spec(**{"name": "wide", "limits": {"input_max": 1e300}})).encode())
     b = build(spec, run_check=False)
-    meta = {"version": __version__, "name": spec.name, "spec_sha256": spec.sha256}
-    for fname, text in {**b.files, **cgen.generate_eva_driver(b.ir, meta)}.items():
+    for fname, text in {**b.files, **C.tool("eva", Target(b.ir, spec.meta))}.items():
         (tmp_path / fname).write_text(text)
     alarms, out = _eva(Entry("wide", "wide", tmp_path, spec))
     assert alarms > 0 and "non-finite" in out, out[-3000:]

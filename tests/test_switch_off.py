@@ -8,7 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, need_tool
+from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from designer.analysis.transfer import estimator_off_feedback
+from designer.laws import LAWS
+from designer.model import build_model
 from designer.studies import switch_off as so
 from designer.spec import load_spec, parse_spec
 from test_rig import rig_spec  # the rig example on a shorter scenario
@@ -69,16 +72,33 @@ def test_fit_disturbance_exact():
     assert f["r2"] == pytest.approx(1.0) and f["residual_rms"] < 1e-10
 
 
+def _ntsm_feedback(p=19, q=17, rho=150.0):
+    """The estimator-off feedback the ntsm_ude law's own model gives (p/q, rho as given)."""
+    doc = make_spec(**{"name": "fb", "controller.p": p, "controller.q": q, "controller.rho": rho})
+    return estimator_off_feedback(build_model(parse_spec(to_toml(doc).encode())))
+
+
+def test_estimator_off_feedback_is_the_frozen_law():
+    """tau = u_eq of (8) with e2^(p/q) ~ e2^(2-p/q) ~ e2: -(q/p) e2 - rho (e1 + e2), for either
+    estimator (u_n is off); the other laws' controls are not linear so (a sign, a power of e1 or
+    of sigma, PID's integral state): none."""
+    assert _ntsm_feedback() == pytest.approx((150.0, 17 / 19 + 150.0), rel=1e-15)
+    assert _ntsm_feedback(p=7, q=5, rho=3.0) == pytest.approx((3.0, 5 / 7 + 3.0), rel=1e-15)
+    for law in (k for k, lw in LAWS.items() if lw.defaults and k != "ntsm_ude"):
+        doc = make_spec(name="fb", controller={"law": law, **LAWS[law].defaults})
+        assert estimator_off_feedback(build_model(parse_spec(to_toml(doc).encode()))) is None
+
+
 def test_predict_is_the_linear_loop():
     """predict's DC and amplitude against the ODE it stands for, integrated to its periodic state:
     e1'' + (q/p + rho - a_y) e1' + (rho - a_x) e1 = c + a_y xd' + a_x xd, xd = A sin(w t)."""
     from scipy.integrate import solve_ivp
 
-    gains = {"p": 19, "q": 17, "rho": 150.0}
+    p, q, rho = 19, 17, 150.0
     wf = {"c": 5.8, "a_y": -547.0, "a_x": 7.0}
     w, amp = 0.2, 0.08
-    d = gains["q"] / gains["p"] + gains["rho"] - wf["a_y"]
-    k = gains["rho"] - wf["a_x"]
+    d = q / p + rho - wf["a_y"]
+    k = rho - wf["a_x"]
 
     def rhs(t, s):
         xd, xd1 = amp * math.sin(w * t), amp * w * math.cos(w * t)
@@ -87,17 +107,18 @@ def test_predict_is_the_linear_loop():
     t = np.linspace(60.0, 60.0 + 2 * math.pi / w, 4001)
     sol = solve_ivp(rhs, (0.0, t[-1]), [0.0, 0.0], method="Radau", t_eval=t, rtol=1e-10, atol=1e-13)
     f = so.fit_sinusoid(sol.t, sol.y[0], w)
-    p = so.predict(wf, gains, w, amp)
-    assert p["dc"] == pytest.approx(f["c0"], rel=1e-6) and p["amplitude"] == pytest.approx(f["amplitude"], rel=1e-6)
-    assert so.predict(wf, {"kp": 1.0}, w, amp) is None  # not the ntsm_ude law
+    pred = so.predict(wf, _ntsm_feedback(p, q, rho), w, amp)
+    assert pred["dc"] == pytest.approx(f["c0"], rel=1e-6)
+    assert pred["amplitude"] == pytest.approx(f["amplitude"], rel=1e-6)
+    assert so.predict(wf, None, w, amp) is None  # a law without a linear estimator-off feedback
 
 
 def test_required_a_y_gives_the_target_amplitude():
-    gains, w, amp, target = {"p": 19, "q": 17, "rho": 150.0}, 0.2, 0.08, 0.0016
-    p = so.predict({"c": 5.8, "a_y": -547.0, "a_x": 7.0}, gains, w, amp, target)
+    feedback, w, amp, target = _ntsm_feedback(), 0.2, 0.08, 0.0016
+    p = so.predict({"c": 5.8, "a_y": -547.0, "a_x": 7.0}, feedback, w, amp, target)
     req = p["a_y_required_a_x_zero"]
     assert req < 0
-    at = so.predict({"c": 0.0, "a_y": req, "a_x": 0.0}, gains, w, amp)["amplitude"]
+    at = so.predict({"c": 0.0, "a_y": req, "a_x": 0.0}, feedback, w, amp)["amplitude"]
     assert at == pytest.approx(target, rel=1e-9)
     # with a_x = 7, a_y = 0 the sinusoid is A a_x/|rho - a_x - w^2 + j w (rho + q/p)|
     alone = amp * 7.0 / abs(complex(150.0 - 7.0 - w * w, w * (150.0 + 17 / 19)))

@@ -8,6 +8,7 @@ from conftest import EXAMPLES, need_tool
 from designer.cli import main
 from designer.codegen import printer
 from designer.codegen.c import CPrinter
+from designer.laws import LAWS
 from designer.build import build
 from designer.util.files import write_files
 from designer.spec import load_spec
@@ -81,7 +82,7 @@ def test_verify_not_a_dir(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["pid", "fosm", "ntsmc", "ftsmc", "cftc", "ntsm_ude"])
+@pytest.mark.parametrize("law", [k for k, law in LAWS.items() if law.defaults])  # every law the registry defaults
 def test_saturated_laws_verify_with_few_boundary_samples(law, tmp_path):
     """Every law with [actuator] limits and anti-windup verifies.  The bug: PID's anti-windup
     condition e1*u - e1*u_raw > 0 is exactly 0 whenever u is not saturated, and every such sample
