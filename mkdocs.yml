@@ -20,6 +20,8 @@ nav:
   - C integration: c-integration.md
   - Analysis: analysis.md
   - Simulation and sweeps: simulation.md
+  - Calibration and sensitivity: fit.md
+  - Tuning: tuning.md
   - Validation evidence: validation.md
   - Robustness: robustness.md
   - Python API: api.md

@@ -3,6 +3,7 @@ time at 10 kHz -- with the spec's bounded disturbance.  Not part of the test run
 
     python benchmarks/soak.py                       # the paper example, 1e8 samples
     python benchmarks/soak.py examples/pneumatic_rig.toml --steps 1e7 --json
+    python benchmarks/soak.py --quick               # 1e6 samples: what the test suite runs
 
 The loop is the one `designer simulate` runs (<name>_sim.c: reference, true plant, forward Euler at
 Ts) around the generated controller, driven by a dedicated C driver (templates/c/soak.c.jinja)
@@ -34,7 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from designer.codegen import c as cgen  # noqa: E402
+from designer.codegen.c import BACKEND as C  # noqa: E402
 from designer.engine import Loop  # noqa: E402
 from designer.spec import load_spec, parse_spec  # noqa: E402
 from designer.util.cc import STRICT, compiler  # noqa: E402
@@ -55,13 +56,14 @@ def soak(spec_path: Path, steps: int, window: int, work: Path) -> dict:
         spec = parse_spec((spec.source + DEFAULT_SCENARIO).encode(), origin=str(spec_path))
     loop = Loop(spec, compile=False)  # the loop simulate runs, printed with the spec's numbers
     files = loop.print_sources()
-    files.update(cgen.generate_soak(loop.scenario, loop.ir, loop.meta, loop.columns))
-    for name, text in files.items():
+    driver = C.tool("soak", loop.target())
+    for name, text in {**files, **driver}.items():
         (work / name).write_text(text, encoding="utf-8")
     exe = work / f"{spec.name}_soak"
-    extra = [str(work / f"{spec.name}_isr.c")] if spec.io is not None else []
-    cmd = [compiler(), *STRICT, f"-I{work}", "-o", str(exe), str(work / f"{spec.name}_soak.c"),
-           str(work / f"{spec.name}.c"), *extra, "-lm"]  # fmt: skip
+    # the driver includes <name>_sim.c; the controller's sources (and the ISR's, if the loop has it) link with it
+    linked = [str(work / n) for n in C.file_names(spec.name, io=True) if n.endswith(".c") and n in files]
+    cmd = [compiler(), *STRICT, f"-I{work}", "-o", str(exe), *(str(work / n) for n in driver), *linked,
+           "-lm"]  # fmt: skip
     subprocess.run(cmd, check=True)
     t0 = time.perf_counter()
     res = subprocess.run([str(exe), str(steps), str(window)], capture_output=True, text=True, check=True)
@@ -115,7 +117,10 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=float, default=1e8)
     ap.add_argument("--window", type=float, default=1e6, help="samples per statistics window (default 1e6 = 100 s)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="1e6 samples in windows of 1e5 (what the test suite runs)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.steps, args.window = 1e6, 1e5
     with tempfile.TemporaryDirectory(prefix="designer-soak-") as work:
         doc = soak(Path(args.spec), int(args.steps), int(args.window), Path(work))
     if args.json:

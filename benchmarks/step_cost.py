@@ -16,7 +16,7 @@ empty step) / N.  ns per step is the median of repeated native runs.  All varian
 with the Python reference to 1e-12 (relative to the magnitude of the terms) on the verify
 sequences.  Prints a table and a last line ``ours/casadi: R``.
 
-    python benchmarks/step_cost.py [SPEC] [--steps N]
+    python benchmarks/step_cost.py [SPEC] [--steps N] [--quick]
 """
 
 from __future__ import annotations
@@ -261,7 +261,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("spec", nargs="?", default=str(ROOT / "examples" / "paper_sim.toml"))
     ap.add_argument("--steps", type=int, default=200000)
+    ap.add_argument("--quick", action="store_true", help="5000 steps (what the test suite runs)")
     args = ap.parse_args()
+    if args.quick:
+        args.steps = 5000
     for tool in ("gcc", "valgrind"):
         if not shutil.which(tool):
             raise SystemExit(f"{tool} is needed")

@@ -27,6 +27,11 @@
 #pragma GCC optimize("fp-contract=off")
 #endif
 
+/* Unsuffixed constants are doubles: -fsingle-precision-constant would round every one of them to
+ * float (u changes in the 9th digit) without a word.  16777217 = 2^24 + 1 is exact in a double,
+ * not in a float, so this integer constant expression (C99 and C++) is a negative array size there. */
+typedef char custom_fosm_c_double_constants[((long)16777217.0 == 16777217L) ? 1 : -1];
+
 /* sign(v) with sign(0) = 0; NaN propagates. */
 static double custom_fosm_sign(double v)
 {
@@ -37,6 +42,21 @@ static double custom_fosm_sign(double v)
 static double custom_fosm_clamp(double v, double lo, double hi)
 {
     return (v > hi) ? hi : ((v < lo) ? lo : v);
+}
+
+/* 1 when this build lets a NaN compare equal to itself -- -ffast-math or -ffinite-math-only with
+ * their macros undefined (-U__FAST_MATH__), clang's -fno-honor-nans: no #error can see those, and
+ * every NaN guard of the step is then gone.  The NaN is volatile, so only the comparison is left
+ * to the build's rules; init then marks the controller faulty, and every step faults.
+ * The contract below is what a static analyser may assume instead of the body: IEEE arithmetic,
+ * the semantics it analyses in (to it, the NaN itself is an alarm). */
+/*@ assigns \result \from \nothing;
+    ensures \result == 0; */
+static int custom_fosm_nan_equal(void)
+{
+    volatile double probe = (double)NAN; /* NAN is a float constant */
+    const double value = probe;
+    return (value == value) ? 1 : 0;
 }
 
 void custom_fosm_params_default(custom_fosm_params_t *params)
@@ -50,16 +70,73 @@ void custom_fosm_params_default(custom_fosm_params_t *params)
     params->input_max = 1000.0;
 }
 
-void custom_fosm_retune(custom_fosm_state_t *state, const custom_fosm_params_t *params)
+int custom_fosm_params_check(const custom_fosm_params_t *params)
 {
+    int refused; /* one exit (MISRA 15.5): the first rule broken, in field order */
+    if (!(((0.0*params->Ts) == 0.0) && (params->Ts >= 1e-09) && (params->Ts <= 1.0))) {
+        refused = 1; /* Ts: finite, >= 1e-09, <= 1, fixed after init */
+    } else if (!(((0.0*params->rho) == 0.0) && (params->rho > 0.0) && ((fabs(params->rho) >= 1e-12) && (fabs(params->rho) <= 1000000000000.0)))) {
+        refused = 2; /* rho: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    } else if (!(((0.0*params->beta) == 0.0) && (params->beta > 0.0) && ((fabs(params->beta) >= 1e-12) && (fabs(params->beta) <= 1000000000000.0)))) {
+        refused = 3; /* beta: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
+    } else if (!(((0.0*params->u_min) == 0.0))) {
+        refused = 4; /* u_min: finite */
+    } else if (!(((0.0*params->u_max) == 0.0))) {
+        refused = 5; /* u_max: finite */
+    } else if (!((params->u_min < params->u_max))) {
+        refused = 5; /* u_max: u_min < u_max */
+    } else if (!(((0.0*params->state_max) == 0.0) && (params->state_max > 0.0))) {
+        refused = 6; /* state_max: finite, > 0 */
+    } else if (!(((0.0*params->input_max) == 0.0) && (params->input_max > 0.0))) {
+        refused = 7; /* input_max: finite, > 0 */
+    } else {
+        refused = 0;
+    }
+    return refused;
+}
+
+/* Parameters that passed custom_fosm_params_check into the state: the copies the step reads and
+ * what it derives from them. */
+static void custom_fosm_apply(custom_fosm_state_t *state, const custom_fosm_params_t *params)
+{
+    state->Ts = params->Ts;
+    state->rho = params->rho;
+    state->beta = params->beta;
+    state->u_min = params->u_min;
+    state->u_max = params->u_max;
+    state->state_max = params->state_max;
+    state->input_max = params->input_max;
     state->pre0 = -params->beta;
     state->pre1 = -params->rho;
+}
+
+int custom_fosm_retune(custom_fosm_state_t *state, const custom_fosm_params_t *params)
+{
+    int refused = custom_fosm_params_check(params);
+    if ((refused == 0) && !(params->Ts == state->Ts)) {
+        refused = 1; /* Ts is fixed after init */
+    }
+    if (refused == 0) {
+        custom_fosm_apply(state, params);
+        if (custom_fosm_nan_equal() != 0) {
+            state->config_fault = CUSTOM_FOSM_FAULT_CONFIG;
+        } else {
+            state->config_fault = 0;
+        }
+    }
+    return refused;
 }
 
 void custom_fosm_init(custom_fosm_state_t *state, const custom_fosm_params_t *params)
 {
     state->u_last = 0.0;
-    custom_fosm_retune(state, params);
+    custom_fosm_apply(state, params);
+    /* an if, not a conditional expression: the macro's value is not widened (MISRA 10.6) */
+    if ((custom_fosm_nan_equal() != 0) || (custom_fosm_params_check(params) != 0)) {
+        state->config_fault = CUSTOM_FOSM_FAULT_CONFIG;
+    } else {
+        state->config_fault = 0;
+    }
 }
 
 void custom_fosm_reset(custom_fosm_state_t *state, const custom_fosm_params_t *params)
@@ -70,15 +147,16 @@ void custom_fosm_reset(custom_fosm_state_t *state, const custom_fosm_params_t *p
 void custom_fosm_step(custom_fosm_state_t *state, const custom_fosm_params_t *params,
                       const custom_fosm_in_t *in, custom_fosm_out_t *out)
 {
+    (void)params;
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
     const double w_hat = 0.0; /* disturbance estimate (this law has none) */
     const double sigma = e1 + e2; /* custom signal sigma */
     const double tau = e2*state->pre0 + state->pre1*custom_fosm_sign(sigma); /* custom signal tau */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
-    const double u = custom_fosm_clamp(u_raw, params->u_min, params->u_max); /* actuator command after saturation */
-    const double fault = (((fabs(in->x) <= params->input_max) && (fabs(in->y) <= params->input_max) && (fabs(in->xd) <= params->input_max) && (fabs(in->xd_dot) <= params->input_max) && (fabs(in->xd_ddot) <= params->input_max)) ? (((0.0*u + 0.0*sigma + 0.0*u_raw) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
-    if (fault == 0.0) {
+    const double u = custom_fosm_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation */
+    const double fault = (((fabs(in->x) <= state->input_max) && (fabs(in->y) <= state->input_max) && (fabs(in->xd) <= state->input_max) && (fabs(in->xd_dot) <= state->input_max) && (fabs(in->xd_ddot) <= state->input_max)) ? (((0.0*u + 0.0*sigma + 0.0*u_raw) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
+    if ((fault == 0.0) && (state->config_fault == 0)) {
         out->u = u;
         out->sigma = sigma;
         out->w_hat = w_hat;
@@ -89,7 +167,8 @@ void custom_fosm_step(custom_fosm_state_t *state, const custom_fosm_params_t *pa
         out->fault = 0;
         state->u_last = u;
     } else {
-        /* a fault: hold u, report 0 in the other outputs, keep the state */
+        /* a fault: hold u, report 0 in the other outputs, keep the state; the fault is the
+         * controller's own (init refused it) before any of this sample's */
         out->u = state->u_last;
         out->sigma = 0.0;
         out->w_hat = 0.0;
@@ -97,6 +176,6 @@ void custom_fosm_step(custom_fosm_state_t *state, const custom_fosm_params_t *pa
         out->e2 = 0.0;
         out->u_raw = 0.0;
         out->tau = 0.0;
-        out->fault = (int)fault;
+        out->fault = (state->config_fault != 0) ? state->config_fault : (int)fault;
     }
 }

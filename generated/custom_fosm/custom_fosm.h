@@ -25,24 +25,34 @@ extern "C" {
 #define CUSTOM_FOSM_N_STATES 1
 #define CUSTOM_FOSM_FAULT_INPUT 1   /* out->fault: an input NaN, infinite or beyond params->input_max */
 #define CUSTOM_FOSM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
+#define CUSTOM_FOSM_FAULT_CONFIG 3  /* out->fault: init refused the parameters, or this build lets a NaN equal itself */
 
 /* Tunable at run time; custom_fosm_params_default() fills in the spec's values.  After changing a
- * field of a running controller call custom_fosm_retune(). */
+ * field of a running controller call custom_fosm_retune(): a value outside its rule (the spec's
+ * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
-    double Ts; /* sample time Ts of the forward-Euler step, s */
-    double rho; /* custom gain (sign fixed by the spec) */
-    double beta; /* custom gain (sign fixed by the spec) */
-    double u_min; /* lower actuator limit */
-    double u_max; /* upper actuator limit */
-    double state_max; /* every state is kept within [-state_max, state_max] */
-    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is */
+    double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
+    double rho; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    double beta; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
+    double u_min; /* lower actuator limit; valid: finite */
+    double u_max; /* upper actuator limit; valid: finite; u_min < u_max */
+    double state_max; /* every state is kept within [-state_max, state_max]; valid: finite, > 0 */
+    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is; valid: finite, > 0 */
 } custom_fosm_params_t;
 
 /* Everything that persists between samples; set by custom_fosm_init(). */
 typedef struct {
     double u_last; /* last valid u: the output held on a fault */
+    double Ts; /* params->Ts as the last init or successful retune took it */
+    double rho; /* params->rho as the last init or successful retune took it */
+    double beta; /* params->beta as the last init or successful retune took it */
+    double u_min; /* params->u_min as the last init or successful retune took it */
+    double u_max; /* params->u_max as the last init or successful retune took it */
+    double state_max; /* params->state_max as the last init or successful retune took it */
+    double input_max; /* params->input_max as the last init or successful retune took it */
     double pre0; /* derived from the params = -beta, computed by init and retune */
     double pre1; /* derived from the params = -rho, computed by init and retune */
+    int config_fault; /* 0, or CUSTOM_FOSM_FAULT_CONFIG: every step faults (set by init) */
 } custom_fosm_state_t;
 
 /* Inputs at sample k. */
@@ -64,21 +74,29 @@ typedef struct {
     double e2; /* velocity error e2 = y - dx_d/dt */
     double u_raw; /* nominal compensation (2) before saturation */
     double tau; /* custom signal tau */
-    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
+    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } custom_fosm_out_t;
 
 /* Fill *params with the spec's values. */
 void custom_fosm_params_default(custom_fosm_params_t *params);
 
-/* Reset *state to its initial value (call before the first step, and to restart). */
+/* 0 when every field of *params satisfies its rule (given with each field), else the number of
+ * the first field that does not (1 for the first field of custom_fosm_params_t). */
+int custom_fosm_params_check(const custom_fosm_params_t *params);
+
+/* Reset *state to its initial value (call before the first step, and to restart).  Parameters
+ * that custom_fosm_params_check() refuses, or a build that lets a NaN compare equal to itself
+ * (-ffast-math with its macros undefined), make every step a fault (CUSTOM_FOSM_FAULT_CONFIG). */
 void custom_fosm_init(custom_fosm_state_t *state, const custom_fosm_params_t *params);
 
 /* Reset after a fault or a mode change: the same as custom_fosm_init(). */
 void custom_fosm_reset(custom_fosm_state_t *state, const custom_fosm_params_t *params);
 
-/* After changing *params at run time: recompute what the step derives from them once
- * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
-void custom_fosm_retune(custom_fosm_state_t *state, const custom_fosm_params_t *params);
+/* After changing *params at run time: check them (custom_fosm_params_check(); Ts may not change
+ * after init) and take them into the state -- the copies the step reads and what it derives from
+ * them once (reciprocals, Ts-scaled coefficients...) -- keeping the dynamic state.  Returns 0, or
+ * the number of the first refused field: then nothing changes, the step runs on as before. */
+int custom_fosm_retune(custom_fosm_state_t *state, const custom_fosm_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.
@@ -86,7 +104,10 @@ void custom_fosm_retune(custom_fosm_state_t *state, const custom_fosm_params_t *
  * from the inputs is NaN or infinite, out->fault is
  * CUSTOM_FOSM_FAULT_INPUT or CUSTOM_FOSM_FAULT_NUMERIC, out->u holds the last valid u (0 before the
  * first), the other outputs are 0 and the state does not change; the first sample with finite
- * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max].
+ * The step reads the parameters as custom_fosm_init() or the last successful custom_fosm_retune()
+ * took them (their copies in *state), never *params itself; after an init that refused them,
+ * every sample is a fault CUSTOM_FOSM_FAULT_CONFIG until a retune succeeds. */
 void custom_fosm_step(custom_fosm_state_t *state, const custom_fosm_params_t *params,
                       const custom_fosm_in_t *in, custom_fosm_out_t *out);
 

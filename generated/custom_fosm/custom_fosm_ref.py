@@ -20,6 +20,7 @@ from collections import namedtuple as _namedtuple
 INPUT_MAX = 1000.0
 N_STATES = 1
 PRECISION = "double"
+FAULT_CONFIG = 3  # out.fault: reset refused the parameters (the C's <NAME>_FAULT_CONFIG)
 
 PARAMS_DEFAULT = {
     "Ts": 0.0001,  # sample time Ts of the forward-Euler step, s
@@ -37,6 +38,9 @@ STATES = ("u_last",)
 DERIVED = ("pre0", "pre1",)
 
 Output = _namedtuple("Output", OUTPUTS)
+# every name the step, reset and retune read is _-prefixed, as a spec's names cannot be: a signal
+# of the law may be called Output (or prm, st) without shadowing it
+_Output = Output
 
 
 def _ieee(f, name):
@@ -123,10 +127,33 @@ class Params:
             setattr(self, key, float(value))
 
 
-class State:
-    """Persistent state (the C ``custom_fosm_state_t``)."""
+def _params_check(_prm):
+    """0 when every parameter satisfies its rule, else the number of the first that does not (1 for
+    the first of PARAMS_DEFAULT): the C's ``custom_fosm_params_check``."""
+    if not (((0.0*_prm.Ts) == 0.0) and (_prm.Ts >= 1e-09) and (_prm.Ts <= 1.0)):
+        return 1  # Ts: finite, >= 1e-09, <= 1, fixed after init
+    if not (((0.0*_prm.rho) == 0.0) and (_prm.rho > 0.0) and ((abs(_prm.rho) >= 1e-12) and (abs(_prm.rho) <= 1000000000000.0))):
+        return 2  # rho: finite, > 0, 1e-12 <= |rho| <= 1e+12
+    if not (((0.0*_prm.beta) == 0.0) and (_prm.beta > 0.0) and ((abs(_prm.beta) >= 1e-12) and (abs(_prm.beta) <= 1000000000000.0))):
+        return 3  # beta: finite, > 0, 1e-12 <= |beta| <= 1e+12
+    if not (((0.0*_prm.u_min) == 0.0)):
+        return 4  # u_min: finite
+    if not (((0.0*_prm.u_max) == 0.0)):
+        return 5  # u_max: finite
+    if not ((_prm.u_min < _prm.u_max)):
+        return 5  # u_max: u_min < u_max
+    if not (((0.0*_prm.state_max) == 0.0) and (_prm.state_max > 0.0)):
+        return 6  # state_max: finite, > 0
+    if not (((0.0*_prm.input_max) == 0.0) and (_prm.input_max > 0.0)):
+        return 7  # input_max: finite, > 0
+    return 0
 
-    __slots__ = STATES + DERIVED
+
+class State:
+    """Persistent state (the C ``custom_fosm_state_t``): the states, the parameters' copies the step
+    reads, the values derived from them and the controller's own fault."""
+
+    __slots__ = STATES + tuple(PARAMS_DEFAULT) + DERIVED + ("config_fault",)
 
 
 class Controller:
@@ -141,18 +168,41 @@ class Controller:
         self.reset()
 
     def reset(self):
-        """Back to the initial state (the C ``custom_fosm_init``)."""
-        prm = self.params
-        st = self.state
-        st.u_last = 0.0
-        self.retune()
+        """Back to the initial state (the C ``custom_fosm_init``): parameters outside their rules
+        make every step a fault (FAULT_CONFIG)."""
+        _prm = self.params
+        _st = self.state
+        _st.u_last = 0.0
+        self._apply()
+        _st.config_fault = FAULT_CONFIG if _params_check(_prm) != 0 else 0
+
+    def _apply(self):
+        # the parameters into the state: the copies the step reads and what it derives from them
+        _prm = self.params
+        _st = self.state
+        _st.Ts = _prm.Ts
+        _st.rho = _prm.rho
+        _st.beta = _prm.beta
+        _st.u_min = _prm.u_min
+        _st.u_max = _prm.u_max
+        _st.state_max = _prm.state_max
+        _st.input_max = _prm.input_max
+        _st.pre0 = -_prm.beta
+        _st.pre1 = -_prm.rho
 
     def retune(self):
-        """After changing ``self.params``: recompute what the step derives from them once."""
-        prm = self.params
-        st = self.state
-        st.pre0 = -prm.beta
-        st.pre1 = -prm.rho
+        """After changing ``self.params``: check them and take them into the state (the C's
+        ``custom_fosm_retune``).  Returns 0, or the number of the first refused parameter: then
+        nothing changes and the step runs on as before."""
+        _prm = self.params
+        _st = self.state
+        refused = _params_check(_prm)
+        if refused == 0 and not (_prm.Ts == _st.Ts):
+            refused = 1  # Ts is fixed after reset
+        if refused == 0:
+            self._apply()
+            _st.config_fault = 0
+        return refused
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
         """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, tau, fault)."""
@@ -162,18 +212,18 @@ class Controller:
         xd_dot = float(xd_dot)
         xd_ddot = float(xd_ddot)
         ude_enable = int(ude_enable)
-        prm = self.params
-        st = self.state
+        _st = self.state
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
         w_hat = 0.0  # disturbance estimate (this law has none)
         sigma = e1 + e2  # custom signal sigma
-        tau = e2*st.pre0 + st.pre1*_sign(sigma)  # custom signal tau
+        tau = e2*_st.pre0 + _st.pre1*_sign(sigma)  # custom signal tau
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
-        u = _clamp(u_raw, prm.u_min, prm.u_max)  # actuator command after saturation
-        fault = ((0.0 if ((0.0*u + 0.0*sigma + 0.0*u_raw) == 0.0) else 2.0) if ((abs(x) <= prm.input_max) and (abs(y) <= prm.input_max) and (abs(xd) <= prm.input_max) and (abs(xd_dot) <= prm.input_max) and (abs(xd_ddot) <= prm.input_max)) else 1.0)  # 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen)
-        if fault == 0.0:
-            st.u_last = u
-            return Output(u, sigma, w_hat, e1, e2, u_raw, tau, int(fault))
-        # a fault: hold u, report 0 in the other outputs, keep the state
-        return Output(st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, int(fault))
+        u = _clamp(u_raw, _st.u_min, _st.u_max)  # actuator command after saturation
+        fault = ((0.0 if ((0.0*u + 0.0*sigma + 0.0*u_raw) == 0.0) else 2.0) if ((abs(x) <= _st.input_max) and (abs(y) <= _st.input_max) and (abs(xd) <= _st.input_max) and (abs(xd_dot) <= _st.input_max) and (abs(xd_ddot) <= _st.input_max)) else 1.0)  # 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample)
+        if fault == 0.0 and _st.config_fault == 0:
+            _st.u_last = u
+            return _Output(u, sigma, w_hat, e1, e2, u_raw, tau, int(fault))
+        # a fault: hold u, report 0 in the other outputs, keep the state; the controller's own fault
+        # (reset refused the parameters) before any of this sample's
+        return _Output(_st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (_st.config_fault if _st.config_fault != 0 else int(fault)))

@@ -25,18 +25,20 @@ extern "C" {
 #define CUSTOM_NTSM_UDE_N_STATES 3
 #define CUSTOM_NTSM_UDE_FAULT_INPUT 1   /* out->fault: an input NaN, infinite or beyond params->input_max */
 #define CUSTOM_NTSM_UDE_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
+#define CUSTOM_NTSM_UDE_FAULT_CONFIG 3  /* out->fault: init refused the parameters, or this build lets a NaN equal itself */
 
 /* Tunable at run time; custom_ntsm_ude_params_default() fills in the spec's values.  After changing a
- * field of a running controller call custom_ntsm_ude_retune(). */
+ * field of a running controller call custom_ntsm_ude_retune(): a value outside its rule (the spec's
+ * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
-    double Ts; /* sample time Ts of the forward-Euler step, s */
-    double rho; /* custom gain (sign fixed by the spec) */
-    double T; /* custom gain (sign fixed by the spec) */
-    double k; /* custom gain (sign fixed by the spec) */
-    double u_min; /* lower actuator limit */
-    double u_max; /* upper actuator limit */
-    double state_max; /* every state is kept within [-state_max, state_max] */
-    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is */
+    double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
+    double rho; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    double T; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |T| <= 1e+12 */
+    double k; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |k| <= 1e+12 */
+    double u_min; /* lower actuator limit; valid: finite */
+    double u_max; /* upper actuator limit; valid: finite; u_min < u_max */
+    double state_max; /* every state is kept within [-state_max, state_max]; valid: finite, > 0 */
+    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is; valid: finite, > 0 */
 } custom_ntsm_ude_params_t;
 
 /* Everything that persists between samples; set by custom_ntsm_ude_init(). */
@@ -44,10 +46,19 @@ typedef struct {
     double wf; /* custom state wf */
     double wf_d; /* custom state wf_d */
     double u_last; /* last valid u: the output held on a fault */
+    double Ts; /* params->Ts as the last init or successful retune took it */
+    double rho; /* params->rho as the last init or successful retune took it */
+    double T; /* params->T as the last init or successful retune took it */
+    double k; /* params->k as the last init or successful retune took it */
+    double u_min; /* params->u_min as the last init or successful retune took it */
+    double u_max; /* params->u_max as the last init or successful retune took it */
+    double state_max; /* params->state_max as the last init or successful retune took it */
+    double input_max; /* params->input_max as the last init or successful retune took it */
     double pre0; /* derived from the params = -rho, computed by init and retune */
     double pre1; /* derived from the params = Ts/T**2, computed by init and retune */
     double pre2; /* derived from the params = -2*Ts*k/T, computed by init and retune */
     double pre3; /* derived from the params = -state_max, computed by init and retune */
+    int config_fault; /* 0, or CUSTOM_NTSM_UDE_FAULT_CONFIG: every step faults (set by init) */
 } custom_ntsm_ude_state_t;
 
 /* Inputs at sample k. */
@@ -72,21 +83,29 @@ typedef struct {
     double u_n; /* custom signal u_n */
     double tau; /* custom signal tau */
     double v; /* custom signal v */
-    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
+    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } custom_ntsm_ude_out_t;
 
 /* Fill *params with the spec's values. */
 void custom_ntsm_ude_params_default(custom_ntsm_ude_params_t *params);
 
-/* Reset *state to its initial value (call before the first step, and to restart). */
+/* 0 when every field of *params satisfies its rule (given with each field), else the number of
+ * the first field that does not (1 for the first field of custom_ntsm_ude_params_t). */
+int custom_ntsm_ude_params_check(const custom_ntsm_ude_params_t *params);
+
+/* Reset *state to its initial value (call before the first step, and to restart).  Parameters
+ * that custom_ntsm_ude_params_check() refuses, or a build that lets a NaN compare equal to itself
+ * (-ffast-math with its macros undefined), make every step a fault (CUSTOM_NTSM_UDE_FAULT_CONFIG). */
 void custom_ntsm_ude_init(custom_ntsm_ude_state_t *state, const custom_ntsm_ude_params_t *params);
 
 /* Reset after a fault or a mode change: the same as custom_ntsm_ude_init(). */
 void custom_ntsm_ude_reset(custom_ntsm_ude_state_t *state, const custom_ntsm_ude_params_t *params);
 
-/* After changing *params at run time: recompute what the step derives from them once
- * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
-void custom_ntsm_ude_retune(custom_ntsm_ude_state_t *state, const custom_ntsm_ude_params_t *params);
+/* After changing *params at run time: check them (custom_ntsm_ude_params_check(); Ts may not change
+ * after init) and take them into the state -- the copies the step reads and what it derives from
+ * them once (reciprocals, Ts-scaled coefficients...) -- keeping the dynamic state.  Returns 0, or
+ * the number of the first refused field: then nothing changes, the step runs on as before. */
+int custom_ntsm_ude_retune(custom_ntsm_ude_state_t *state, const custom_ntsm_ude_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.
@@ -94,7 +113,10 @@ void custom_ntsm_ude_retune(custom_ntsm_ude_state_t *state, const custom_ntsm_ud
  * from the inputs is NaN or infinite, out->fault is
  * CUSTOM_NTSM_UDE_FAULT_INPUT or CUSTOM_NTSM_UDE_FAULT_NUMERIC, out->u holds the last valid u (0 before the
  * first), the other outputs are 0 and the state does not change; the first sample with finite
- * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max].
+ * The step reads the parameters as custom_ntsm_ude_init() or the last successful custom_ntsm_ude_retune()
+ * took them (their copies in *state), never *params itself; after an init that refused them,
+ * every sample is a fault CUSTOM_NTSM_UDE_FAULT_CONFIG until a retune succeeds. */
 void custom_ntsm_ude_step(custom_ntsm_ude_state_t *state, const custom_ntsm_ude_params_t *params,
                           const custom_ntsm_ude_in_t *in, custom_ntsm_ude_out_t *out);
 

@@ -28,6 +28,11 @@
 #pragma GCC optimize("fp-contract=off")
 #endif
 
+/* Unsuffixed constants are doubles: -fsingle-precision-constant would round every one of them to
+ * float (u changes in the 9th digit) without a word.  16777217 = 2^24 + 1 is exact in a double,
+ * not in a float, so this integer constant expression (C99 and C++) is a negative array size there. */
+typedef char paper_sim_c_double_constants[((long)16777217.0 == 16777217L) ? 1 : -1];
+
 /* The real cube root of a >= 0 in arithmetic only: a first guess from the bit pattern (the
  * exponent divided by 3), two Halley steps and a Newton step -- within 3 ulp of the correctly
  * rounded root.  Inputs below 2^-1000 (subnormals included) and above 2^1000 are scaled by
@@ -74,24 +79,98 @@ static double paper_sim_clamp(double v, double lo, double hi)
     return (v > hi) ? hi : ((v < lo) ? lo : v);
 }
 
+/* 1 when this build lets a NaN compare equal to itself -- -ffast-math or -ffinite-math-only with
+ * their macros undefined (-U__FAST_MATH__), clang's -fno-honor-nans: no #error can see those, and
+ * every NaN guard of the step is then gone.  The NaN is volatile, so only the comparison is left
+ * to the build's rules; init then marks the controller faulty, and every step faults.
+ * The contract below is what a static analyser may assume instead of the body: IEEE arithmetic,
+ * the semantics it analyses in (to it, the NaN itself is an alarm). */
+/*@ assigns \result \from \nothing;
+    ensures \result == 0; */
+static int paper_sim_nan_equal(void)
+{
+    volatile double probe = (double)NAN; /* NAN is a float constant */
+    const double value = probe;
+    return (value == value) ? 1 : 0;
+}
+
 void paper_sim_params_default(paper_sim_params_t *params)
 {
     params->Ts = 0.0001;
     params->rho = 150.0;
     params->T = 0.02;
     params->k = 2.0;
+    params->beta = 1.0;
     params->u_min = -100.0;
     params->u_max = 100.0;
     params->state_max = 1000000.0;
     params->input_max = 1000.0;
 }
 
-void paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params)
+int paper_sim_params_check(const paper_sim_params_t *params)
 {
+    int refused; /* one exit (MISRA 15.5): the first rule broken, in field order */
+    if (!(((0.0*params->Ts) == 0.0) && (params->Ts >= 1e-09) && (params->Ts <= 1.0))) {
+        refused = 1; /* Ts: finite, >= 1e-09, <= 1, fixed after init */
+    } else if (!(((0.0*params->rho) == 0.0) && (params->rho > 0.0) && ((fabs(params->rho) >= 1e-12) && (fabs(params->rho) <= 1000000000000.0)))) {
+        refused = 2; /* rho: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    } else if (!(((0.0*params->T) == 0.0) && (params->T > 0.0) && ((fabs(params->T) >= 1e-12) && (fabs(params->T) <= 1000000000000.0)))) {
+        refused = 3; /* T: finite, > 0, 1e-12 <= |T| <= 1e+12 */
+    } else if (!(((0.0*params->k) == 0.0) && (params->k > 0.0) && ((fabs(params->k) >= 1e-12) && (fabs(params->k) <= 1000000000000.0)))) {
+        refused = 4; /* k: finite, > 0, 1e-12 <= |k| <= 1e+12 */
+    } else if (!(((0.0*params->beta) == 0.0) && (params->beta > 0.0) && ((fabs(params->beta) >= 1e-12) && (fabs(params->beta) <= 1000000000000.0)))) {
+        refused = 5; /* beta: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
+    } else if (!(((0.0*params->u_min) == 0.0))) {
+        refused = 6; /* u_min: finite */
+    } else if (!(((0.0*params->u_max) == 0.0))) {
+        refused = 7; /* u_max: finite */
+    } else if (!((params->u_min < params->u_max))) {
+        refused = 7; /* u_max: u_min < u_max */
+    } else if (!(((0.0*params->state_max) == 0.0) && (params->state_max > 0.0))) {
+        refused = 8; /* state_max: finite, > 0 */
+    } else if (!(((0.0*params->input_max) == 0.0) && (params->input_max > 0.0))) {
+        refused = 9; /* input_max: finite, > 0 */
+    } else {
+        refused = 0;
+    }
+    return refused;
+}
+
+/* Parameters that passed paper_sim_params_check into the state: the copies the step reads and
+ * what it derives from them. */
+static void paper_sim_apply(paper_sim_state_t *state, const paper_sim_params_t *params)
+{
+    state->Ts = params->Ts;
+    state->rho = params->rho;
+    state->T = params->T;
+    state->k = params->k;
+    state->beta = params->beta;
+    state->u_min = params->u_min;
+    state->u_max = params->u_max;
+    state->state_max = params->state_max;
+    state->input_max = params->input_max;
     state->pre0 = -params->rho;
-    state->pre1 = params->Ts/(params->T*params->T);
-    state->pre2 = -(2.0*params->Ts*params->k)/params->T;
-    state->pre3 = -params->state_max;
+    state->pre1 = -(3.0/5.0)/params->beta;
+    state->pre2 = params->Ts/(params->T*params->T);
+    state->pre3 = -(2.0*params->Ts*params->k)/params->T;
+    state->pre4 = -params->state_max;
+}
+
+int paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params)
+{
+    int refused = paper_sim_params_check(params);
+    if ((refused == 0) && !(params->Ts == state->Ts)) {
+        refused = 1; /* Ts is fixed after init */
+    }
+    if (refused == 0) {
+        paper_sim_apply(state, params);
+        if (paper_sim_nan_equal() != 0) {
+            state->config_fault = PAPER_SIM_FAULT_CONFIG;
+        } else {
+            state->config_fault = 0;
+        }
+    }
+    return refused;
 }
 
 void paper_sim_init(paper_sim_state_t *state, const paper_sim_params_t *params)
@@ -99,7 +178,13 @@ void paper_sim_init(paper_sim_state_t *state, const paper_sim_params_t *params)
     state->zf0 = 0.0;
     state->zf1 = 0.0;
     state->u_last = 0.0;
-    paper_sim_retune(state, params);
+    paper_sim_apply(state, params);
+    /* an if, not a conditional expression: the macro's value is not widened (MISRA 10.6) */
+    if ((paper_sim_nan_equal() != 0) || (paper_sim_params_check(params) != 0)) {
+        state->config_fault = PAPER_SIM_FAULT_CONFIG;
+    } else {
+        state->config_fault = 0;
+    }
 }
 
 void paper_sim_reset(paper_sim_state_t *state, const paper_sim_params_t *params)
@@ -110,26 +195,27 @@ void paper_sim_reset(paper_sim_state_t *state, const paper_sim_params_t *params)
 void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
                     const paper_sim_in_t *in, paper_sim_out_t *out)
 {
+    (void)params;
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
     const double abs_e2 = fabs(e2); /* |e2| */
     const double cbrt_e2 = paper_sim_cbrt(abs_e2); /* cube root of |e2| */
     const double pow_e2 = (cbrt_e2*cbrt_e2); /* |e2|^(2/3): one root for both powers */
-    const double sigma = e1 + e2*pow_e2; /* sliding variable (5) */
-    const double cse0 = ((3.0/5.0))*((-e2 > 0.0) ? -cbrt_e2 : cbrt_e2);
-    const double u_eq = -cse0 + state->pre0*sigma; /* equivalent control (8) */
+    const double sigma = e1 + e2*pow_e2*state->beta; /* sliding variable (5), with the surface gain beta */
+    const double cse0 = state->pre1*((-e2 > 0.0) ? -cbrt_e2 : cbrt_e2);
+    const double u_eq = cse0 + state->pre0*sigma; /* equivalent control (8) */
     const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
     const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     const double tau = u_eq + u_n; /* virtual control (7) */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
-    const double u = paper_sim_clamp(u_raw, params->u_min, params->u_max); /* actuator command after saturation */
-    const double v = in->xd_ddot - cse0 - u; /* estimator input rho*sigma - u_n(applied) of (11) */
-    const double zf0_euler = state->zf0 + state->zf1*params->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
-    const double zf1_euler = state->zf1 + state->pre1*(v - state->zf0) + state->pre2*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */
-    const double fault = (((fabs(in->x) <= params->input_max) && (fabs(in->y) <= params->input_max) && (fabs(in->xd) <= params->input_max) && (fabs(in->xd_dot) <= params->input_max) && (fabs(in->xd_ddot) <= params->input_max)) ? (((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
-    const double zf0_next = paper_sim_clamp(zf0_euler, state->pre3, params->state_max); /* zf0 at k+1, within +-state_max */
-    const double zf1_next = paper_sim_clamp(zf1_euler, state->pre3, params->state_max); /* zf1 at k+1, within +-state_max */
-    if (fault == 0.0) {
+    const double u = paper_sim_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation */
+    const double v = cse0 + in->xd_ddot - u; /* estimator input rho*sigma - u_n(applied) of (11) */
+    const double zf0_euler = state->zf0 + state->zf1*state->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
+    const double zf1_euler = state->zf1 + state->pre2*(v - state->zf0) + state->pre3*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */
+    const double fault = (((fabs(in->x) <= state->input_max) && (fabs(in->y) <= state->input_max) && (fabs(in->xd) <= state->input_max) && (fabs(in->xd_dot) <= state->input_max) && (fabs(in->xd_ddot) <= state->input_max)) ? (((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
+    const double zf0_next = paper_sim_clamp(zf0_euler, state->pre4, state->state_max); /* zf0 at k+1, within +-state_max */
+    const double zf1_next = paper_sim_clamp(zf1_euler, state->pre4, state->state_max); /* zf1 at k+1, within +-state_max */
+    if ((fault == 0.0) && (state->config_fault == 0)) {
         out->u = u;
         out->sigma = sigma;
         out->w_hat = w_hat;
@@ -144,7 +230,8 @@ void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
         state->zf1 = zf1_next;
         state->u_last = u;
     } else {
-        /* a fault: hold u, report 0 in the other outputs, keep the state */
+        /* a fault: hold u, report 0 in the other outputs, keep the state; the fault is the
+         * controller's own (init refused it) before any of this sample's */
         out->u = state->u_last;
         out->sigma = 0.0;
         out->w_hat = 0.0;
@@ -154,6 +241,6 @@ void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
         out->u_eq = 0.0;
         out->u_n = 0.0;
         out->tau = 0.0;
-        out->fault = (int)fault;
+        out->fault = (state->config_fault != 0) ? state->config_fault : (int)fault;
     }
 }

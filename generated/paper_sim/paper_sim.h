@@ -27,18 +27,21 @@ extern "C" {
 #define PAPER_SIM_N_STATES 3
 #define PAPER_SIM_FAULT_INPUT 1   /* out->fault: an input NaN, infinite or beyond params->input_max */
 #define PAPER_SIM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
+#define PAPER_SIM_FAULT_CONFIG 3  /* out->fault: init refused the parameters, or this build lets a NaN equal itself */
 
 /* Tunable at run time; paper_sim_params_default() fills in the spec's values.  After changing a
- * field of a running controller call paper_sim_retune(). */
+ * field of a running controller call paper_sim_retune(): a value outside its rule (the spec's
+ * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
-    double Ts; /* sample time Ts of the forward-Euler step, s */
-    double rho; /* reaching gain rho of (8), 1/s */
-    double T; /* filter time constant T of G_f, s */
-    double k; /* filter damping k of (24) */
-    double u_min; /* lower actuator limit */
-    double u_max; /* upper actuator limit */
-    double state_max; /* every state is kept within [-state_max, state_max] */
-    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is */
+    double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
+    double rho; /* reaching gain rho of (8), 1/s; valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    double T; /* filter time constant T of G_f, s; valid: finite, > 0, 1e-12 <= |T| <= 1e+12 */
+    double k; /* filter damping k of (24); valid: finite, > 0, 1e-12 <= |k| <= 1e+12 */
+    double beta; /* surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1); valid: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
+    double u_min; /* lower actuator limit; valid: finite */
+    double u_max; /* upper actuator limit; valid: finite; u_min < u_max */
+    double state_max; /* every state is kept within [-state_max, state_max]; valid: finite, > 0 */
+    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is; valid: finite, > 0 */
 } paper_sim_params_t;
 
 /* Everything that persists between samples; set by paper_sim_init(). */
@@ -46,10 +49,21 @@ typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
     double u_last; /* last valid u: the output held on a fault */
+    double Ts; /* params->Ts as the last init or successful retune took it */
+    double rho; /* params->rho as the last init or successful retune took it */
+    double T; /* params->T as the last init or successful retune took it */
+    double k; /* params->k as the last init or successful retune took it */
+    double beta; /* params->beta as the last init or successful retune took it */
+    double u_min; /* params->u_min as the last init or successful retune took it */
+    double u_max; /* params->u_max as the last init or successful retune took it */
+    double state_max; /* params->state_max as the last init or successful retune took it */
+    double input_max; /* params->input_max as the last init or successful retune took it */
     double pre0; /* derived from the params = -rho, computed by init and retune */
-    double pre1; /* derived from the params = Ts/T**2, computed by init and retune */
-    double pre2; /* derived from the params = -2*Ts*k/T, computed by init and retune */
-    double pre3; /* derived from the params = -state_max, computed by init and retune */
+    double pre1; /* derived from the params = -3/(5*beta), computed by init and retune */
+    double pre2; /* derived from the params = Ts/T**2, computed by init and retune */
+    double pre3; /* derived from the params = -2*Ts*k/T, computed by init and retune */
+    double pre4; /* derived from the params = -state_max, computed by init and retune */
+    int config_fault; /* 0, or PAPER_SIM_FAULT_CONFIG: every step faults (set by init) */
 } paper_sim_state_t;
 
 /* Inputs at sample k. */
@@ -65,7 +79,7 @@ typedef struct {
 /* Outputs at sample k. */
 typedef struct {
     double u; /* actuator command after saturation */
-    double sigma; /* sliding variable (5) */
+    double sigma; /* sliding variable (5), with the surface gain beta */
     double w_hat; /* disturbance estimate (11): output of G_f */
     double e1; /* position error e1 = x - x_d */
     double e2; /* velocity error e2 = y - dx_d/dt */
@@ -73,21 +87,29 @@ typedef struct {
     double u_eq; /* equivalent control (8) */
     double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     double tau; /* virtual control (7) */
-    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
+    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } paper_sim_out_t;
 
 /* Fill *params with the spec's values. */
 void paper_sim_params_default(paper_sim_params_t *params);
 
-/* Reset *state to its initial value (call before the first step, and to restart). */
+/* 0 when every field of *params satisfies its rule (given with each field), else the number of
+ * the first field that does not (1 for the first field of paper_sim_params_t). */
+int paper_sim_params_check(const paper_sim_params_t *params);
+
+/* Reset *state to its initial value (call before the first step, and to restart).  Parameters
+ * that paper_sim_params_check() refuses, or a build that lets a NaN compare equal to itself
+ * (-ffast-math with its macros undefined), make every step a fault (PAPER_SIM_FAULT_CONFIG). */
 void paper_sim_init(paper_sim_state_t *state, const paper_sim_params_t *params);
 
 /* Reset after a fault or a mode change: the same as paper_sim_init(). */
 void paper_sim_reset(paper_sim_state_t *state, const paper_sim_params_t *params);
 
-/* After changing *params at run time: recompute what the step derives from them once
- * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
-void paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params);
+/* After changing *params at run time: check them (paper_sim_params_check(); Ts may not change
+ * after init) and take them into the state -- the copies the step reads and what it derives from
+ * them once (reciprocals, Ts-scaled coefficients...) -- keeping the dynamic state.  Returns 0, or
+ * the number of the first refused field: then nothing changes, the step runs on as before. */
+int paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.
@@ -95,7 +117,10 @@ void paper_sim_retune(paper_sim_state_t *state, const paper_sim_params_t *params
  * from the inputs is NaN or infinite, out->fault is
  * PAPER_SIM_FAULT_INPUT or PAPER_SIM_FAULT_NUMERIC, out->u holds the last valid u (0 before the
  * first), the other outputs are 0 and the state does not change; the first sample with finite
- * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max].
+ * The step reads the parameters as paper_sim_init() or the last successful paper_sim_retune()
+ * took them (their copies in *state), never *params itself; after an init that refused them,
+ * every sample is a fault PAPER_SIM_FAULT_CONFIG until a retune succeeds. */
 void paper_sim_step(paper_sim_state_t *state, const paper_sim_params_t *params,
                     const paper_sim_in_t *in, paper_sim_out_t *out);
 

@@ -22,12 +22,14 @@ Q = 3
 INPUT_MAX = 1000.0
 N_STATES = 3
 PRECISION = "double"
+FAULT_CONFIG = 3  # out.fault: reset refused the parameters (the C's <NAME>_FAULT_CONFIG)
 
 PARAMS_DEFAULT = {
     "Ts": 0.0001,  # sample time Ts of the forward-Euler step, s
     "rho": 150.0,  # reaching gain rho of (8), 1/s
     "T": 0.02,  # filter time constant T of G_f, s
     "k": 2.0,  # filter damping k of (24)
+    "beta": 1.0,  # surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1)
     "u_min": -100.0,  # lower actuator limit
     "u_max": 100.0,  # upper actuator limit
     "state_max": 1000000.0,  # every state is kept within [-state_max, state_max]
@@ -37,9 +39,12 @@ PARAMS_DEFAULT = {
 INPUTS = ("x", "y", "xd", "xd_dot", "xd_ddot", "ude_enable",)
 OUTPUTS = ("u", "sigma", "w_hat", "e1", "e2", "u_raw", "u_eq", "u_n", "tau", "fault",)
 STATES = ("zf0", "zf1", "u_last",)
-DERIVED = ("pre0", "pre1", "pre2", "pre3",)
+DERIVED = ("pre0", "pre1", "pre2", "pre3", "pre4",)
 
 Output = _namedtuple("Output", OUTPUTS)
+# every name the step, reset and retune read is _-prefixed, as a spec's names cannot be: a signal
+# of the law may be called Output (or prm, st) without shadowing it
+_Output = Output
 
 
 def _ieee(f, name):
@@ -126,10 +131,37 @@ class Params:
             setattr(self, key, float(value))
 
 
-class State:
-    """Persistent state (the C ``paper_sim_state_t``)."""
+def _params_check(_prm):
+    """0 when every parameter satisfies its rule, else the number of the first that does not (1 for
+    the first of PARAMS_DEFAULT): the C's ``paper_sim_params_check``."""
+    if not (((0.0*_prm.Ts) == 0.0) and (_prm.Ts >= 1e-09) and (_prm.Ts <= 1.0)):
+        return 1  # Ts: finite, >= 1e-09, <= 1, fixed after init
+    if not (((0.0*_prm.rho) == 0.0) and (_prm.rho > 0.0) and ((abs(_prm.rho) >= 1e-12) and (abs(_prm.rho) <= 1000000000000.0))):
+        return 2  # rho: finite, > 0, 1e-12 <= |rho| <= 1e+12
+    if not (((0.0*_prm.T) == 0.0) and (_prm.T > 0.0) and ((abs(_prm.T) >= 1e-12) and (abs(_prm.T) <= 1000000000000.0))):
+        return 3  # T: finite, > 0, 1e-12 <= |T| <= 1e+12
+    if not (((0.0*_prm.k) == 0.0) and (_prm.k > 0.0) and ((abs(_prm.k) >= 1e-12) and (abs(_prm.k) <= 1000000000000.0))):
+        return 4  # k: finite, > 0, 1e-12 <= |k| <= 1e+12
+    if not (((0.0*_prm.beta) == 0.0) and (_prm.beta > 0.0) and ((abs(_prm.beta) >= 1e-12) and (abs(_prm.beta) <= 1000000000000.0))):
+        return 5  # beta: finite, > 0, 1e-12 <= |beta| <= 1e+12
+    if not (((0.0*_prm.u_min) == 0.0)):
+        return 6  # u_min: finite
+    if not (((0.0*_prm.u_max) == 0.0)):
+        return 7  # u_max: finite
+    if not ((_prm.u_min < _prm.u_max)):
+        return 7  # u_max: u_min < u_max
+    if not (((0.0*_prm.state_max) == 0.0) and (_prm.state_max > 0.0)):
+        return 8  # state_max: finite, > 0
+    if not (((0.0*_prm.input_max) == 0.0) and (_prm.input_max > 0.0)):
+        return 9  # input_max: finite, > 0
+    return 0
 
-    __slots__ = STATES + DERIVED
+
+class State:
+    """Persistent state (the C ``paper_sim_state_t``): the states, the parameters' copies the step
+    reads, the values derived from them and the controller's own fault."""
+
+    __slots__ = STATES + tuple(PARAMS_DEFAULT) + DERIVED + ("config_fault",)
 
 
 class Controller:
@@ -144,22 +176,48 @@ class Controller:
         self.reset()
 
     def reset(self):
-        """Back to the initial state (the C ``paper_sim_init``)."""
-        prm = self.params
-        st = self.state
-        st.zf0 = 0.0
-        st.zf1 = 0.0
-        st.u_last = 0.0
-        self.retune()
+        """Back to the initial state (the C ``paper_sim_init``): parameters outside their rules
+        make every step a fault (FAULT_CONFIG)."""
+        _prm = self.params
+        _st = self.state
+        _st.zf0 = 0.0
+        _st.zf1 = 0.0
+        _st.u_last = 0.0
+        self._apply()
+        _st.config_fault = FAULT_CONFIG if _params_check(_prm) != 0 else 0
+
+    def _apply(self):
+        # the parameters into the state: the copies the step reads and what it derives from them
+        _prm = self.params
+        _st = self.state
+        _st.Ts = _prm.Ts
+        _st.rho = _prm.rho
+        _st.T = _prm.T
+        _st.k = _prm.k
+        _st.beta = _prm.beta
+        _st.u_min = _prm.u_min
+        _st.u_max = _prm.u_max
+        _st.state_max = _prm.state_max
+        _st.input_max = _prm.input_max
+        _st.pre0 = -_prm.rho
+        _st.pre1 = -_div((3.0/5.0), _prm.beta)
+        _st.pre2 = _div(_prm.Ts, (_prm.T*_prm.T))
+        _st.pre3 = -_div((2.0*_prm.Ts*_prm.k), _prm.T)
+        _st.pre4 = -_prm.state_max
 
     def retune(self):
-        """After changing ``self.params``: recompute what the step derives from them once."""
-        prm = self.params
-        st = self.state
-        st.pre0 = -prm.rho
-        st.pre1 = _div(prm.Ts, (prm.T*prm.T))
-        st.pre2 = -_div((2.0*prm.Ts*prm.k), prm.T)
-        st.pre3 = -prm.state_max
+        """After changing ``self.params``: check them and take them into the state (the C's
+        ``paper_sim_retune``).  Returns 0, or the number of the first refused parameter: then
+        nothing changes and the step runs on as before."""
+        _prm = self.params
+        _st = self.state
+        refused = _params_check(_prm)
+        if refused == 0 and not (_prm.Ts == _st.Ts):
+            refused = 1  # Ts is fixed after reset
+        if refused == 0:
+            self._apply()
+            _st.config_fault = 0
+        return refused
 
     def step(self, x, y, xd, xd_dot, xd_ddot, ude_enable=True):
         """One sample; returns an Output namedtuple (u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, fault)."""
@@ -169,31 +227,31 @@ class Controller:
         xd_dot = float(xd_dot)
         xd_ddot = float(xd_ddot)
         ude_enable = int(ude_enable)
-        prm = self.params
-        st = self.state
+        _st = self.state
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
         abs_e2 = abs(e2)  # |e2|
         cbrt_e2 = _cbrt(abs_e2)  # cube root of |e2|
         pow_e2 = (cbrt_e2*cbrt_e2)  # |e2|^(2/3): one root for both powers
-        sigma = e1 + e2*pow_e2  # sliding variable (5)
-        cse0 = ((3.0/5.0))*(-cbrt_e2 if (-e2 > 0.0) else cbrt_e2)
-        u_eq = -cse0 + st.pre0*sigma  # equivalent control (8)
-        w_hat = st.zf0  # disturbance estimate (11): output of G_f
+        sigma = e1 + e2*pow_e2*_st.beta  # sliding variable (5), with the surface gain beta
+        cse0 = _st.pre1*(-cbrt_e2 if (-e2 > 0.0) else cbrt_e2)
+        u_eq = cse0 + _st.pre0*sigma  # equivalent control (8)
+        w_hat = _st.zf0  # disturbance estimate (11): output of G_f
         u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
         tau = u_eq + u_n  # virtual control (7)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
-        u = _clamp(u_raw, prm.u_min, prm.u_max)  # actuator command after saturation
-        v = xd_ddot - cse0 - u  # estimator input rho*sigma - u_n(applied) of (11)
-        zf0_euler = st.zf0 + st.zf1*prm.Ts  # zf0 at k+1 (forward Euler), before the clamp
-        zf1_euler = st.zf1 + st.pre1*(v - st.zf0) + st.pre2*st.zf1  # zf1 at k+1 (forward Euler), before the clamp
-        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((abs(x) <= prm.input_max) and (abs(y) <= prm.input_max) and (abs(xd) <= prm.input_max) and (abs(xd_dot) <= prm.input_max) and (abs(xd_ddot) <= prm.input_max)) else 1.0)  # 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen)
-        zf0_next = _clamp(zf0_euler, st.pre3, prm.state_max)  # zf0 at k+1, within +-state_max
-        zf1_next = _clamp(zf1_euler, st.pre3, prm.state_max)  # zf1 at k+1, within +-state_max
-        if fault == 0.0:
-            st.zf0 = zf0_next
-            st.zf1 = zf1_next
-            st.u_last = u
-            return Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, int(fault))
-        # a fault: hold u, report 0 in the other outputs, keep the state
-        return Output(st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, int(fault))
+        u = _clamp(u_raw, _st.u_min, _st.u_max)  # actuator command after saturation
+        v = cse0 + xd_ddot - u  # estimator input rho*sigma - u_n(applied) of (11)
+        zf0_euler = _st.zf0 + _st.zf1*_st.Ts  # zf0 at k+1 (forward Euler), before the clamp
+        zf1_euler = _st.zf1 + _st.pre2*(v - _st.zf0) + _st.pre3*_st.zf1  # zf1 at k+1 (forward Euler), before the clamp
+        fault = ((0.0 if ((0.0*u + 0.0*u_raw + 0.0*zf0_euler + 0.0*zf1_euler) == 0.0) else 2.0) if ((abs(x) <= _st.input_max) and (abs(y) <= _st.input_max) and (abs(xd) <= _st.input_max) and (abs(xd_dot) <= _st.input_max) and (abs(xd_ddot) <= _st.input_max)) else 1.0)  # 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample)
+        zf0_next = _clamp(zf0_euler, _st.pre4, _st.state_max)  # zf0 at k+1, within +-state_max
+        zf1_next = _clamp(zf1_euler, _st.pre4, _st.state_max)  # zf1 at k+1, within +-state_max
+        if fault == 0.0 and _st.config_fault == 0:
+            _st.zf0 = zf0_next
+            _st.zf1 = zf1_next
+            _st.u_last = u
+            return _Output(u, sigma, w_hat, e1, e2, u_raw, u_eq, u_n, tau, int(fault))
+        # a fault: hold u, report 0 in the other outputs, keep the state; the controller's own fault
+        # (reset refused the parameters) before any of this sample's
+        return _Output(_st.u_last, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (_st.config_fault if _st.config_fault != 0 else int(fault)))

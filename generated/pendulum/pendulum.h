@@ -27,22 +27,25 @@ extern "C" {
 #define PENDULUM_N_STATES 3
 #define PENDULUM_FAULT_INPUT 1   /* out->fault: an input NaN, infinite or beyond params->input_max */
 #define PENDULUM_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
+#define PENDULUM_FAULT_CONFIG 3  /* out->fault: init refused the parameters, or this build lets a NaN equal itself */
 
 /* Tunable at run time; pendulum_params_default() fills in the spec's values.  After changing a
- * field of a running controller call pendulum_retune(). */
+ * field of a running controller call pendulum_retune(): a value outside its rule (the spec's
+ * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
-    double Ts; /* sample time Ts of the forward-Euler step, s */
-    double rho; /* reaching gain rho of (8), 1/s */
-    double T; /* filter time constant T of G_f, s */
-    double k; /* filter damping k of (24) */
-    double u_min; /* lower actuator limit [N*m] */
-    double u_max; /* upper actuator limit [N*m] */
-    double g0; /* nominal plant parameter [m/s^2] */
-    double l; /* nominal plant parameter [m] */
-    double c; /* nominal plant parameter [1/s] */
-    double m; /* nominal plant parameter [kg] */
-    double state_max; /* every state is kept within [-state_max, state_max] */
-    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is */
+    double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
+    double rho; /* reaching gain rho of (8), 1/s; valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    double T; /* filter time constant T of G_f, s; valid: finite, > 0, 1e-12 <= |T| <= 1e+12 */
+    double k; /* filter damping k of (24); valid: finite, > 0, 1e-12 <= |k| <= 1e+12 */
+    double beta; /* surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1); valid: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
+    double u_min; /* lower actuator limit [N*m]; valid: finite */
+    double u_max; /* upper actuator limit [N*m]; valid: finite; u_min < u_max */
+    double g0; /* nominal plant parameter [m/s^2]; valid: finite, > 0 */
+    double l; /* nominal plant parameter [m]; valid: finite, > 0 */
+    double c; /* nominal plant parameter [1/s]; valid: finite, > 0 */
+    double m; /* nominal plant parameter [kg]; valid: finite, > 0 */
+    double state_max; /* every state is kept within [-state_max, state_max]; valid: finite, > 0 */
+    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is; valid: finite, > 0 */
 } pendulum_params_t;
 
 /* Everything that persists between samples; set by pendulum_init(). */
@@ -50,13 +53,28 @@ typedef struct {
     double zf0; /* G_f state: w_hat */
     double zf1; /* G_f state: d/dt w_hat */
     double u_last; /* last valid u: the output held on a fault */
+    double Ts; /* params->Ts as the last init or successful retune took it */
+    double rho; /* params->rho as the last init or successful retune took it */
+    double T; /* params->T as the last init or successful retune took it */
+    double k; /* params->k as the last init or successful retune took it */
+    double beta; /* params->beta as the last init or successful retune took it */
+    double u_min; /* params->u_min as the last init or successful retune took it */
+    double u_max; /* params->u_max as the last init or successful retune took it */
+    double g0; /* params->g0 as the last init or successful retune took it */
+    double l; /* params->l as the last init or successful retune took it */
+    double c; /* params->c as the last init or successful retune took it */
+    double m; /* params->m as the last init or successful retune took it */
+    double state_max; /* params->state_max as the last init or successful retune took it */
+    double input_max; /* params->input_max as the last init or successful retune took it */
     double pre0; /* derived from the params = -rho, computed by init and retune */
-    double pre1; /* derived from the params = g0/l, computed by init and retune */
-    double pre2; /* derived from the params = l**2*m, computed by init and retune */
-    double pre3; /* derived from the params = -1/(l**2*m), computed by init and retune */
-    double pre4; /* derived from the params = Ts/T**2, computed by init and retune */
-    double pre5; /* derived from the params = -2*Ts*k/T, computed by init and retune */
-    double pre6; /* derived from the params = -state_max, computed by init and retune */
+    double pre1; /* derived from the params = -3/(5*beta), computed by init and retune */
+    double pre2; /* derived from the params = g0/l, computed by init and retune */
+    double pre3; /* derived from the params = l**2*m, computed by init and retune */
+    double pre4; /* derived from the params = -1/(l**2*m), computed by init and retune */
+    double pre5; /* derived from the params = Ts/T**2, computed by init and retune */
+    double pre6; /* derived from the params = -2*Ts*k/T, computed by init and retune */
+    double pre7; /* derived from the params = -state_max, computed by init and retune */
+    int config_fault; /* 0, or PENDULUM_FAULT_CONFIG: every step faults (set by init) */
 } pendulum_state_t;
 
 /* Inputs at sample k. */
@@ -72,7 +90,7 @@ typedef struct {
 /* Outputs at sample k. */
 typedef struct {
     double u; /* actuator command after saturation */
-    double sigma; /* sliding variable (5) */
+    double sigma; /* sliding variable (5), with the surface gain beta */
     double w_hat; /* disturbance estimate (11): output of G_f */
     double e1; /* position error e1 = x - x_d */
     double e2; /* velocity error e2 = y - dx_d/dt */
@@ -80,21 +98,29 @@ typedef struct {
     double u_eq; /* equivalent control (8) */
     double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
     double tau; /* virtual control (7) */
-    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
+    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } pendulum_out_t;
 
 /* Fill *params with the spec's values. */
 void pendulum_params_default(pendulum_params_t *params);
 
-/* Reset *state to its initial value (call before the first step, and to restart). */
+/* 0 when every field of *params satisfies its rule (given with each field), else the number of
+ * the first field that does not (1 for the first field of pendulum_params_t). */
+int pendulum_params_check(const pendulum_params_t *params);
+
+/* Reset *state to its initial value (call before the first step, and to restart).  Parameters
+ * that pendulum_params_check() refuses, or a build that lets a NaN compare equal to itself
+ * (-ffast-math with its macros undefined), make every step a fault (PENDULUM_FAULT_CONFIG). */
 void pendulum_init(pendulum_state_t *state, const pendulum_params_t *params);
 
 /* Reset after a fault or a mode change: the same as pendulum_init(). */
 void pendulum_reset(pendulum_state_t *state, const pendulum_params_t *params);
 
-/* After changing *params at run time: recompute what the step derives from them once
- * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
-void pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params);
+/* After changing *params at run time: check them (pendulum_params_check(); Ts may not change
+ * after init) and take them into the state -- the copies the step reads and what it derives from
+ * them once (reciprocals, Ts-scaled coefficients...) -- keeping the dynamic state.  Returns 0, or
+ * the number of the first refused field: then nothing changes, the step runs on as before. */
+int pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.
@@ -102,7 +128,10 @@ void pendulum_retune(pendulum_state_t *state, const pendulum_params_t *params);
  * from the inputs is NaN or infinite, out->fault is
  * PENDULUM_FAULT_INPUT or PENDULUM_FAULT_NUMERIC, out->u holds the last valid u (0 before the
  * first), the other outputs are 0 and the state does not change; the first sample with finite
- * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max].
+ * The step reads the parameters as pendulum_init() or the last successful pendulum_retune()
+ * took them (their copies in *state), never *params itself; after an init that refused them,
+ * every sample is a fault PENDULUM_FAULT_CONFIG until a retune succeeds. */
 void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
                    const pendulum_in_t *in, pendulum_out_t *out);
 

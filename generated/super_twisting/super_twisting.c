@@ -27,6 +27,11 @@
 #pragma GCC optimize("fp-contract=off")
 #endif
 
+/* Unsuffixed constants are doubles: -fsingle-precision-constant would round every one of them to
+ * float (u changes in the 9th digit) without a word.  16777217 = 2^24 + 1 is exact in a double,
+ * not in a float, so this integer constant expression (C99 and C++) is a negative array size there. */
+typedef char super_twisting_c_double_constants[((long)16777217.0 == 16777217L) ? 1 : -1];
+
 /* sign(v)*|v|^a for a > 0: the real root v^(m/n) of odd m, n.  NaN propagates. */
 static double super_twisting_sig(double v, double a)
 {
@@ -45,6 +50,21 @@ static double super_twisting_clamp(double v, double lo, double hi)
     return (v > hi) ? hi : ((v < lo) ? lo : v);
 }
 
+/* 1 when this build lets a NaN compare equal to itself -- -ffast-math or -ffinite-math-only with
+ * their macros undefined (-U__FAST_MATH__), clang's -fno-honor-nans: no #error can see those, and
+ * every NaN guard of the step is then gone.  The NaN is volatile, so only the comparison is left
+ * to the build's rules; init then marks the controller faulty, and every step faults.
+ * The contract below is what a static analyser may assume instead of the body: IEEE arithmetic,
+ * the semantics it analyses in (to it, the NaN itself is an alarm). */
+/*@ assigns \result \from \nothing;
+    ensures \result == 0; */
+static int super_twisting_nan_equal(void)
+{
+    volatile double probe = (double)NAN; /* NAN is a float constant */
+    const double value = probe;
+    return (value == value) ? 1 : 0;
+}
+
 void super_twisting_params_default(super_twisting_params_t *params)
 {
     params->Ts = 0.0001;
@@ -57,19 +77,79 @@ void super_twisting_params_default(super_twisting_params_t *params)
     params->input_max = 1000.0;
 }
 
-void super_twisting_retune(super_twisting_state_t *state, const super_twisting_params_t *params)
+int super_twisting_params_check(const super_twisting_params_t *params)
 {
+    int refused; /* one exit (MISRA 15.5): the first rule broken, in field order */
+    if (!(((0.0*params->Ts) == 0.0) && (params->Ts >= 1e-09) && (params->Ts <= 1.0))) {
+        refused = 1; /* Ts: finite, >= 1e-09, <= 1, fixed after init */
+    } else if (!(((0.0*params->lam) == 0.0) && (params->lam > 0.0) && ((fabs(params->lam) >= 1e-12) && (fabs(params->lam) <= 1000000000000.0)))) {
+        refused = 2; /* lam: finite, > 0, 1e-12 <= |lam| <= 1e+12 */
+    } else if (!(((0.0*params->k1) == 0.0) && (params->k1 > 0.0) && ((fabs(params->k1) >= 1e-12) && (fabs(params->k1) <= 1000000000000.0)))) {
+        refused = 3; /* k1: finite, > 0, 1e-12 <= |k1| <= 1e+12 */
+    } else if (!(((0.0*params->k2) == 0.0) && (params->k2 > 0.0) && ((fabs(params->k2) >= 1e-12) && (fabs(params->k2) <= 1000000000000.0)))) {
+        refused = 4; /* k2: finite, > 0, 1e-12 <= |k2| <= 1e+12 */
+    } else if (!(((0.0*params->u_min) == 0.0))) {
+        refused = 5; /* u_min: finite */
+    } else if (!(((0.0*params->u_max) == 0.0))) {
+        refused = 6; /* u_max: finite */
+    } else if (!((params->u_min < params->u_max))) {
+        refused = 6; /* u_max: u_min < u_max */
+    } else if (!(((0.0*params->state_max) == 0.0) && (params->state_max > 0.0))) {
+        refused = 7; /* state_max: finite, > 0 */
+    } else if (!(((0.0*params->input_max) == 0.0) && (params->input_max > 0.0))) {
+        refused = 8; /* input_max: finite, > 0 */
+    } else {
+        refused = 0;
+    }
+    return refused;
+}
+
+/* Parameters that passed super_twisting_params_check into the state: the copies the step reads and
+ * what it derives from them. */
+static void super_twisting_apply(super_twisting_state_t *state, const super_twisting_params_t *params)
+{
+    state->Ts = params->Ts;
+    state->lam = params->lam;
+    state->k1 = params->k1;
+    state->k2 = params->k2;
+    state->u_min = params->u_min;
+    state->u_max = params->u_max;
+    state->state_max = params->state_max;
+    state->input_max = params->input_max;
     state->pre0 = -params->lam;
     state->pre1 = -params->k1;
     state->pre2 = -params->Ts*params->k2;
     state->pre3 = -params->state_max;
 }
 
+int super_twisting_retune(super_twisting_state_t *state, const super_twisting_params_t *params)
+{
+    int refused = super_twisting_params_check(params);
+    if ((refused == 0) && !(params->Ts == state->Ts)) {
+        refused = 1; /* Ts is fixed after init */
+    }
+    if (refused == 0) {
+        super_twisting_apply(state, params);
+        if (super_twisting_nan_equal() != 0) {
+            state->config_fault = SUPER_TWISTING_FAULT_CONFIG;
+        } else {
+            state->config_fault = 0;
+        }
+    }
+    return refused;
+}
+
 void super_twisting_init(super_twisting_state_t *state, const super_twisting_params_t *params)
 {
     state->nu = 0.0;
     state->u_last = 0.0;
-    super_twisting_retune(state, params);
+    super_twisting_apply(state, params);
+    /* an if, not a conditional expression: the macro's value is not widened (MISRA 10.6) */
+    if ((super_twisting_nan_equal() != 0) || (super_twisting_params_check(params) != 0)) {
+        state->config_fault = SUPER_TWISTING_FAULT_CONFIG;
+    } else {
+        state->config_fault = 0;
+    }
 }
 
 void super_twisting_reset(super_twisting_state_t *state, const super_twisting_params_t *params)
@@ -80,17 +160,18 @@ void super_twisting_reset(super_twisting_state_t *state, const super_twisting_pa
 void super_twisting_step(super_twisting_state_t *state, const super_twisting_params_t *params,
                          const super_twisting_in_t *in, super_twisting_out_t *out)
 {
+    (void)params;
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
     const double w_hat = 0.0; /* disturbance estimate (this law has none) */
-    const double sigma = e2 + e1*params->lam; /* custom signal sigma */
+    const double sigma = e2 + e1*state->lam; /* custom signal sigma */
     const double tau = state->nu + e2*state->pre0 + state->pre1*super_twisting_sig(sigma, (1.0/2.0)); /* custom signal tau */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
-    const double u = super_twisting_clamp(u_raw, params->u_min, params->u_max); /* actuator command after saturation */
+    const double u = super_twisting_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation */
     const double nu_euler = state->nu + state->pre2*super_twisting_sign(sigma); /* nu at k+1 (forward Euler), before the clamp */
-    const double fault = (((fabs(in->x) <= params->input_max) && (fabs(in->y) <= params->input_max) && (fabs(in->xd) <= params->input_max) && (fabs(in->xd_dot) <= params->input_max) && (fabs(in->xd_ddot) <= params->input_max)) ? (((0.0*u + 0.0*u_raw + 0.0*nu_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
-    const double nu_next = super_twisting_clamp(nu_euler, state->pre3, params->state_max); /* nu at k+1, within +-state_max */
-    if (fault == 0.0) {
+    const double fault = (((fabs(in->x) <= state->input_max) && (fabs(in->y) <= state->input_max) && (fabs(in->xd) <= state->input_max) && (fabs(in->xd_dot) <= state->input_max) && (fabs(in->xd_ddot) <= state->input_max)) ? (((0.0*u + 0.0*u_raw + 0.0*nu_euler) == 0.0) ? 0.0 : 2.0) : 1.0); /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
+    const double nu_next = super_twisting_clamp(nu_euler, state->pre3, state->state_max); /* nu at k+1, within +-state_max */
+    if ((fault == 0.0) && (state->config_fault == 0)) {
         out->u = u;
         out->sigma = sigma;
         out->w_hat = w_hat;
@@ -102,7 +183,8 @@ void super_twisting_step(super_twisting_state_t *state, const super_twisting_par
         state->nu = nu_next;
         state->u_last = u;
     } else {
-        /* a fault: hold u, report 0 in the other outputs, keep the state */
+        /* a fault: hold u, report 0 in the other outputs, keep the state; the fault is the
+         * controller's own (init refused it) before any of this sample's */
         out->u = state->u_last;
         out->sigma = 0.0;
         out->w_hat = 0.0;
@@ -110,6 +192,6 @@ void super_twisting_step(super_twisting_state_t *state, const super_twisting_par
         out->e2 = 0.0;
         out->u_raw = 0.0;
         out->tau = 0.0;
-        out->fault = (int)fault;
+        out->fault = (state->config_fault != 0) ? state->config_fault : (int)fault;
     }
 }

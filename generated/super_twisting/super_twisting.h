@@ -25,28 +25,39 @@ extern "C" {
 #define SUPER_TWISTING_N_STATES 2
 #define SUPER_TWISTING_FAULT_INPUT 1   /* out->fault: an input NaN, infinite or beyond params->input_max */
 #define SUPER_TWISTING_FAULT_NUMERIC 2 /* out->fault: a non-finite intermediate */
+#define SUPER_TWISTING_FAULT_CONFIG 3  /* out->fault: init refused the parameters, or this build lets a NaN equal itself */
 
 /* Tunable at run time; super_twisting_params_default() fills in the spec's values.  After changing a
- * field of a running controller call super_twisting_retune(). */
+ * field of a running controller call super_twisting_retune(): a value outside its rule (the spec's
+ * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
-    double Ts; /* sample time Ts of the forward-Euler step, s */
-    double lam; /* custom gain (sign fixed by the spec) */
-    double k1; /* custom gain (sign fixed by the spec) */
-    double k2; /* custom gain (sign fixed by the spec) */
-    double u_min; /* lower actuator limit */
-    double u_max; /* upper actuator limit */
-    double state_max; /* every state is kept within [-state_max, state_max] */
-    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is */
+    double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
+    double lam; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |lam| <= 1e+12 */
+    double k1; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |k1| <= 1e+12 */
+    double k2; /* custom gain (sign fixed by the spec); valid: finite, > 0, 1e-12 <= |k2| <= 1e+12 */
+    double u_min; /* lower actuator limit; valid: finite */
+    double u_max; /* upper actuator limit; valid: finite; u_min < u_max */
+    double state_max; /* every state is kept within [-state_max, state_max]; valid: finite, > 0 */
+    double input_max; /* an input beyond [-input_max, input_max] is a fault (1), as a NaN is; valid: finite, > 0 */
 } super_twisting_params_t;
 
 /* Everything that persists between samples; set by super_twisting_init(). */
 typedef struct {
     double nu; /* custom state nu */
     double u_last; /* last valid u: the output held on a fault */
+    double Ts; /* params->Ts as the last init or successful retune took it */
+    double lam; /* params->lam as the last init or successful retune took it */
+    double k1; /* params->k1 as the last init or successful retune took it */
+    double k2; /* params->k2 as the last init or successful retune took it */
+    double u_min; /* params->u_min as the last init or successful retune took it */
+    double u_max; /* params->u_max as the last init or successful retune took it */
+    double state_max; /* params->state_max as the last init or successful retune took it */
+    double input_max; /* params->input_max as the last init or successful retune took it */
     double pre0; /* derived from the params = -lam, computed by init and retune */
     double pre1; /* derived from the params = -k1, computed by init and retune */
     double pre2; /* derived from the params = -Ts*k2, computed by init and retune */
     double pre3; /* derived from the params = -state_max, computed by init and retune */
+    int config_fault; /* 0, or SUPER_TWISTING_FAULT_CONFIG: every step faults (set by init) */
 } super_twisting_state_t;
 
 /* Inputs at sample k. */
@@ -68,21 +79,29 @@ typedef struct {
     double e2; /* velocity error e2 = y - dx_d/dt */
     double u_raw; /* nominal compensation (2) before saturation */
     double tau; /* custom signal tau */
-    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen) */
+    int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } super_twisting_out_t;
 
 /* Fill *params with the spec's values. */
 void super_twisting_params_default(super_twisting_params_t *params);
 
-/* Reset *state to its initial value (call before the first step, and to restart). */
+/* 0 when every field of *params satisfies its rule (given with each field), else the number of
+ * the first field that does not (1 for the first field of super_twisting_params_t). */
+int super_twisting_params_check(const super_twisting_params_t *params);
+
+/* Reset *state to its initial value (call before the first step, and to restart).  Parameters
+ * that super_twisting_params_check() refuses, or a build that lets a NaN compare equal to itself
+ * (-ffast-math with its macros undefined), make every step a fault (SUPER_TWISTING_FAULT_CONFIG). */
 void super_twisting_init(super_twisting_state_t *state, const super_twisting_params_t *params);
 
 /* Reset after a fault or a mode change: the same as super_twisting_init(). */
 void super_twisting_reset(super_twisting_state_t *state, const super_twisting_params_t *params);
 
-/* After changing *params at run time: recompute what the step derives from them once
- * (reciprocals, Ts-scaled coefficients...), keeping the dynamic state. */
-void super_twisting_retune(super_twisting_state_t *state, const super_twisting_params_t *params);
+/* After changing *params at run time: check them (super_twisting_params_check(); Ts may not change
+ * after init) and take them into the state -- the copies the step reads and what it derives from
+ * them once (reciprocals, Ts-scaled coefficients...) -- keeping the dynamic state.  Returns 0, or
+ * the number of the first refused field: then nothing changes, the step runs on as before. */
+int super_twisting_retune(super_twisting_state_t *state, const super_twisting_params_t *params);
 
 /* One sample: *out from the state at k and *in at k, then the state advances to k+1 by
  * one forward-Euler step of length params->Ts.  Call once per sample period.
@@ -90,7 +109,10 @@ void super_twisting_retune(super_twisting_state_t *state, const super_twisting_p
  * from the inputs is NaN or infinite, out->fault is
  * SUPER_TWISTING_FAULT_INPUT or SUPER_TWISTING_FAULT_NUMERIC, out->u holds the last valid u (0 before the
  * first), the other outputs are 0 and the state does not change; the first sample with finite
- * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max]. */
+ * inputs recovers by itself.  Every state stays within [-params->state_max, params->state_max].
+ * The step reads the parameters as super_twisting_init() or the last successful super_twisting_retune()
+ * took them (their copies in *state), never *params itself; after an init that refused them,
+ * every sample is a fault SUPER_TWISTING_FAULT_CONFIG until a retune succeeds. */
 void super_twisting_step(super_twisting_state_t *state, const super_twisting_params_t *params,
                          const super_twisting_in_t *in, super_twisting_out_t *out);
 
