@@ -301,6 +301,7 @@ def test_generate_refuses_a_design_a_check_rejects(tmp_path):
 
 
 # --------------------------------------------------------------------------- simulate
+@pytest.mark.slow
 def test_simulate_keeps_the_time_series(paper):
     d = paper.with_params(**{"simulation.duration": 1.0})
     res = d.simulate(compare=["fosm"])

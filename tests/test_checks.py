@@ -70,6 +70,7 @@ def test_examples_pass_every_check(path):
     assert warned == EXPECTED_WARNINGS[path.stem], [(r.id, r.message) for r in res if r.severity != "pass"]
 
 
+@pytest.mark.slow
 def test_linear_case_p_equals_q():
     doc = make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 2.0,
                        "controller.filter.k": 0.5})  # fmt: skip

@@ -49,6 +49,7 @@ def outputs_on_sequences(spec, out):
     ("custom_fosm", "fosm", {"rho": 2.0, "beta": 1.0}),
     ("custom_ntsm_ude", "ntsm_ude", {"p": 5, "q": 3, "rho": 150.0, "filter": {"order": 2, "T": 0.02, "k": 2.0}}),
 ])  # fmt: skip
+@pytest.mark.slow
 def test_restated_law_equals_the_builtin(tmp_path, example, law, gains):
     """The custom spec's C and Python equal the built-in law's, output by output, on the
     verification sequences of the built-in design (relative 1e-12, NaN where NaN)."""
@@ -121,6 +122,7 @@ def _custom(signals, states=None, gains=None, lyapunov=None, **extra):
     return parse_spec(to_toml(doc).encode())
 
 
+@pytest.mark.slow
 def test_a_wrong_lyapunov_candidate_is_not_proven():
     """V = e1^2 for tau = -rho e2: V' = 2 e1 e2 changes sign -- never pass."""
     spec = _custom({"tau": "-rho*e2"}, lyapunov={"V": "e1**2"})

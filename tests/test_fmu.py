@@ -279,6 +279,7 @@ def test_start_values_are_the_c_defaults_and_steps_are_checked(fmi, gen_dirs, ex
     assert u == [ref[-1][0], ref[-1][2]]
 
 
+@pytest.mark.slow
 def test_wrong_token_and_two_independent_instances(gen_dirs, exported):
     fmu, _, _ = exported("paper_sim", 3)
     with pytest.raises(Exception, match="instantiate"):  # FMPy: "Failed to instantiate FMU"

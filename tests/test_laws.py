@@ -34,8 +34,10 @@ OWN_PROOFS = {"ntsm_ude": ("b", "c", "d", "e", "f", "g", "h", "i", "j", "k"), "f
               "ntsmc": ("sm.a", "sm.b", "sm.c"), "pid": ("l",), "ftsmc": ("sm.a", "sm.b"), "cftc": ("sm.a", "sm.b")}  # fmt: skip
 
 
-# the proposed law's checks add the linear estimator analysis and its (T, k) map (some 17 s): slow
-@pytest.mark.parametrize("law", [pytest.param(k, marks=pytest.mark.slow) if k == "ntsm_ude" else k for k in DEFAULTED])
+# every law's full check (the proposed law's adds the linear estimator analysis and its (T, k) map):
+# about 2 s a law, 17 s for NTSM+UDE -- the full suite's
+@pytest.mark.slow
+@pytest.mark.parametrize("law", DEFAULTED)
 def test_default_gains_pass_proofs(law):
     res = {r.id: r for r in run_checks(build_model(law_spec(law)))}
     assert res["a"].severity == "pass"

@@ -99,6 +99,7 @@ def test_draws_follow_their_laws_and_do_not_depend_on_batching():
 
 
 # --------------------------------------------------------------------------- the C statistics
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["paper_sim", "pendulum", "pneumatic_rig"])
 def test_stats_run_matches_the_logged_metrics(example):
     """The C loop's statistics against designer simulate's metrics of the same run's log (numpy)."""
@@ -118,6 +119,7 @@ def test_stats_run_matches_the_logged_metrics(example):
         assert got["max_abs_w_error"] == pytest.approx(want["max_abs_w_error"], rel=1e-15)
 
 
+@pytest.mark.slow
 def test_each_sweep_run_is_the_run_of_its_draw():
     """Every row of an in-process sweep equals a loop run in this test with the draw's world."""
     spec = pendulum()
