@@ -137,7 +137,8 @@ def test_full_spec_runs(where, name, text, tmp_path, monkeypatch, capsys):
     path.write_text(text, encoding="utf-8")
     spec_name = designer.load(path).spec.name
 
-    _cli(["check", str(path)], capsys, where, name)
+    checked = _cli(["check", str(path)], capsys, where, name)
+    _the_page_states_the_check_summary(where, name, checked)
 
     _cli(["generate", str(path), "--out", "gen"], capsys, where, name)
     for f in (f"{spec_name}.h", f"{spec_name}.c", f"{spec_name}_ref.py", "manifest.json"):
@@ -160,6 +161,25 @@ def test_full_spec_runs(where, name, text, tmp_path, monkeypatch, capsys):
         analysis = designer.load(path).analyze(measure=False, out=tmp_path / "an")
         assert (tmp_path / "an" / "analysis.json").is_file()
     assert analysis["closed_loop_stable"] is True, f"{where}: {name}: the linearised loop is not stable"
+
+
+_SUMMARY = re.compile(r"(\d+) pass(?:, (\d+) warning, (\d+) error(?: \((\d+) proven, (\d+) measured\))?)?")
+
+
+def _the_page_states_the_check_summary(where, name, output):
+    """Each figure a page gives after ``designer check <name>`` (the first ``N pass`` summary within
+    the next 2000 characters) is the one this run prints: none is written by hand from a run."""
+    got = _SUMMARY.findall(output.strip().splitlines()[-1])
+    assert got, f"{where}: {name}: no summary line in the check output"
+    want = got[0]
+    page = (ROOT / where).read_text(encoding="utf-8")
+    for m in re.finditer(rf"designer check {re.escape(name)}", page):
+        stated = _SUMMARY.search(page, m.end(), m.end() + 2000)
+        if stated is None:
+            continue
+        for said, measured in zip(stated.groups(), want):
+            assert said is None or said == measured, (
+                f"{where}: {name}: the page says {stated.group(0)!r}, designer check prints {output.strip().splitlines()[-1]!r}")
 
 
 def test_cli_analyze_covers_a_page():
