@@ -104,6 +104,72 @@ def write_spec(tmp_path):
     return _write
 
 
+def without_table(text: str, table: str) -> str:
+    """A spec's ``text`` without its ``[table]`` section (up to the next table that is not one of
+    its sub-tables, or the end).  For a test whose point is not that table: the rig without
+    ``[uncertainty]`` declares two worlds instead of ten, and its check costs a fifth."""
+    lines, out, inside = text.splitlines(keepends=True), [], False
+    for line in lines:
+        head = line.strip()
+        if head.startswith("["):
+            name = head.strip("[]").split("]")[0].strip()
+            inside = name == table or name.startswith(table + ".")
+        if not inside:
+            out.append(line)
+    assert len(out) < len(lines), f"no [{table}] in the spec"
+    return "".join(out)
+
+
+#: where :func:`example_check_json` keeps each shipped example's cold check (and its cache)
+COLD_CHECKS = TEST_CACHE / "cold_checks"
+#: the xdist group of the tests that read :func:`example_check_json`: one worker runs them all, so
+#: each example's check is measured once per test run and the others read it (pyproject: loadgroup)
+EXAMPLE_CHECKS = pytest.mark.xdist_group("example_checks")
+
+
+def example_check_json(name: str) -> dict:
+    """``designer check --json examples/<name>.toml`` run once per test run, in a fresh process on
+    an EMPTY cache of its own (every proof derived, every battery measured: what a first-time user
+    gets), then kept for the run's other tests (a file lock makes the xdist workers share it).
+
+    The run's check-results entry is copied into the run's shared cache under its own key (the
+    spec's bytes, the package's code, the dependencies: :mod:`designer.util.cache`), so a later
+    ``designer check``/``generate`` of the same example in this run reads it instead of measuring
+    the ten worlds of the rig again."""
+    import fcntl
+
+    COLD_CHECKS.mkdir(parents=True, exist_ok=True)
+    doc_path = COLD_CHECKS / f"{name}.json"
+    with open(COLD_CHECKS / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not doc_path.exists():
+            store = COLD_CHECKS / name
+            shutil.rmtree(store, ignore_errors=True)
+            env = {k: v for k, v in os.environ.items() if k != "DESIGNER_NO_CACHE"}
+            env["DESIGNER_CACHE_DIR"] = str(store)
+            res = subprocess.run([sys.executable, "-m", "designer.cli", "check", "--json", str(EXAMPLES / f"{name}.toml")],
+                                 capture_output=True, text=True, env=env, timeout=1800)  # fmt: skip
+            assert res.returncode in (0, 1), res.stderr
+            json.loads(res.stdout)  # strict JSON, or the test that asked fails here
+            proofs = store / "proofs"
+            for entry in proofs.rglob("*.json"):
+                dest = TEST_CACHE / "proofs" / entry.relative_to(proofs)
+                if not dest.exists():
+                    dest.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(entry, dest)
+            tmp = doc_path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(res.stdout)
+            os.replace(tmp, doc_path)
+    return json.loads(doc_path.read_text())
+
+
+def example_checks(name: str) -> list:
+    """:func:`example_check_json`'s results as :class:`~designer.checks.results.CheckResult` records."""
+    from designer.checks.results import CheckResult
+
+    return [CheckResult.from_dict(d) for d in example_check_json(name)["checks"]]
+
+
 def need_tool(tool: str):
     """Skip with a visible reason when a tool is missing -- except in CI, where it must exist."""
     path = shutil.which(tool)

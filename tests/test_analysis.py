@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-from conftest import EXAMPLES, make_spec, to_toml
+from conftest import EXAMPLES, make_spec, to_toml, without_table
 from designer.analysis import analyze, jsonable, write_plots
 from designer.analysis import core, describing, discrete, response, tk_map
 from designer.analysis import transfer as tr
@@ -441,6 +441,7 @@ def test_analyze_examples(name, tmp_path, capsys):
         text = text.replace("estimator_off_at = 30.0", "estimator_off_at = 6.0").replace("settle_time = 10.0",
                                                                                           "settle_time = 2.0")
         assert "estimator_off_at = 6.0" in text and "duration = 12.0" in text
+        text = without_table(text, "uncertainty")  # the analysis' keys, on two worlds instead of ten
         spec = tmp_path / f"{name}.toml"
         spec.write_text(text)
     assert main(["analyze", str(spec), "--out", str(out), "--json"]) == 0

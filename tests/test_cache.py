@@ -17,7 +17,7 @@ import pytest
 
 from designer.util import cache
 
-from conftest import EXAMPLES, ROOT
+from conftest import COLD_CHECKS, EXAMPLE_CHECKS, EXAMPLES, ROOT, example_check_json
 
 PACKAGE = ROOT / "designer"
 
@@ -175,22 +175,21 @@ def _verdicts(doc) -> list:
     return [(c["id"], c["severity"], c["status"], c["message"]) for c in doc["checks"]]
 
 
+@EXAMPLE_CHECKS
 @pytest.mark.slow
-def test_empty_and_warm_cache_give_the_same_verdicts(tmp_path):
-    """``designer check --json`` of every example: an empty cache and the cache it left behind
-    (read, not recomputed) give the same ids, severities, statuses and messages.  On a snapshot
-    of the package: the working tree may change between the runs, which would (rightly) miss."""
-    store = tmp_path / "cache"
-    env = _env(_copy_checkout(tmp_path / "checkout"), store)
-    # every example but the rig: its check is ~130 s of measured batteries on ten worlds, none of
-    # which the proof cache holds; its proofs are the NTSM+UDE law's, which paper_sim's run covers
-    specs = sorted(p for p in EXAMPLES.glob("*.toml") if p.stem != "pneumatic_rig")
-    assert len(specs) >= 5
-    # cwd: not the checkout (python -m puts the cwd first on sys.path, before PYTHONPATH)
-    cold = {s.name: _check_json(s, env, tmp_path) for s in specs}
-    written = _entries(store)
-    assert written
-    warm = {s.name: _check_json(s, env, tmp_path) for s in specs}
-    assert _entries(store) == written  # every proof came from the cache
-    for name, doc in cold.items():
-        assert _verdicts(warm[name]) == _verdicts(doc), name
+def test_empty_and_warm_cache_give_the_same_verdicts():
+    """``designer check --json`` of every example, the rig included: on an empty cache
+    (:func:`conftest.example_check_json`, a fresh process with a cache of its own) and again on the
+    cache that run left behind (read, not recomputed: no entry is written or rewritten) -- the same
+    ids, severities, statuses and messages."""
+    specs = sorted(EXAMPLES.glob("*.toml"))
+    assert len(specs) >= 6
+    for spec in specs:
+        cold = example_check_json(spec.stem)
+        store = COLD_CHECKS / spec.stem
+        written = _entries(store)
+        assert written, spec.stem
+        # cwd: not the checkout (python -m puts the cwd first on sys.path)
+        warm = _check_json(spec, _env(None, store), store)
+        assert _entries(store) == written, spec.stem  # every proof and result came from the cache
+        assert _verdicts(warm) == _verdicts(cold), spec.stem

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import EXAMPLES, make_spec, to_toml
+from conftest import EXAMPLE_CHECKS, EXAMPLES, example_checks, make_spec, to_toml
 from designer.checks import CheckResult, run_checks, worst
 from designer.checks.ntsm_ude import euler_bound_gf
 from designer.cli import main
@@ -44,21 +44,23 @@ CUSTOM_EXAMPLES = {"custom_fosm": (["a", "g0", "c.sigma", "c.V", "dom", "l.sim",
 NTSM_EXAMPLES = [p for p in sorted(EXAMPLES.glob("*.toml")) if p.stem not in CUSTOM_EXAMPLES]
 
 
+@EXAMPLE_CHECKS
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CUSTOM_EXAMPLES))
 def test_custom_examples_checks(name):
     ids, warned = CUSTOM_EXAMPLES[name]
-    res = run_checks(build_model(load_spec(EXAMPLES / f"{name}.toml")))
+    res = example_checks(name)
     assert [r.id for r in res] == ids
     assert {r.id for r in res if r.severity == "warning"} == warned, [(r.id, r.message) for r in res]
     assert all(r.severity == "pass" for r in res if r.id not in warned)
 
 
+@EXAMPLE_CHECKS
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NTSM_EXAMPLES, ids=lambda p: p.stem)
 def test_examples_pass_every_check(path):
     spec = load_spec(path)
-    res = run_checks(build_model(spec))
+    res = example_checks(path.stem)
     assert [r.id for r in res] == IDS + ANALYSIS_IDS + EXPECTED_REQUIREMENTS.get(path.stem, []) + (
         ["dif"] if spec.differentiator else [])
     failing = EXPECTED_ERRORS.get(path.stem, set())

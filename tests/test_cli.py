@@ -8,13 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, make_spec, need_tool, run_cli
+from conftest import EXAMPLE_CHECKS, EXAMPLES, example_check_json, make_spec, need_tool, run_cli
 from designer.cli import main
 
 
+@EXAMPLE_CHECKS
 @pytest.mark.slow
 def test_check_examples_exit0(capsys):
     for ex in ("paper_sim", "pneumatic_rig"):
+        example_check_json(ex)  # measured once per run; the CLI reads its results from the cache
         assert main(["check", str(EXAMPLES / f"{ex}.toml")]) == 0
         out = capsys.readouterr().out
         assert "0 error" in out and "(l.sim)" in out

@@ -3,7 +3,7 @@
 import importlib.util
 
 import pytest
-from conftest import ROOT
+from conftest import EXAMPLE_CHECKS, EXAMPLES, ROOT, example_check_json
 
 
 def _regenerate_tool():
@@ -13,7 +13,10 @@ def _regenerate_tool():
     return module
 
 
+@EXAMPLE_CHECKS
 @pytest.mark.slow
 def test_generated_matches_regeneration():
+    for spec in sorted(EXAMPLES.glob("*.toml")):  # checked once per run; the build reads the results
+        example_check_json(spec.stem)
     diffs = _regenerate_tool().differences(ROOT)
     assert not diffs, f"generated/ is stale -- run `python tools/regenerate.py`: {diffs}"

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, make_spec, to_toml
+from conftest import EXAMPLE_CHECKS, EXAMPLES, example_checks, make_spec, to_toml, without_table
 from designer.checks import EARNED, CheckResult, run_checks
 from designer.cli import main
 from designer.measured.battery import fundamental
@@ -173,14 +173,10 @@ def test_a_pass_needs_an_earned_status():
     assert CheckResult("x", "t", "warning", "m", status="unproven").status == "unproven"
 
 
-@pytest.fixture(scope="module")
-def example_checks():
-    return {p.stem: run_checks(build_model(load_spec(p))) for p in sorted(EXAMPLES.glob("*.toml"))}
-
-
+@EXAMPLE_CHECKS
 @pytest.mark.slow
-def test_no_shipped_check_passes_unproven(example_checks):
-    for name, results in example_checks.items():
+def test_no_shipped_check_passes_unproven():
+    for name, results in ((p.stem, example_checks(p.stem)) for p in sorted(EXAMPLES.glob("*.toml"))):
         for r in results:
             if r.severity == "pass":
                 assert r.status in EARNED, (name, r.id, r.status)
@@ -380,6 +376,7 @@ def test_a_run_that_stopped_early_diverges_whatever_its_logged_e1():
 def test_rig_with_a_small_L_is_refused_by_l_sim():
     """At L = 3.3 the rig's 0.08 m start runs away (the differentiator cannot follow the
     transient's 12 m/s^2): (l.sim) said "converged" from the short log; it is an error now."""
-    text = (EXAMPLES / "pneumatic_rig.toml").read_text().replace("L = 20.0", "L = 3.3")
+    # without [uncertainty]: the start diverges on the nominal and the rig model already
+    text = without_table((EXAMPLES / "pneumatic_rig.toml").read_text().replace("L = 20.0", "L = 3.3"), "uncertainty")
     by_id = {r.id: r for r in run_checks(build_model(parse_spec(text.encode())))}
     assert by_id["l.sim"].severity == "error" and "e(0) = (0.08, 0): diverges" in by_id["l.sim"].message

@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, need_tool
+from conftest import EXAMPLES, need_tool, without_table
 from designer.build import build
 from designer.util.files import write_files
 from designer.engine import Loop
@@ -22,7 +22,8 @@ def rig_spec(duration=4.0, off=2.0, settle=0.5):
     text = text.replace("duration = 60.0", f"duration = {duration}").replace("estimator_off_at = 30.0",
                                                                              f"estimator_off_at = {off}")  # fmt: skip
     text = text.replace("settle_time = 10.0", f"settle_time = {settle}")
-    return parse_spec(text.encode())
+    # the experiment's keys and the rig's model, not its uncertainty: two worlds, not ten
+    return parse_spec(without_table(text, "uncertainty").encode())
 
 
 def test_every_rig_parameter_has_a_source():

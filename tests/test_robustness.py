@@ -253,14 +253,21 @@ def test_corpus_size():
     assert kinds == {CHECKED, ERROR, "key"}
 
 
+#: the corpus in this many parts, so that the xdist workers share it (one part is ~30 s of checks)
+CORPUS_PARTS = 8
+
+
 @pytest.mark.slow
-def test_corpus_never_internal_error(tmp_path, capsys):
+@pytest.mark.parametrize("part", range(CORPUS_PARTS))
+def test_corpus_never_internal_error(part, tmp_path, capsys):
     """Every corpus spec through ``check`` (and a subset through ``generate``) in-process: exit 0,
     1 or 2, never 3; no traceback; exit 2 is one line naming the key; a checked design prints its
     summary and exits 1 exactly when a check is an error; generate agrees with check and writes
-    everything or nothing."""
+    everything or nothing.  Entry i is in part i mod CORPUS_PARTS."""
     failures = []
     for i, (rid, doc, expect) in enumerate(CORPUS):
+        if i % CORPUS_PARTS != part:
+            continue
         path = tmp_path / f"s{i}.toml"
         path.write_text(doc if isinstance(doc, str) else to_toml(doc))
         try:

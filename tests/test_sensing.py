@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, need_tool
+from conftest import EXAMPLES, need_tool, without_table
 from designer.app.report import write_report
 from designer.build import build
 from designer.engine import Loop, SensingRun
@@ -24,9 +24,11 @@ RIG = (EXAMPLES / "pneumatic_rig.toml").read_text()
 
 
 def rig_text(dif="L = 20.0", duration=None, off=None, settle=None) -> str:
-    """The rig's spec with another [differentiator] body (and a shorter scenario)."""
+    """The rig's spec with another [differentiator] body (and a shorter scenario), without its
+    [uncertainty]: these tests are about the sensing path, on the nominal plant and the rig model."""
     text = RIG.replace("[differentiator]\nL = 20.0", "[differentiator]\n" + dif)
     assert dif == "L = 20.0" or text != RIG
+    text = without_table(text, "uncertainty")
     if duration is not None:
         text = text.replace("duration = 60.0", f"duration = {duration}")
         text = text.replace("estimator_off_at = 30.0", f"estimator_off_at = {off}")
