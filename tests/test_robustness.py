@@ -30,7 +30,6 @@ import signal
 import stat
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -313,7 +312,7 @@ def test_corpus_never_internal_error(part, tmp_path, capsys):
 # --------------------------------------------------------------------------------------------
 
 ADDRESS_SPACE = 4 << 30  # 4 GiB
-FAST = 5.0  # s: a refusal takes at most this (a Python start-up and the spec's parse)
+FAST = 5.0  # CPU s: a refusal costs at most this (a Python start-up and the spec's parse)
 
 
 def _limited():  # pragma: no cover -- runs in the child
@@ -322,14 +321,18 @@ def _limited():  # pragma: no cover -- runs in the child
 
 def designer(*args, stdin=None, timeout=60.0, cwd=None):
     """``(exit code, stdout, stderr, seconds)`` of ``python -m designer ARGS`` with at most
-    :data:`ADDRESS_SPACE` of memory; ``stdin``: bytes or an open file."""
+    :data:`ADDRESS_SPACE` of memory; ``stdin``: bytes or an open file.  ``seconds`` is the CPU
+    time the command and its children used (user + system): the cost a bound is about, which a
+    busy machine does not inflate as it does the wall time (``timeout`` still bounds that)."""
     kw = {"input": stdin} if isinstance(stdin, bytes) else {"stdin": stdin if stdin is not None else subprocess.DEVNULL}
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     env.pop("DESIGNER_DEBUG", None)
-    t0 = time.monotonic()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([sys.executable, "-m", "designer", *map(str, args)], capture_output=True, timeout=timeout,
                        preexec_fn=_limited, cwd=cwd, env=env, check=False, **kw)  # fmt: skip
-    return r.returncode, r.stdout.decode(errors="replace"), r.stderr.decode(errors="replace"), time.monotonic() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return r.returncode, r.stdout.decode(errors="replace"), r.stderr.decode(errors="replace"), cpu
 
 
 #: expressions that hung the parser, built a number of gigabytes, or overflowed (issue 13, class 2)
