@@ -391,3 +391,52 @@ def test_a_spec_without_a_scenario_is_refused_naming_the_key(tmp_path, capsys):
     assert main(["tune", str(_write(tmp_path, bare)), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "simulation" in err[0]
+
+
+# ------------------------------------------------------------------ the differentiator's speed in the search
+def test_the_sensing_path_speed_is_searched_and_written_into_its_table():
+    """With a [differentiator], every law's space has its speed key: Levant's L a decade either
+    side, the high-gain observer's eps above its Euler bound -- for alpha1 = 2, alpha2 = 1 the
+    double pole mu = -1 gives |1 + (Ts/eps) mu| < 1 for eps > Ts/2 (closed form) -- set at run
+    time as dif_L / dif_eps, and written back into [differentiator], annotated."""
+    from designer.tune import tuned_text
+    from designer.tune.space import EDGE, space_of
+
+    lev = parse_spec((PD + "\n[differentiator]\nL = 4.0\n").encode())
+    sp_ = space_of("custom", lev, 10.0)
+    axis = next(a for a in sp_.axes if a.name == "differentiator.L")
+    assert (axis.lo, axis.hi, axis.log, axis.start) == (pytest.approx(0.4), pytest.approx(40.0), True, 4.0)
+    gains = sp_.gains({"kp": 2.0, "kd": 3.0, "differentiator.L": 12.5})
+    assert sp_.runtime(gains) == {"kp": 2.0, "kd": 3.0, "dif_L": 12.5}
+    assert "differentiator.L" not in sp_.law_gains(gains) and sp_.sensing(gains) == {"L": 12.5}
+    text = tuned_text(lev, lev, sp_, gains, "tuned", "header")
+    doc = tomllib.loads(text)
+    assert doc["differentiator"] == {"L": 12.5} and doc["controller"]["gains"] == {"kp": 2.0, "kd": 3.0}
+    assert "L = 12.5  # tuned; was 4" in text
+
+    ts = 5.0e-4
+    hg = parse_spec((PD + '\n[differentiator]\nkind = "high_gain"\neps = 1.0e-3\n').encode())
+    axis = next(a for a in space_of("custom", hg, 10.0).axes if a.name == "differentiator.eps")
+    assert axis.lo == pytest.approx(ts / 2 * (1 + EDGE), rel=1e-12) and axis.hi == pytest.approx(1.0e-2)
+    assert axis.runtime_name == "dif_eps"
+    assert all(a.name != "differentiator.L" for a in space_of("custom", parse_spec(PD.encode()), 10.0).axes)
+
+
+@pytest.mark.slow
+def test_tune_searches_the_differentiator_and_the_comparison_runs_it(tmp_path, capsys):
+    """End to end on the PD law behind Levant's differentiator: the history tries other L, the
+    tuned spec's [differentiator] L is the gain tune.json reports, and ``simulate --tuned`` runs the
+    law with it (the variant spec of the simulation carries it)."""
+    spec_path = _write(tmp_path, PD + "\n[differentiator]\nL = 4.0\n")
+    out = tmp_path / "tuned"
+    assert main(["tune", str(spec_path), "--budget", "8", "--seed", "3", "--workers", "1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    law = json.loads((out / "tune.json").read_text())["laws"]["custom"]
+    tried = {h["gains"]["differentiator.L"] for h in law["history"]}
+    assert len(tried) > 1 and all(0.4 <= v <= 40.0 for v in tried)
+    written = tomllib.loads((out / "custom.toml").read_text())
+    assert written["differentiator"]["L"] == law["gains"]["differentiator.L"]
+    assert main(["simulate", str(spec_path), "--tuned", str(out), "--out", str(tmp_path / "sim"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["tuned"]["laws"] == ["custom"]
+    assert load_spec(out / "custom.toml").differentiator.L == law["gains"]["differentiator.L"]

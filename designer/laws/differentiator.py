@@ -19,7 +19,8 @@ import sympy as sp
 from ..symbolic import Select, Sig
 from .base import Param, State, signal
 
-__all__ = ["levant", "high_gain", "build", "names", "KINDS", "KEYS", "high_gain_euler", "levant_error_bound"]
+__all__ = ["levant", "high_gain", "build", "names", "KINDS", "KEYS", "TUNED", "high_gain_euler", "levant_error_bound",
+           "tuned_floor"]  # fmt: skip
 
 #: ``[differentiator] kind`` -> its keys with their defaults (None: required)
 KEYS = {
@@ -27,6 +28,10 @@ KEYS = {
     "high_gain": {"eps": None, "alpha1": 2.0, "alpha2": 1.0},
 }
 KINDS = tuple(KEYS)
+#: ``[differentiator] kind`` -> the key ``designer tune`` searches: the one that sets the
+#: estimator's speed (Levant's bound L of |x''|, the observer's time scale eps); the gain pairs
+#: (lambda1, lambda0), (alpha1, alpha2) are the standard choices and stay as written
+TUNED = {"levant": "L", "high_gain": "eps"}
 
 
 def _common(x):
@@ -152,3 +157,11 @@ def levant_error_bound(L: float, noise: float, ts: float, lambda1: float = 1.5, 
     (Levant 2003 gives the orders eps^(1/2) and Ts, not the constants).  Both terms grow with L,
     so the bound is smallest at the smallest admissible L."""
     return lambda1 * math.sqrt(L * noise) + lambda0 * L * ts
+
+
+def tuned_floor(kind: str, values: dict, ts: float) -> float:
+    """The value of the :data:`TUNED` key below which the estimator's forward-Euler step at ``ts``
+    is not stable: the high-gain observer's eps_min (:func:`high_gain_euler`); 0 for Levant's L."""
+    if kind == "high_gain":
+        return high_gain_euler(ts, values["eps"], values["alpha1"], values["alpha2"])[1]
+    return 0.0

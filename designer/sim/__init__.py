@@ -83,23 +83,28 @@ def variants(spec: Spec, compare_all, tuned=None):
             gains = dict(spec.simulation.compare[v.law])
         else:
             gains = LAWS[v.law].default_gains()
+        sensing = spec.differentiator
         if tuned is not None and tuned.gains(v.key) is not None:
-            gains = tuned.gains(v.key)
+            gains, sensing = tuned.gains(v.key), tuned.differentiator(v.key)
         gains.update(v.forced)
-        out.append((v.key, _variant_spec(spec, v.key, v.law, gains)))
+        out.append((v.key, _variant_spec(spec, v.key, v.law, gains, sensing)))
     return out
 
 
-def _variant_spec(spec: Spec, key: str, law: str, gains: dict) -> Spec:
-    """The spec of a comparison law: the spec's own, its [controller] replaced -- with that text as
-    its source and hash, so that the variant's manifest and file headers describe what was
+def _variant_spec(spec: Spec, key: str, law: str, gains: dict, sensing=None) -> Spec:
+    """The spec of a comparison law: the spec's own, its [controller] replaced (and its
+    [differentiator], by ``sensing``, when that law's tuned design has its own) -- with that text
+    as its source and hash, so that the variant's manifest and file headers describe what was
     generated (the name keeps the spec's prefix, beyond the loader's length limit)."""
     doc = tomllib.loads(spec.source)
     doc["name"] = f"{spec.name}_{key}"
     doc["controller"] = {"law": law, **LAWS[law].to_table(gains)}
+    sensing = spec.differentiator if sensing is None else sensing
+    if sensing is not None and sensing != spec.differentiator:
+        doc["differentiator"] = {"kind": sensing.kind, **sensing.values}
     doc.get("simulation", {}).pop("compare", None)
     text = dumps(doc, header=f"{spec.name}'s spec with the comparison law {key} (designer simulate --compare all)")
-    return dataclasses.replace(spec, name=doc["name"], law=law, gains=gains, source=text,
+    return dataclasses.replace(spec, name=doc["name"], law=law, gains=gains, differentiator=sensing, source=text,
                                sha256=sha256(text))
 
 

@@ -47,6 +47,12 @@ class Tuned:
         s = self.specs.get(key)
         return dict(s.gains) if s is not None else None
 
+    def differentiator(self, key: str):
+        """The tuned ``[differentiator]`` of variant ``key`` (designer tune searches its speed with
+        the gains; None: not tuned, or the spec has no sensing path)."""
+        s = self.specs.get(key)
+        return s.differentiator if s is not None else None
+
     def describe(self) -> str:
         """The protocol in words, for the claims' evidence and the report."""
         p = self.protocol

@@ -51,7 +51,7 @@ from .objective import CONSTRAINTS, Objective
 from .plan import held_out_worlds, screen_of, search_worlds
 from .screen import Candidate, evaluate
 from .search import BATCH, LawSearch
-from .space import Space, pq_of, space_of, with_pq
+from .space import SENSING, Space, pq_of, space_of, with_pq
 
 __all__ = [
     "CAPTIONS",
@@ -187,17 +187,21 @@ def tuned_text(spec: Spec, vspec: Spec, space: Space, gains: dict, note: str, he
     the ``[controller]`` table replaced by that law's; every searched value annotated with
     ``note`` and the gain it replaced (:func:`designer.spec.edit.edited_in_place`)."""
     law = LAWS[vspec.law]
-    new = _flat(law.to_table(gains))
+    law_gains = space.law_gains(gains)
+    new = _flat(law.to_table(law_gains))
     searched = set(space.searched(gains))
     start = space.start
     notes = {("controller",) + p: f"{note}; was {_g(start.get(p[-1]))}" for p in new if p[-1] in searched}
+    # the searched [differentiator] key (designer.tune.space.SENSING), edited in that table
+    sensing = {("differentiator", k): v for k, v in space.sensing(gains).items()}
+    notes.update({p: f"{note}; was {_g(start.get(SENSING + p[-1]))}" for p in sensing})
     if vspec.law == spec.law:
         old = _flat(LAWS[spec.law].to_table(spec.gains))
         values = {("controller",) + p: v for p, v in new.items() if old.get(p) != v or p[-1] in searched}
-        return edited_in_place(spec.source, values, notes, header)
-    table = {"law": vspec.law, **law.to_table(gains)}
+        return edited_in_place(spec.source, {**values, **sensing}, notes, header)
+    table = {"law": vspec.law, **law.to_table(law_gains)}
     values = {("controller",) + p: v for p, v in new.items() if p[-1] in searched}
-    return edited_in_place(spec.source, values, notes, header, replace={("controller",): table})
+    return edited_in_place(spec.source, {**values, **sensing}, notes, header, replace={("controller",): table})
 
 
 def _scales(spec: Spec, loop: Loop) -> tuple[float, float, float]:

@@ -14,6 +14,14 @@ NTSM+UDE's surface exponent p/q is structural (a compiled library per pair): it 
 :data:`PQ_PAIRS`, the admissible odd pairs with 1 < p/q < 2 and q <= 7 (one pair per ratio),
 plus the spec's own.  The filter order and the estimator are the variant's and stay as they are.
 
+Where the spec declares a sensing path (``[differentiator]``), every law's search also takes the
+differentiator's speed: the key :data:`designer.laws.differentiator.TUNED` names (Levant's L, the
+high-gain observer's eps), the same decade either side of the spec's value, eps kept above the
+smallest value its forward-Euler step admits (plus :data:`EDGE`) and at most
+:data:`~designer.spec.load.MAX_EPS_SAMPLES` Ts.  In a candidate's gains it is the entry
+``differentiator.<key>`` (:data:`SENSING`); the law's own calls never see it (:meth:`Space.law_gains`),
+and ``designer tune`` writes it back into the spec's ``[differentiator]``.
+
 Every searched value is rounded to :data:`SIGNIFICANT` significant digits before it is
 measured, so the gains written back are exactly the gains measured.
 """
@@ -27,9 +35,13 @@ from math import gcd
 
 from ..laws import LAWS
 from ..laws.base import GAIN_MAX, GAIN_MIN
+from ..laws.differentiator import TUNED, tuned_floor
+from ..spec.load import MAX_EPS_SAMPLES
 
-__all__ = ["EDGE", "PQ_PAIRS", "SIGNIFICANT", "Axis", "Space", "pq_of", "rounded", "space_of", "with_pq"]
+__all__ = ["EDGE", "PQ_PAIRS", "SENSING", "SIGNIFICANT", "Axis", "Space", "pq_of", "rounded", "space_of", "with_pq"]
 
+#: the prefix of a searched [differentiator] key in a candidate's gains ("differentiator.L")
+SENSING = "differentiator."
 #: significant digits of every searched gain (0.1 % steps: finer than any tuning needs)
 SIGNIFICANT = 4
 #: a bounded gain keeps this share of its interval's width away from each open end
@@ -58,8 +70,9 @@ def rounded(x: float) -> float:
 
 @dataclass(frozen=True)
 class Axis:
-    """One searched gain: its name (a run-time parameter of the law), the bounds of its magnitude,
-    log or linear, its start and its sign."""
+    """One searched gain: its name (in a candidate's gains), the bounds of its magnitude, log or
+    linear, its start, its sign and the run-time parameter of the loop that sets it (``param``;
+    default: the name itself)."""
 
     name: str
     lo: float
@@ -67,6 +80,12 @@ class Axis:
     log: bool
     start: float
     sign: float = 1.0
+    param: str = ""
+
+    @property
+    def runtime_name(self) -> str:
+        """The loop's run-time parameter this axis sets."""
+        return self.param or self.name
 
     def value(self, x: float) -> float:
         """The gain for the searched magnitude ``x`` (rounded, within the bounds)."""
@@ -91,9 +110,17 @@ class Space:
     pq: tuple = ()  # (p, q) pairs; empty when p/q is not searched
     fixed: dict = field(default_factory=dict)
 
+    def law_gains(self, gains: dict) -> dict:
+        """``gains`` without the searched [differentiator] keys: what the law's own calls take."""
+        return {k: v for k, v in gains.items() if not k.startswith(SENSING)}
+
+    def sensing(self, gains: dict) -> dict:
+        """The searched [differentiator] keys of ``gains``, by their key in that table (``{"L": 12.0}``)."""
+        return {k[len(SENSING):]: v for k, v in gains.items() if k.startswith(SENSING)}
+
     def structure(self, gains: dict) -> str:
         """The key of the compiled loop a candidate runs on (``"5/3"``; ``""`` when the law has one)."""
-        return "{}/{}".format(*pq_of(self.law, gains)) if self.pq else ""
+        return "{}/{}".format(*pq_of(self.law, self.law_gains(gains))) if self.pq else ""
 
     def structures(self) -> list[str]:
         """Every structure a candidate may need."""
@@ -122,19 +149,19 @@ class Space:
             g[a.name] = a.value(params[a.name])
         if self.pq:
             p, q = (int(v) for v in params["p/q"].split("/"))
-            g = with_pq(self.law, g, p, q)
+            g = {**with_pq(self.law, self.law_gains(g), p, q), **{k: v for k, v in g.items() if k.startswith(SENSING)}}
         return g
 
     def searched(self, gains: dict) -> dict:
         """The searched gains of ``gains`` (and p, q where they are searched)."""
         out = {a.name: gains[a.name] for a in self.axes}
         if self.pq:
-            out.update(zip(("p", "q"), pq_of(self.law, gains)))
+            out.update(zip(("p", "q"), pq_of(self.law, self.law_gains(gains))))
         return out
 
     def runtime(self, gains: dict) -> dict:
         """The run-time parameters of the law's loop that set ``gains``."""
-        return {a.name: float(gains[a.name]) for a in self.axes}
+        return {a.runtime_name: float(gains[a.name]) for a in self.axes}
 
 
 def _bounds(decl, start: float, span: float):
@@ -181,4 +208,28 @@ def space_of(variant: str, spec, span: float) -> Space:
         own = (p // gcd(p, q), q // gcd(p, q))  # an unreduced pair (15/9) is searched as its ratio
         pq = tuple(sorted(set(PQ_PAIRS) | {own}, key=lambda r: r[0] / r[1]))
         start = with_pq(spec.law, start, *own)
+    sensing = _sensing_axis(spec, span)
+    if sensing is not None:
+        axes.append(sensing)
+        start[sensing.name] = sensing.start
     return Space(variant, spec.law, start, tuple(axes), pq)
+
+
+def _sensing_axis(spec, span: float) -> Axis | None:
+    """The axis of the [differentiator]'s :data:`~designer.laws.differentiator.TUNED` key, or None
+    without a sensing path (or when its range leaves nothing to search)."""
+    dif = spec.differentiator
+    if dif is None:
+        return None
+    key = TUNED[dif.kind]
+    v = float(dif.values[key])
+    lo, hi = v / span, v * span
+    floor = tuned_floor(dif.kind, dif.values, spec.sample_time)
+    if floor > 0:
+        lo = max(lo, floor * (1.0 + EDGE))
+    if key == "eps":
+        hi = min(hi, MAX_EPS_SAMPLES * spec.sample_time)
+    lo, hi = max(lo, GAIN_MIN), min(hi, GAIN_MAX)
+    if not lo < hi:
+        return None
+    return Axis(SENSING + key, lo, hi, True, v, 1.0, f"dif_{key}")
