@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 
-from ..analysis import applies_to, linear_figures
-from ..analysis.describing import harmonic_balance
 from ..errors import DesignerError, SpecError
 from ..ir import StepIR
 from ..lowering import lower
@@ -21,7 +19,6 @@ from ..util.cache import json_cached
 from .common import common_checks, differentiator_check
 from .custom import custom_checks
 from .domain import domain_check
-from .frequency import analysis_checks
 from .measured import combine_worlds, estimation_check, loop_check, loop_verdict
 from .ntsm_ude import ntsm_ude_checks
 from .results import EARNED, SEVERITIES, STATUSES, CheckResult, by_proof, format_results, worst
@@ -76,6 +73,12 @@ def run_checks(model: Model, ir: StepIR | None = None, pending: Pending | None =
     measurement :func:`designer.measured.robustness.start` started for it (else it starts here).
     The symbolic and linear checks are made while the battery runs.
     """
+    # the linear analysis (python-control, scipy.signal: seconds to import) is loaded when checks
+    # are made, not when results are read back from the cache (designer generate after check)
+    from ..analysis import applies_to, linear_figures
+    from ..analysis.describing import harmonic_balance
+    from .frequency import analysis_checks
+
     spec = model.spec
     lm = law_model(spec) if spec.differentiator is not None else model
     if pending is None:

@@ -17,7 +17,6 @@ import math
 import numpy as np
 import sympy as sp
 
-from ..analysis.transfer import error_jacobian, estimator_matrices
 from ..model import Model, build_model
 from ..symbolic import rpow
 from ..symbolic.filters import Filter, s, transfer
@@ -212,6 +211,8 @@ def _paper_un_over_sigma(c):
 
 def _realised_estimator(c):
     """The generated estimator's transfer sigma -> u_n (estimator on), from the law's state rates."""
+    from ..analysis.transfer import estimator_matrices  # python-control: loaded only when a check runs
+
     A, B, C, D = estimator_matrices(c.model)
     return sp.simplify(transfer(A, B, C, D)), A
 
@@ -418,6 +419,8 @@ def _loop_structure(c) -> dict:
     polynomial and Routh-Hurwitz conditions, and which of them hold for every positive gain."""
     m = c.model
     lin_model = m if c.p == c.q else _pq_counterpart(m)
+    from ..analysis.transfer import error_jacobian
+
     X, J = error_jacobian(lin_model)  # at the origin: exact for p = q, where the loop is linear
     J = sp.simplify(J)
     char = sp.factor((s * sp.eye(len(X)) - J).det())

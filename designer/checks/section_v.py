@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from ..analysis.transfer import error_jacobian
 from ..symbolic import Sig
 from ..symbolic.filters import s
 from ..symbolic.lti import euler_step_bound_numeric, hurwitz_conditions
@@ -129,6 +128,8 @@ def ntsmc_checks(model, verdict=None):
 # --------------------------------------------------------------------------- PID
 def linear_loop_check(model):
     """A linear law: the loop's characteristic polynomial and Routh-Hurwitz, and Euler at Ts."""
+    from ..analysis.transfer import error_jacobian  # python-control: loaded only when a check runs
+
     X, J = error_jacobian(model)  # the loop is linear: its Jacobian at the origin is the loop
     J = sp.simplify(J)
     char = sp.factor((s * sp.eye(len(X)) - J).det())
