@@ -26,6 +26,7 @@ from pathlib import Path
 from designer.fit import fit
 from designer.spec import load_spec, parse_spec
 from designer.spec.edit import edited_text
+from designer.util.numbers import number
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "examples" / "pneumatic_rig.toml"
@@ -84,7 +85,7 @@ def render(doc: dict) -> str:
 
 
 def _g(x):
-    return "-" if x is None else format(x, ".4g")
+    return number(x)
 
 
 def main(argv=None) -> int:

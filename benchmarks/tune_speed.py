@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from designer.util.numbers import number
 
 ROOT = Path(__file__).resolve().parent.parent
 MEASURED = ROOT / "docs" / "measured" / "tune_paper_sim.json"
@@ -34,11 +35,7 @@ CLAIMS = ("l2_best", "low_amplitude_u", "smooth_u")
 
 
 def _f(x, spec=".4g") -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf"
-    return format(x, spec)
+    return number(x, spec)
 
 
 def _gains(table: dict, prefix: str = "") -> str:

@@ -3,6 +3,7 @@
 import json
 import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -152,3 +153,14 @@ def test_at_most_twenty_errors_and_no_consequences(tmp_path, capsys):
     assert main(["check", str(p)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "plant.params.kk" in lines[0]
+
+
+def test_generate_loads_no_linear_analysis_to_read_cached_checks():
+    """``designer generate`` after ``designer check`` reads the check results back: the modules it
+    imports for that hold none of python-control, scipy.signal or matplotlib (seconds of imports
+    that only a check being made needs)."""
+    code = ("import sys, designer.cli, designer.app, designer.build, designer.checks; "
+            "from designer.app import generate; "
+            "print(sorted(m for m in ('control', 'scipy.signal', 'matplotlib') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "[]", res.stdout

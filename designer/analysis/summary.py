@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+from ..util.numbers import number
+
 
 def _f(x, unit=""):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "unbounded"
-    return f"{x:.4g}{unit}"
+        return "unbounded"  # a margin without a bound inside the search
+    return number(x) + unit
 
 
 def format_summary(res, paths=()) -> str:

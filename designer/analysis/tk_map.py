@@ -40,6 +40,7 @@ from scipy.optimize import brentq
 
 from ..model import build_model
 from ..symbolic.filters import s
+from ..util.numbers import number
 from . import response
 from .margins import freqresp
 from .transfer import SymbolicLoop, operating_point
@@ -170,7 +171,7 @@ def sweep(ev: Evaluator, Ts, ks) -> dict:
 
 # --------------------------------------------------------------------------- the claims
 def _fmt(x):
-    return "inf" if not math.isfinite(x) else f"{x:.3g}"
+    return number(x, ".3g")
 
 
 def _steps(grid, along):

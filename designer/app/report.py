@@ -9,7 +9,6 @@ for.  Figures are embedded as data URIs: the file requests nothing from anywhere
 from __future__ import annotations
 
 import base64
-import math
 import tempfile
 from pathlib import Path
 
@@ -27,6 +26,7 @@ from ..sweep import sensitivity
 from ..sweep.figures import CAPTIONS as SWEEP_CAPTIONS
 from ..tune import CAPTIONS as TUNE_CAPTIONS
 from ..tune import PARETO
+from ..util.numbers import number
 from ..verification import REL_BOUND
 from .evidence import EVIDENCE_CAPTION, EVIDENCE_FIGURE
 
@@ -143,11 +143,7 @@ def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="s
 
 
 def _num(x, fmt=".4g") -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf"
-    return format(x, fmt)
+    return number(x, fmt)
 
 
 def tuning_section(doc: dict, fig_dir: str = "") -> dict:

@@ -32,17 +32,14 @@ from ..analysis import core, describing
 from ..analysis.requirements import requirement_figures
 from ..measured.battery import cycle_bound
 from ..measured.robustness import margin_points, measured_robustness
+from ..util.numbers import number
 from .results import CheckResult
 
 EULER_DEPARTURE_WARN = 0.10
 
 
 def _f(x):
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "n/a"
-    if isinstance(x, float) and math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:.4g}"
+    return "n/a" if isinstance(x, float) and math.isnan(x) else number(x, missing="n/a")
 
 
 def analysis_checks(model, results=(), linear=None, battery=None, measured=None, points=None, hb=None) -> list:

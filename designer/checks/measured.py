@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 
+from ..util.numbers import number
 from .results import CheckResult
 
 __all__ = ["LoopVerdict", "loop_verdict", "loop_check", "estimation_check", "combine_worlds", "EST_DEFAULT_LIMIT"]
@@ -43,11 +44,7 @@ _RANK = {"pass": 0, "warning": 1, "error": 2}
 
 
 def _f(x):
-    if x is None:
-        return "n/a"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf"
-    return f"{x:.4g}"
+    return number(x, missing="n/a")
 
 
 class LoopVerdict:

@@ -26,12 +26,13 @@ from ..symbolic.proof import branches as _branches
 from ..symbolic.proof import same as _same
 from ..symbolic.serial import dumps, loads
 from ..util.cache import json_cached
+from ..util.numbers import number
 from .results import W_HAT_EXACT, CheckResult, by_proof
 
 
 # --------------------------------------------------------------------------- helpers
 def _fmt(x):
-    return f"{float(x):.4g}"
+    return number(float(x))
 
 
 @dataclasses.dataclass

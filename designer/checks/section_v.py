@@ -15,11 +15,12 @@ from ..symbolic import Sig
 from ..symbolic.filters import s
 from ..symbolic.lti import euler_step_bound_numeric, hurwitz_conditions
 from ..symbolic.proof import abs_bound, along, branches, quadrant_derivative, same
+from ..util.numbers import number
 from .results import CheckResult, by_proof
 
 
 def _fmt(x):
-    return f"{float(x):.4g}"
+    return number(float(x))
 
 
 def disturbance_bound(model):

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from ..util.numbers import number
 from .figures import OVERLAY, RESIDUALS, TARGETS
 
 __all__ = ["fit_section", "format_fit", "param_rows", "target_rows"]
 
 
 def _g(x, spec=".4g") -> str:
-    return "-" if x is None else format(x, spec)
+    return number(x, spec)
 
 
 def param_rows(doc: dict) -> list[list[str]]:

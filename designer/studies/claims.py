@@ -47,6 +47,7 @@ from ..measured import Battery, worker_pool
 from ..model import build_model, law_model
 from ..sim import simulate
 from ..spec import Spec
+from ..util.numbers import number
 
 __all__ = ["claims", "claims_without_comparison", "format_claims", "CLAIM_IDS", "EQ22_TOLERANCE", "VERDICTS"]
 
@@ -82,11 +83,7 @@ def _claim(cid, verdict, evidence):
 
 
 def _f(x):
-    if x is None:
-        return "n/a"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf"
-    return f"{x:.4g}"
+    return number(x, missing="n/a")
 
 
 def _is_paper_law(spec: Spec) -> bool:

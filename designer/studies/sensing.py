@@ -52,6 +52,7 @@ from ..measured import Battery
 from ..spec import DifferentiatorSpec, Spec
 from ..spec.load import MAX_EPS_SAMPLES
 from ..util.figures import png, subplots
+from ..util.numbers import number
 
 __all__ = ["sensing_analysis", "sensing_section", "noise_levels", "recommended_L", "recommended_eps", "CONDITIONS",
            "MARGIN", "FIGURE", "CAPTIONS"]  # fmt: skip
@@ -316,8 +317,8 @@ def sensing_analysis(spec: Spec, workers: int = 2) -> dict | None:
     return doc
 
 
-def _fmt(v, spec="%.3g"):
-    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else spec % v
+def _fmt(v, spec=".3g"):
+    return number(v, spec, missing="—")
 
 
 def figure(doc: dict):
@@ -447,7 +448,7 @@ def section(doc: dict, dir_name: str, figures=()) -> dict:
         cells = [f"{_title(r['kind'])} {r['parameter']} = {r['value']:.3g} ({r['what']})"]
         for k, _, _ in CONDITIONS:
             c = r["conditions"][k]
-            cells.append(f"{_fmt(c['relative_rms'])} ({_fmt(c['slope'], '%.2f')})")
+            cells.append(f"{_fmt(c['relative_rms'])} ({_fmt(c['slope'], '.2f')})")
         open_rows.append(cells)
     curve_rows = []
     for kind, k in (("levant", "L"), ("high_gain", "eps")):
@@ -458,7 +459,7 @@ def section(doc: dict, dir_name: str, figures=()) -> dict:
             if r[k] == rec[kind][k]:
                 mark.append("recommended")
             curve_rows.append([f"{_title(kind)} {k} = {r[k]:.3g}" + (f" ({', '.join(mark)})" if mark else ""),
-                               _fmt(r["e1_rms"]), _fmt(r["tv_u_per_s"], "%.4g"), _fmt(r["velocity_error_ratio"]),
+                               _fmt(r["e1_rms"]), _fmt(r["tv_u_per_s"], ".4g"), _fmt(r["velocity_error_ratio"]),
                                "yes" if r["tracking"] else "LOST"])  # fmt: skip
     return {
         "title": "Sensing path: the differentiator measured, its parameter chosen, the trade-off",

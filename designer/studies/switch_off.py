@@ -47,6 +47,7 @@ from ..analysis.transfer import estimator_off_feedback
 from ..engine import PLANT_ERROR, plant_error
 from ..model import law_model
 from ..plants import pneumatic as _rig
+from ..util.numbers import number
 
 __all__ = ["study", "explain", "fit_sinusoid", "fit_disturbance", "predict", "reference_frequency", "local_terms", "terms",
            "decompose", "search", "format_switch_off", "over_budget", "PAPER_DC", "SHORT", "MATCH", "SEARCH_AXES",
@@ -552,7 +553,7 @@ def explain(spec, loop, columns, log, decompose_terms=True, setup=SHORT, search_
 
 # ---------------------------------------------------------------------------------------- text
 def _g(v, fmt=".3g"):
-    return "-" if v is None else format(v, fmt)
+    return number(v, fmt)
 
 
 def _row(label, v):

@@ -28,6 +28,7 @@ from ..spec import Spec
 from ..util import strict_json
 from ..util.figures import start_render
 from ..util.files import write_files
+from ..util.numbers import number
 from ..util.progress import Progress
 from . import figures, sensitivity, summary
 from .backends import default_workers, execute
@@ -269,7 +270,7 @@ def write_sweep(doc, out_dir, table="parquet") -> Path:
 
 
 def _f(x, spec=".3g"):
-    return "-" if x is None else format(x, spec)
+    return number(x, spec)
 
 
 def format_sweep(doc) -> str:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..util.figures import subplots
+from ..util.numbers import number
 from .plan import MAX_RUNS, Run
 
 __all__ = ["CONFIDENCE", "MAX_FACTORS", "METHODS", "METRICS", "MORRIS_LEVELS", "RESAMPLES", "Design", "Factor", "analyse",
@@ -176,7 +177,7 @@ def design(spec, axes, method: str, samples: int, seed: int, compare_all: bool =
     return Design(method, int(samples), int(seed), fs, X, draws, points)
 
 
-def _num(v) -> float | None:
+def _finite_or_none(v) -> float | None:
     """A SALib index as JSON takes it: None where it is not a finite number."""
     v = float(v)
     return v if math.isfinite(v) else None
@@ -207,12 +208,12 @@ def analyse(dsg: Design, rows) -> dict:
         if dsg.method == "sobol":
             res = sobol_analyze.analyze(problem, y, calc_second_order=True, num_resamples=RESAMPLES,
                                         conf_level=CONFIDENCE, seed=dsg.seed)  # fmt: skip
-            out[metric] = {f.name: {k: _num(res[k][j]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+            out[metric] = {f.name: {k: _finite_or_none(res[k][j]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
                            for j, f in enumerate(dsg.factors)}  # fmt: skip
         else:
             res = morris_analyze.analyze(problem, dsg.X, y, num_resamples=RESAMPLES, conf_level=CONFIDENCE,
                                          num_levels=MORRIS_LEVELS, seed=dsg.seed)  # fmt: skip
-            out[metric] = {f.name: {k: _num(res[k][j]) for k in ("mu_star", "mu_star_conf", "sigma")}
+            out[metric] = {f.name: {k: _finite_or_none(res[k][j]) for k in ("mu_star", "mu_star_conf", "sigma")}
                            for j, f in enumerate(dsg.factors)}  # fmt: skip
     info = {
         "method": dsg.method,
@@ -285,7 +286,7 @@ def figure_jobs(doc) -> list:
 
 
 def _f(v, spec: str) -> str:
-    return "-" if v is None else format(v, spec)
+    return number(v, spec)
 
 
 def _rows(indices, method):

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -45,6 +44,7 @@ from ..spec import Spec, parse_spec
 from ..spec.edit import edited_in_place
 from ..sweep.backends import Session
 from ..util.files import write_files
+from ..util.numbers import number
 from ..util.progress import Progress
 from .figures import CAPTIONS, PARETO, pareto_png
 from .objective import CONSTRAINTS, Objective
@@ -178,7 +178,7 @@ def _flat(table: dict, prefix=()) -> dict:
 
 
 def _g(v) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+    return number(v) if isinstance(v, float) else str(v)
 
 
 def tuned_text(spec: Spec, vspec: Spec, space: Space, gains: dict, note: str, header: str) -> str:
@@ -469,11 +469,7 @@ def _confirm(spec, vspec, space, search, seed, budget, progress):
 
 
 def _f(x, spec=".4g") -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf"
-    return format(x, spec)
+    return number(x, spec)
 
 
 def format_tune(doc: dict) -> str:
