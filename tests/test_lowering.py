@@ -115,3 +115,14 @@ def test_the_lowered_rows_are_records_read_by_attribute():
     assert ir.guard.fault == ds.fault and ir.guard.hold == ds.hold
     with pytest.raises(TypeError):
         name, value, doc = ir.params[0]
+
+
+@pytest.mark.parametrize("path, base", [("pneumatic_rig", "zd_err"), ("super_twisting", "sigma")])
+def test_a_lone_square_root_power_is_a_sqrt(path, base):
+    """Levant's sign(z0 - x)|z0 - x|^(1/2) and the super-twisting law's sign(sigma)|sigma|^(1/2)
+    have no partner power: each is a square root of |v| with its sign, not the sig helper's pow
+    (verify holds the step to the model within 1e-12 and to the reference bit for bit)."""
+    spec = load_spec(EXAMPLES / f"{path}.toml")
+    src = build(spec, run_check=False).files[f"{spec.name}.c"]
+    step = src[src.index(f"void {spec.name}_step("):]
+    assert f"sqrt(abs_{base}_1_2)" in step and f"{spec.name}_sig(" not in src

@@ -150,15 +150,16 @@ def _hoist_params(body_exprs, params):
     return out, [Derived(sym.name, sym, e) for e, sym in table.items()]
 
 
-def _root(a, d, name):
+def _root(a, d, name, label=None):
     """|v|^d for 0 < d < 1, cheapest first.  Returns (extra signals, R = |v|^d, |v|^(1-d) or
     None): where the denominator of d is 2 or 3, one square or cube root r gives both,
-    R = r^n and |v|^(1-d) = r^(m-n) -- no division; otherwise one pow for R."""
+    R = r^n and |v|^(1-d) = r^(m-n) -- no division; otherwise one pow for R.  ``label``: the
+    value's name in the comments (default ``name``)."""
     if d.is_Rational and int(d.q) in (2, 3):
         n, m = int(d.p), int(d.q)
         root = Cbrt(a) if m == 3 else sp.sqrt(a)
         sym = sp.Symbol(f"{'cbrt' if m == 3 else 'sqrt'}_{name}", real=True)
-        extra = [Assign(sym.name, sym, root, "signal", f"{'cube' if m == 3 else 'square'} root of |{name}|")]
+        extra = [Assign(sym.name, sym, root, "signal", f"{'cube' if m == 3 else 'square'} root of |{label or name}|")]
         return extra, sym**n, sym ** (m - n)
     return [], sp.Pow(a, d, evaluate=False), None
 
@@ -199,6 +200,7 @@ def _power_families(body_exprs):
                 replace[other] = Select(Positive(-base), -low, low)
             else:
                 replace[other] = Select(Positive(r_sym), base / r_sym, 0)
+    _lone_powers(sigs, replace, new)
     if not replace:
         return body_exprs
     out = []
@@ -211,6 +213,30 @@ def _power_families(body_exprs):
         if a.symbol in pending:
             out += pending.pop(a.symbol)
     return out
+
+
+def _lone_powers(sigs, replace, new):
+    """A signed power with no partner whose exponent has the denominator 2 or 3 (Levant's
+    sign(z0 - x) |z0 - x|^(1/2), the super-twisting law's sigma^(1/2)) through the same square or
+    cube root instead of libm's pow: sig(v)^a = +-R for 0 < a < 1 and v R for 1 < a < 2,
+    R = |v|^(a mod 1) (a square root is correctly rounded in C and Python alike)."""
+    for base, exps in sigs.items():
+        for a in sorted(exps, key=sp.default_sort_key):
+            if Sig(base, a) in replace or not (a.is_Rational and 0 < a < 2 and a != 1 and int(a.q) in (2, 3)):
+                continue
+            d = a if a < 1 else a - 1
+            label = base.name if base.is_Symbol else f"v{len(new)}"
+            name = f"{label}_{int(d.p)}_{int(d.q)}"  # apart from a pair's names on the same base
+            abs_sym = sp.Symbol(f"abs_{name}", real=True)
+            extra, r_expr, _ = _root(abs_sym, d, name, label)
+            lines = [Assign(abs_sym.name, abs_sym, sp.Abs(base), "signal", f"|{label}|"), *extra]
+            if r_expr.is_Symbol:  # the root itself (|v|^(1/2)): no copy of it
+                r_sym = r_expr
+            else:
+                r_sym = sp.Symbol(f"pow_{name}", real=True)
+                lines.append(Assign(r_sym.name, r_sym, r_expr, "signal", f"|{label}|^({d})"))
+            new.setdefault(base, []).extend(lines)
+            replace[Sig(base, a)] = Select(Positive(-base), -r_sym, r_sym) if a < 1 else base * r_sym
 
 
 def _live(body, roots):

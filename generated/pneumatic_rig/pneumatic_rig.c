@@ -32,12 +32,6 @@
  * not in a float, so this integer constant expression (C99 and C++) is a negative array size there. */
 typedef char pneumatic_rig_c_double_constants[((long)16777217.0 == 16777217L) ? 1 : -1];
 
-/* sign(v)*|v|^a for a > 0: the real root v^(m/n) of odd m, n.  NaN propagates. */
-static double pneumatic_rig_sig(double v, double a)
-{
-    return (v < 0.0) ? -pow(-v, a) : pow(v, a);
-}
-
 /* sign(v) with sign(0) = 0; NaN propagates. */
 static double pneumatic_rig_sign(double v)
 {
@@ -175,6 +169,8 @@ void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params
 {
     (void)params;
     const double zd_err = ((state->zd_first != 0.0) ? 0.0 : state->zd0 - in->x); /* differentiator error z0 - x (0 on the first sample) */
+    const double abs_zd_err_1_2 = fabs(zd_err); /* |zd_err| */
+    const double sqrt_zd_err_1_2 = sqrt(abs_zd_err_1_2); /* square root of |zd_err| */
     const double y_hat = ((state->zd_first != 0.0) ? 0.0 : state->zd1); /* velocity estimate of the differentiator */
     const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
     const double e2 = y_hat - in->xd_dot; /* velocity error e2 = y_hat - dx_d/dt (differentiator) */
@@ -188,7 +184,7 @@ void pneumatic_rig_step(pneumatic_rig_state_t *state, const pneumatic_rig_params
     const double v = -u_n + sigma*state->rho; /* estimator input rho*sigma - u_n of (11) */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
     const double u = u_raw; /* actuator command (no [actuator] limits) */
-    const double zd0_euler = ((state->zd_first != 0.0) ? in->x : state->zd0 + state->Ts*(state->zd1 + state->pre2*pneumatic_rig_sig(zd_err, (1.0/2.0)))); /* zd0 at k+1 (forward Euler), before the clamp */
+    const double zd0_euler = ((state->zd_first != 0.0) ? in->x : state->zd0 + state->Ts*(state->zd1 + state->pre2*((-zd_err > 0.0) ? -sqrt_zd_err_1_2 : sqrt_zd_err_1_2))); /* zd0 at k+1 (forward Euler), before the clamp */
     const double zd1_euler = ((state->zd_first != 0.0) ? 0.0 : state->zd1 + state->pre3*pneumatic_rig_sign(zd_err)); /* zd1 at k+1 (forward Euler), before the clamp */
     const double zd_first_euler = 0.0; /* zd_first at k+1 (forward Euler), before the clamp */
     const double zf0_euler = state->zf0 + state->zf1*state->Ts; /* zf0 at k+1 (forward Euler), before the clamp */

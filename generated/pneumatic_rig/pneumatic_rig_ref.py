@@ -236,6 +236,8 @@ class Controller:
         ude_enable = int(ude_enable)
         _st = self.state
         zd_err = (0.0 if _st.zd_first else _st.zd0 - x)  # differentiator error z0 - x (0 on the first sample)
+        abs_zd_err_1_2 = abs(zd_err)  # |zd_err|
+        sqrt_zd_err_1_2 = _sqrt(abs_zd_err_1_2)  # square root of |zd_err|
         y_hat = (0.0 if _st.zd_first else _st.zd1)  # velocity estimate of the differentiator
         e1 = x - xd  # position error e1 = x - x_d
         e2 = y_hat - xd_dot  # velocity error e2 = y_hat - dx_d/dt (differentiator)
@@ -249,7 +251,7 @@ class Controller:
         v = -u_n + sigma*_st.rho  # estimator input rho*sigma - u_n of (11)
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = u_raw  # actuator command (no [actuator] limits)
-        zd0_euler = (x if _st.zd_first else _st.zd0 + _st.Ts*(_st.zd1 + _st.pre2*_sig(zd_err, (1.0/2.0))))  # zd0 at k+1 (forward Euler), before the clamp
+        zd0_euler = (x if _st.zd_first else _st.zd0 + _st.Ts*(_st.zd1 + _st.pre2*(-sqrt_zd_err_1_2 if (-zd_err > 0.0) else sqrt_zd_err_1_2)))  # zd0 at k+1 (forward Euler), before the clamp
         zd1_euler = (0.0 if _st.zd_first else _st.zd1 + _st.pre3*_sign(zd_err))  # zd1 at k+1 (forward Euler), before the clamp
         zd_first_euler = 0.0  # zd_first at k+1 (forward Euler), before the clamp
         zf0_euler = _st.zf0 + _st.zf1*_st.Ts  # zf0 at k+1 (forward Euler), before the clamp

@@ -32,12 +32,6 @@
  * not in a float, so this integer constant expression (C99 and C++) is a negative array size there. */
 typedef char super_twisting_c_double_constants[((long)16777217.0 == 16777217L) ? 1 : -1];
 
-/* sign(v)*|v|^a for a > 0: the real root v^(m/n) of odd m, n.  NaN propagates. */
-static double super_twisting_sig(double v, double a)
-{
-    return (v < 0.0) ? -pow(-v, a) : pow(v, a);
-}
-
 /* sign(v) with sign(0) = 0; NaN propagates. */
 static double super_twisting_sign(double v)
 {
@@ -165,7 +159,9 @@ void super_twisting_step(super_twisting_state_t *state, const super_twisting_par
     const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
     const double w_hat = 0.0; /* disturbance estimate (this law has none) */
     const double sigma = e2 + e1*state->lam; /* custom signal sigma */
-    const double tau = state->nu + e2*state->pre0 + state->pre1*super_twisting_sig(sigma, (1.0/2.0)); /* custom signal tau */
+    const double abs_sigma_1_2 = fabs(sigma); /* |sigma| */
+    const double sqrt_sigma_1_2 = sqrt(abs_sigma_1_2); /* square root of |sigma| */
+    const double tau = state->nu + e2*state->pre0 + state->pre1*((-sigma > 0.0) ? -sqrt_sigma_1_2 : sqrt_sigma_1_2); /* custom signal tau */
     const double u_raw = tau + in->xd_ddot; /* nominal compensation (2) before saturation */
     const double u = super_twisting_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation */
     const double nu_euler = state->nu + state->pre2*super_twisting_sign(sigma); /* nu at k+1 (forward Euler), before the clamp */

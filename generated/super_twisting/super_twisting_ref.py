@@ -224,7 +224,9 @@ class Controller:
         e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
         w_hat = 0.0  # disturbance estimate (this law has none)
         sigma = e2 + e1*_st.lam  # custom signal sigma
-        tau = _st.nu + e2*_st.pre0 + _st.pre1*_sig(sigma, (1.0/2.0))  # custom signal tau
+        abs_sigma_1_2 = abs(sigma)  # |sigma|
+        sqrt_sigma_1_2 = _sqrt(abs_sigma_1_2)  # square root of |sigma|
+        tau = _st.nu + e2*_st.pre0 + _st.pre1*(-sqrt_sigma_1_2 if (-sigma > 0.0) else sqrt_sigma_1_2)  # custom signal tau
         u_raw = tau + xd_ddot  # nominal compensation (2) before saturation
         u = _clamp(u_raw, _st.u_min, _st.u_max)  # actuator command after saturation
         nu_euler = _st.nu + _st.pre2*_sign(sigma)  # nu at k+1 (forward Euler), before the clamp
