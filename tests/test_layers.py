@@ -118,21 +118,32 @@ def _own(node) -> bool:
     return any(a.name.split(".")[0] == "designer" for a in node.names)
 
 
+#: (module, imported module) pairs loaded in a function on purpose: the checks load the linear
+#: analysis (python-control, scipy.signal, matplotlib: seconds of imports) when they are made, not
+#: when ``generate`` reads a cached check's results (tests/test_cli.py holds that to it)
+DEFERRED = {("checks/__init__.py", "analysis"), ("checks/__init__.py", "analysis.describing"),
+            ("checks/__init__.py", "frequency"), ("checks/ntsm_ude.py", "analysis.transfer"),
+            ("checks/section_v.py", "analysis.transfer")}  # fmt: skip
+
+
 def test_no_function_local_imports():
     """The package's own modules are imported at the top of their modules: none is hidden in a
     function to dodge a cycle.  The command line and the package's face are the exceptions (each
     command loads its stage when it runs, and ``import designer`` loads the Python API on first
-    use of one of its names, for start-up time; import-linter still sees those imports); a heavy
-    third-party library needed by one path only (dask for a multi-worker sweep) may load late."""
+    use of one of its names, for start-up time; import-linter still sees those imports), and the
+    :data:`DEFERRED` imports of the checks; a heavy third-party library needed by one path only
+    (dask for a multi-worker sweep) may load late."""
     found = []
     for path in PACKAGE.rglob("*.py"):
-        if path.relative_to(PACKAGE) in (Path("cli.py"), Path("__init__.py")):
+        rel = path.relative_to(PACKAGE)
+        if rel in (Path("cli.py"), Path("__init__.py")):
             continue
         tree = ast.parse(path.read_text())
         for fn in ast.walk(tree):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                found += [f"{path.relative_to(PACKAGE)}:{n.lineno}" for n in ast.walk(fn)
-                          if isinstance(n, (ast.Import, ast.ImportFrom)) and _own(n)]  # fmt: skip
+                found += [f"{rel}:{n.lineno}" for n in ast.walk(fn)
+                          if isinstance(n, (ast.Import, ast.ImportFrom)) and _own(n)
+                          and (rel.as_posix(), getattr(n, "module", None) or "") not in DEFERRED]  # fmt: skip
     assert not found, found
 
 
