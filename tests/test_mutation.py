@@ -133,6 +133,14 @@ _SIG = [
     _m("sig(): branch boundary v < 0 -> v <= 0 (-0 at 0)", "return (v < 0.0) ? -pow(-v, a) : pow(v, a);",
        "return (v <= 0.0) ? -pow(-v, a) : pow(v, a);"),
 ]
+def _lone_root(v: str) -> list:
+    """The mutants of a lone signed square root sign(v)|v|^(1/2) (a sqrt with its sign, not sig())."""
+    return [
+        _m(f"sign branch of |{v}|^(1/2) removed", f"((-{v} > 0.0) ? -sqrt_{v}_1_2 : sqrt_{v}_1_2)", f"(sqrt_{v}_1_2)"),
+        _m(f"|{v}| -> {v} under the square root (NaN for v < 0)", f"fabs({v}); /* |{v}| */", f"{v}; /* |{v}| */"),
+    ]
+
+
 _SIGN = [
     _m("sign(): zero/NaN branch returns 0 (a NaN is lost)", "((v < 0.0) ? -1.0 : v)", "((v < 0.0) ? -1.0 : 0.0)"),
     _m("sign(): positive branch returns 0.5", "return (v > 0.0) ? 1.0 :", "return (v > 0.0) ? 0.5 :"),
@@ -160,13 +168,13 @@ def mutants(key: str, name: str) -> list:
         return [
             *(_clamp_removed(name, s) for s in ("zd0", "zd1", "zf0", "zf1")),
             _clamp_bound(name, "zd1"),
-            *_GUARD_CORE, *_SIG, *_SIGN,
+            *_GUARD_CORE, *_lone_root("zd_err"), *_SIGN,
             _m("differentiator: first sample does not start at x", "((state->zd_first != 0.0) ? in->x :",
                "((state->zd_first != 0.0) ? 0.0 :"),
             _m("differentiator: first-sample flag never cleared", "const double zd_first_euler = 0.0;",
                "const double zd_first_euler = state->zd_first;"),
             _m("differentiator: error sign", "state->zd0 - in->x);", "in->x - state->zd0);"),
-            _m("differentiator: exponent 1/2 -> 1/3", f"{name}_sig(zd_err, (1.0/2.0))", f"{name}_sig(zd_err, (1.0/3.0))"),
+            _m("differentiator: exponent 1/2 -> 1/3", "sqrt(abs_zd_err_1_2)", "cbrt(abs_zd_err_1_2)"),
             _m("differentiator: L in params_default changed in its last digit", "params->dif_L = 20.0;",
                f"params->dif_L = {math.nextafter(20.0, 21.0)!r};"),
             _m("Ts in zd0's Euler step changed in its last digit", "state->zd0 + state->Ts*(",
@@ -179,7 +187,7 @@ def mutants(key: str, name: str) -> list:
     if key == "super_twisting":
         return [
             _clamp_removed(name, "nu"), _clamp_bound(name, "nu"),
-            *_GUARD_CORE, *_SAT[:2], _SIG[0], _SIGN[1],
+            *_GUARD_CORE, *_SAT[:2], _lone_root("sigma")[0], _SIGN[1],
             _m("integral term's sign(sigma) -> sign(-sigma)", f"{name}_sign(sigma)", f"{name}_sign(-sigma)"),
             _m("operator + -> - in tau", "const double tau = state->nu + ", "const double tau = -state->nu + "),
         ]
