@@ -75,29 +75,43 @@ def _unknown(name: str, start: float, domain: dict, given) -> Unknown:
     domain, :data:`DEFAULT_SPAN` otherwise."""
     dlo, dhi = _domain_ends(domain)
     if given is not None:
-        lo, hi = given
-        for end in (lo, hi):
-            if math.isfinite(end) and not (end == 0.0 and ("gt" in domain or "lt" in domain)):
-                try:
-                    check_number(end, f"--bounds {name}", **domain)
-                except SpecError as exc:
-                    raise SpecError("--bounds", f"{name}={lo:g}:{hi:g}: {exc.message}") from None
-        hi = min(hi, dhi)
-    elif start > 0 and dlo >= 0:
-        lo, hi = 0.0, dhi
-    elif start < 0 and domain.get("lt", domain.get("le", 1.0)) <= 0:
-        lo, hi = -math.inf, 0.0
+        lo, hi = _given_bounds(name, given, domain, dhi)
     else:
-        span = DEFAULT_SPAN * max(abs(start), 1.0)
-        lo, hi = max(start - span, dlo), min(start + span, dhi)
-    if lo >= 0 and hi > 0 and (start > 0 or lo > 0):
-        transform, scale = "log", 1.0
-    elif hi <= 0 and lo < 0 and (start < 0 or hi < 0):
-        transform, scale = "neglog", 1.0
-    else:
-        width = (hi - lo) / 2 if math.isfinite(hi - lo) else 0.0
-        transform, scale = "linear", max(abs(start), width, 1e-12)
+        lo, hi = _default_bounds(start, domain, dlo, dhi)
+    transform, scale = _coordinate(start, lo, hi)
     return Unknown(name, float(start), float(lo), float(hi), transform, float(scale))
+
+
+def _given_bounds(name: str, given, domain: dict, dhi: float) -> tuple[float, float]:
+    """``--bounds`` of ``name``, each finite end checked against the domain, the upper cut to it."""
+    lo, hi = given
+    for end in (lo, hi):
+        if math.isfinite(end) and not (end == 0.0 and ("gt" in domain or "lt" in domain)):
+            try:
+                check_number(end, f"--bounds {name}", **domain)
+            except SpecError as exc:
+                raise SpecError("--bounds", f"{name}={lo:g}:{hi:g}: {exc.message}") from None
+    return lo, min(hi, dhi)
+
+
+def _default_bounds(start: float, domain: dict, dlo: float, dhi: float) -> tuple[float, float]:
+    """The bounds of an unknown without ``--bounds`` (:func:`_unknown`)."""
+    if start > 0 and dlo >= 0:
+        return 0.0, dhi
+    if start < 0 and domain.get("lt", domain.get("le", 1.0)) <= 0:
+        return -math.inf, 0.0
+    span = DEFAULT_SPAN * max(abs(start), 1.0)
+    return max(start - span, dlo), min(start + span, dhi)
+
+
+def _coordinate(start: float, lo: float, hi: float) -> tuple[str, float]:
+    """``(transform, scale)`` of an unknown within ``[lo, hi]`` (:class:`~designer.fit.solve.Unknown`)."""
+    if lo >= 0 and hi > 0 and (start > 0 or lo > 0):
+        return "log", 1.0
+    if hi <= 0 and lo < 0 and (start < 0 or hi < 0):
+        return "neglog", 1.0
+    width = (hi - lo) / 2 if math.isfinite(hi - lo) else 0.0
+    return "linear", max(abs(start), width, 1e-12)
 
 
 def _initial_unknowns(log: Log, given: dict) -> list[Unknown]:

@@ -214,6 +214,25 @@ def log_from_arrays(table: dict, columns: dict | None = None, origin: str = "<lo
     """A :class:`Log` of ``table`` (``{column name: values}``), checked as :func:`read_log` checks a file."""
     names = {s: s for s in SIGNALS}
     names.update(columns or {})
+    _check_columns(table, columns, names, origin)
+    got = {s: np.asarray(table[c], dtype=float) for s, c in names.items() if c in table}
+    rows = len(got["t"])
+    _check_rows(got, rows, names, origin)
+    if "u" not in got and "xd" not in got:
+        raise SpecError(f"column {names['u']}", f"{origin}: the log needs the command u (open-loop replay) or the "
+                                                "reference xd (closed-loop replay)")  # fmt: skip
+    t = got["t"]
+    step = _uniform_step(t, rows, names, origin)
+    ude = got.get("ude_enable")
+    if ude is not None:
+        _check_ude_enable(ude, names, origin)
+    used = {names[s] for s in got}
+    return Log(t=t, x=got["x"], u=got.get("u"), xd=got.get("xd"), ude_enable=ude, step=step, source=origin,
+               extra=tuple(c for c in table if c not in used))  # fmt: skip
+
+
+def _check_columns(table: dict, columns: dict | None, names: dict, origin: str) -> None:
+    """Refuse a ``--columns`` mapping to a column the log lacks, and a log without t or x."""
     for signal, column in (columns or {}).items():
         if column not in table:
             raise SpecError("--columns", f"{signal}={column}: the log has no column {column!r} "
@@ -222,8 +241,10 @@ def log_from_arrays(table: dict, columns: dict | None = None, origin: str = "<lo
         if names[required] not in table:
             raise SpecError(f"column {names[required]}", f"{origin}: the log needs the {SIGNALS[required]} (map it "
                                                          f"with --columns {required}=NAME)")  # fmt: skip
-    got = {s: np.asarray(table[c], dtype=float) for s, c in names.items() if c in table}
-    rows = len(got["t"])
+
+
+def _check_rows(got: dict, rows: int, names: dict, origin: str) -> None:
+    """Refuse too few or too many rows, and a signal with a value that is not finite."""
     if rows < 3:
         raise SpecError("--data", f"{origin}: {rows} rows; a fit needs at least 3 samples")
     if rows > MAX_LOG_ROWS:
@@ -232,10 +253,11 @@ def log_from_arrays(table: dict, columns: dict | None = None, origin: str = "<lo
         bad = np.flatnonzero(~np.isfinite(v))
         if len(bad):
             raise SpecError(f"column {names[s]}", f"{origin}: row {bad[0] + 1} is {v[bad[0]]!r}, not a finite number")
-    if "u" not in got and "xd" not in got:
-        raise SpecError(f"column {names['u']}", f"{origin}: the log needs the command u (open-loop replay) or the "
-                                                "reference xd (closed-loop replay)")  # fmt: skip
-    t = got["t"]
+
+
+def _uniform_step(t, rows: int, names: dict, origin: str) -> float:
+    """The sample step of the times ``t``, refused unless strictly increasing and uniform within
+    :data:`SPACING_TOLERANCE`."""
     dt = np.diff(t)
     if not np.all(dt > 0):
         k = int(np.flatnonzero(~(dt > 0))[0])
@@ -246,13 +268,13 @@ def log_from_arrays(table: dict, columns: dict | None = None, origin: str = "<lo
         k = int(np.argmax(np.abs(dt - step)))
         raise SpecError(f"column {names['t']}", f"{origin}: not uniformly sampled (step {dt[k]:.6g} s at row {k + 2} "
                                                 f"against the mean {step:.6g} s); resample the log")  # fmt: skip
-    ude = got.get("ude_enable")
-    if ude is not None:
-        if not np.all((ude == 0) | (ude == 1)):
-            raise SpecError(f"column {names['ude_enable']}", f"{origin}: must hold 0 or 1")
-        if ude[0] != 1 or np.any(np.diff(ude) > 0):
-            raise SpecError(f"column {names['ude_enable']}", f"{origin}: the estimator must be on at the start and be "
-                                                             "switched off at most once (the replay's ude_off_at)")  # fmt: skip
-    used = {names[s] for s in got}
-    return Log(t=t, x=got["x"], u=got.get("u"), xd=got.get("xd"), ude_enable=ude, step=step, source=origin,
-               extra=tuple(c for c in table if c not in used))  # fmt: skip
+    return step
+
+
+def _check_ude_enable(ude, names: dict, origin: str) -> None:
+    """Refuse an estimator switch that is not 0/1, not on at the start, or switched on again."""
+    if not np.all((ude == 0) | (ude == 1)):
+        raise SpecError(f"column {names['ude_enable']}", f"{origin}: must hold 0 or 1")
+    if ude[0] != 1 or np.any(np.diff(ude) > 0):
+        raise SpecError(f"column {names['ude_enable']}", f"{origin}: the estimator must be on at the start and be "
+                                                         "switched off at most once (the replay's ude_off_at)")  # fmt: skip

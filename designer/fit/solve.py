@@ -268,6 +268,46 @@ def estimate(residuals, unknowns: list[Unknown], fixed: dict | None = None, thre
     names = [u.name for u in unknowns]
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
+    z_starts = _z_starts(unknowns, starts, rng)
+    (_, z, r, J), runs, tried = _best_start(residuals, unknowns, fixed, z_starts, threads, max_evaluations, diff_step)
+    N = len(r)
+    S, Vt, se_dir, unresolved, s = _directions(J, r, N - len(unknowns), sigma)
+    groups, share = _groups(Vt, unresolved, names)
+    unident = {i for g in groups for i in g["members"]}
+    carriers = _carriers(groups, J, names)
+    free = [i for i in range(len(unknowns)) if i not in unident or i in carriers]
+    held = {names[i]: unknowns[i].start for i in range(len(unknowns)) if i not in free}
+    z = np.array(z, dtype=float)
+    for i in range(len(unknowns)):
+        if i not in free:
+            z[i] = unknowns[i].z_start()
+    z, r, J_sub, n = _second_fit(residuals, unknowns, fixed, held, free, z, r, J, threads, max_evaluations, diff_step)
+    runs += n
+    dof = N - len(free)
+    s, tq = _noise_and_quantile(r, dof, sigma)
+    cov = s * s * linalg.pinv(J_sub.T @ J_sub) if free else np.zeros((0, 0))
+    params, values = _params(unknowns, fixed, free, unident, share, z, cov, tq)
+    correlation = _correlation(cov, [names[i] for i in free])
+    group_docs = [_group_doc(g, names, unknowns, carriers, z, cov, free, tq) for g in groups]
+    return {
+        "params": params,
+        "correlation": correlation,
+        "residual_rms": float(math.sqrt(float(r @ r) / N)),
+        "noise_estimate": s,
+        "identifiability": _identifiability(S, se_dir, unresolved, Vt, names, group_docs),
+        "values": values,
+        "samples": N,
+        "degrees_of_freedom": dof,
+        "runs": runs,
+        "starts": tried,
+        "seconds": time.perf_counter() - t0,
+        "residuals": r,
+    }
+
+
+def _z_starts(unknowns: list[Unknown], starts: int, rng) -> list:
+    """The starting points in z: the spec's values, then ``starts - 1`` drawn uniformly within the
+    bounds (or a factor 3 / half a scale of the start where a bound is open)."""
     z_starts = [np.array([u.z_start() for u in unknowns])]
     for _ in range(max(0, starts - 1)):
         z = []
@@ -277,6 +317,11 @@ def estimate(residuals, unknowns: list[Unknown], fixed: dict | None = None, thre
             a, b = max(lo, zs - half), min(hi, zs + half)
             z.append(rng.uniform(a, b) if b > a else zs)
         z_starts.append(np.array(z))
+    return z_starts
+
+
+def _best_start(residuals, unknowns, fixed, z_starts, threads, max_evaluations, diff_step):
+    """``((cost, z, r, J), runs, tried)``: one solve from each start, the lowest cost (the first of equals) best."""
     runs, tried = 0, []
     best = None
     for z0 in z_starts:
@@ -286,11 +331,11 @@ def estimate(residuals, unknowns: list[Unknown], fixed: dict | None = None, thre
         tried.append({"start": {u.name: u.value(zi) for u, zi in zip(unknowns, z0)}, "cost": cost, "status": status})
         if best is None or cost < best[0]:
             best = (cost, z, r, J)
-    _, z, r, J = best
-    N = len(r)
-    S, Vt, se_dir, unresolved, s = _directions(J, r, N - len(unknowns), sigma)
-    groups, share = _groups(Vt, unresolved, names)
-    unident = {i for g in groups for i in g["members"]}
+    return best, runs, tried
+
+
+def _carriers(groups: list, J, names: list) -> set:
+    """The indices of the unknowns that carry each group's determined combinations (module docstring)."""
     carriers = set()
     for g in groups:
         if g["determined"] == 1:
@@ -299,91 +344,101 @@ def estimate(residuals, unknowns: list[Unknown], fixed: dict | None = None, thre
         elif g["determined"] > 1:  # the most independent columns of the group carry its combinations
             _, _, piv = linalg.qr(J[:, g["members"]], pivoting=True, mode="economic")
             carriers.update(g["members"][k] for k in piv[: g["determined"]])
-    free = [i for i in range(len(unknowns)) if i not in unident or i in carriers]
-    held = {names[i]: unknowns[i].start for i in range(len(unknowns)) if i not in free}
-    z = np.array(z, dtype=float)
-    for i in range(len(unknowns)):
-        if i not in free:
-            z[i] = unknowns[i].z_start()
+    return carriers
+
+
+def _second_fit(residuals, unknowns, fixed, held, free, z, r, J, threads, max_evaluations, diff_step):
+    """``(z, r, J, runs)`` of the free unknowns fitted again with the ``held`` ones at their spec values
+    (no second fit when nothing is held)."""
     if held and free:  # fit again with the unidentifiable unknowns held at their spec values
         sub = [unknowns[i] for i in free]
         z_sub, r, J_sub, n, _ = _solve(residuals, sub, {**fixed, **held}, z[free], threads, max_evaluations, diff_step)
-        runs += n
         z[free] = z_sub
-    elif held:  # nothing the data resolve: the residuals at the spec's values
+        return z, r, J_sub, n
+    if held:  # nothing the data resolve: the residuals at the spec's values
+        N = len(r)
         r = np.asarray(residuals({**fixed, **held}), dtype=float)
-        runs += 1
-        J_sub = np.zeros((N, 0))
-    else:
-        J_sub = J
-    dof = N - len(free)
+        return z, r, np.zeros((N, 0)), 1
+    return z, r, J, 0
+
+
+def _noise_and_quantile(r, dof: int, sigma: float | None) -> tuple[float, float]:
+    """``(s, t)``: the residuals' standard deviation and the quantile of the :data:`CONFIDENCE` interval."""
     if sigma is not None:  # a known scale: normal quantiles
-        s, tq = float(sigma), float(stats.norm.ppf(0.5 + CONFIDENCE / 2))
-    else:
-        s = math.sqrt(float(r @ r) / dof) if dof > 0 else math.inf
-        tq = float(stats.t.ppf(0.5 + CONFIDENCE / 2, max(dof, 1)))
-    cov = s * s * linalg.pinv(J_sub.T @ J_sub) if free else np.zeros((0, 0))
+        return float(sigma), float(stats.norm.ppf(0.5 + CONFIDENCE / 2))
+    s = math.sqrt(float(r @ r) / dof) if dof > 0 else math.inf
+    return s, float(stats.t.ppf(0.5 + CONFIDENCE / 2, max(dof, 1)))
+
+
+def _params(unknowns, fixed, free, unident, share, z, cov, tq) -> tuple[dict, dict]:
+    """``(params, values)``: each unknown's entry of the result, and the values the calibrated spec takes."""
     params, values = {}, dict(fixed)
     for i, u in enumerate(unknowns):
-        bounds = [u.lo if math.isfinite(u.lo) else None, u.hi if math.isfinite(u.hi) else None]
-        entry = {"value": None, "bounds": bounds, "std_error": None, "interval_95": None, "identifiable": i not in unident,
-                 "start": u.start, "transform": u.transform, "unresolved_share": float(share[i])}  # fmt: skip
         if i in free:
             k = free.index(i)
             zi, se = float(z[i]), math.sqrt(max(float(cov[k, k]), 0.0))
-            v = u.value(zi)
-            values[u.name] = v
-            if i not in unident:
-                ends = sorted((u.value(zi - tq * se), u.value(zi + tq * se)))
-                zlo, zhi = u.z_bounds()
-                entry.update(value=v, std_error=u.slope(zi) * se, interval_95=ends,
-                             at_bound=bool(min(zi - zlo, zhi - zi) <= 1e-6 * max(1.0, abs(zi))))  # fmt: skip
-            else:
-                entry["calibrated"] = v
+            params[u.name], values[u.name] = _param_entry(u, i not in unident, float(share[i]), zi, se, tq)
         else:
-            values[u.name] = u.start
-            entry["calibrated"] = u.start
-        params[u.name] = entry
-    free_names = [names[i] for i in free]
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if free else np.zeros(0)
+            params[u.name], values[u.name] = _param_entry(u, i not in unident, float(share[i]), None, None, tq)
+    return params, values
+
+
+def _param_entry(u: Unknown, identifiable: bool, share: float, zi: float | None, se: float | None,
+                 tq: float) -> tuple[dict, float]:
+    """``(entry, calibrated value)`` of one unknown at ``zi`` with standard error ``se`` in z (None: held
+    at its start); only an identifiable one gets a value, an error and an interval."""
+    bounds = [u.lo if math.isfinite(u.lo) else None, u.hi if math.isfinite(u.hi) else None]
+    entry = {"value": None, "bounds": bounds, "std_error": None, "interval_95": None, "identifiable": identifiable,
+             "start": u.start, "transform": u.transform, "unresolved_share": share}  # fmt: skip
+    if zi is None:
+        entry["calibrated"] = u.start
+        return entry, u.start
+    v = u.value(zi)
+    if identifiable:
+        ends = sorted((u.value(zi - tq * se), u.value(zi + tq * se)))
+        zlo, zhi = u.z_bounds()
+        entry.update(value=v, std_error=u.slope(zi) * se, interval_95=ends,
+                     at_bound=bool(min(zi - zlo, zhi - zi) <= 1e-6 * max(1.0, abs(zi))))  # fmt: skip
+    else:
+        entry["calibrated"] = v
+    return entry, v
+
+
+def _correlation(cov, free_names: list) -> dict:
+    """``{a: {b: corr}}`` of the free unknowns (None where it is not finite)."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if free_names else np.zeros(0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        corr = cov / np.outer(sd, sd) if free else np.zeros((0, 0))
-    correlation = {a: {b: (float(corr[x, y]) if np.isfinite(corr[x, y]) else None) for y, b in enumerate(free_names)}
-                   for x, a in enumerate(free_names)}  # fmt: skip
-    group_docs = []
-    for g in groups:
-        members = [names[i] for i in g["members"]]
-        doc = {"params": members, "determined_combinations": g["determined"], "weights": g["weights"],
-               "carrier": [names[i] for i in g["members"] if i in carriers]}  # fmt: skip
-        w = g["weights"]
-        if w is not None and all(unknowns[names.index(m)].transform in ("log", "neglog") for m in members):
-            # prod |v_i|^w_i: its log is w . z, which the carrier's z alone varies in the second fit
-            c = next(i for i in g["members"] if i in carriers)
-            zc = sum(w[names[i]] * float(z[i]) for i in g["members"])
-            se = abs(w[names[c]]) * math.sqrt(max(float(cov[free.index(c), free.index(c)]), 0.0))
-            doc.update(combination=" * ".join(f"{m}^{w[m]:.3g}" for m in members if w[m] != 0), value=math.exp(zc),
-                       interval_95=[math.exp(zc - tq * se), math.exp(zc + tq * se)])  # fmt: skip
-        group_docs.append(doc)
+        corr = cov / np.outer(sd, sd) if free_names else np.zeros((0, 0))
+    return {a: {b: (float(corr[x, y]) if np.isfinite(corr[x, y]) else None) for y, b in enumerate(free_names)}
+            for x, a in enumerate(free_names)}  # fmt: skip
+
+
+def _group_doc(g: dict, names: list, unknowns: list, carriers: set, z, cov, free: list, tq: float) -> dict:
+    """One unidentifiable group's entry: its members, carriers and, for log unknowns with one
+    determined combination, that combination prod |v_i|^w_i with its interval."""
+    members = [names[i] for i in g["members"]]
+    doc = {"params": members, "determined_combinations": g["determined"], "weights": g["weights"],
+           "carrier": [names[i] for i in g["members"] if i in carriers]}  # fmt: skip
+    w = g["weights"]
+    if w is not None and all(unknowns[names.index(m)].transform in ("log", "neglog") for m in members):
+        # prod |v_i|^w_i: its log is w . z, which the carrier's z alone varies in the second fit
+        c = next(i for i in g["members"] if i in carriers)
+        zc = sum(w[names[i]] * float(z[i]) for i in g["members"])
+        se = abs(w[names[c]]) * math.sqrt(max(float(cov[free.index(c), free.index(c)]), 0.0))
+        doc.update(combination=" * ".join(f"{m}^{w[m]:.3g}" for m in members if w[m] != 0), value=math.exp(zc),
+                   interval_95=[math.exp(zc - tq * se), math.exp(zc + tq * se)])  # fmt: skip
+    return doc
+
+
+def _identifiability(S, se_dir, unresolved, Vt, names: list, group_docs: list) -> dict:
+    """The result's ``identifiability``: the SVD, which directions are resolved, the groups and the rule."""
     return {
-        "params": params,
-        "correlation": correlation,
-        "residual_rms": float(math.sqrt(float(r @ r) / N)),
-        "noise_estimate": s,
-        "identifiability": {
-            "singular_values": [float(x) for x in S],
-            "direction_std_error": [float(x) if math.isfinite(x) else None for x in se_dir],
-            "unresolved": [bool(x) for x in unresolved],
-            "directions": [{n: float(Vt[j, i]) for i, n in enumerate(names)} for j in range(len(S))],
-            "groups": group_docs,
-            "rule": (f"a direction is unresolved when its singular value is below {RTOL:g} of the largest or its "
-                     f"standard error in z exceeds {MAX_DIRECTION_SE:g}; a parameter whose squared weights on them "
-                     f"sum above {SHARE:g} is not identifiable"),
-        },
-        "values": values,
-        "samples": N,
-        "degrees_of_freedom": dof,
-        "runs": runs,
-        "starts": tried,
-        "seconds": time.perf_counter() - t0,
-        "residuals": r,
+        "singular_values": [float(x) for x in S],
+        "direction_std_error": [float(x) if math.isfinite(x) else None for x in se_dir],
+        "unresolved": [bool(x) for x in unresolved],
+        "directions": [{n: float(Vt[j, i]) for i, n in enumerate(names)} for j in range(len(S))],
+        "groups": group_docs,
+        "rule": (f"a direction is unresolved when its singular value is below {RTOL:g} of the largest or its "
+                 f"standard error in z exceeds {MAX_DIRECTION_SE:g}; a parameter whose squared weights on them "
+                 f"sum above {SHARE:g} is not identifiable"),
     }

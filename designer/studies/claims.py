@@ -304,6 +304,17 @@ def filter24_vs_21(spec, battery):
     xtol = 1e-3
     z2 = brentq(gap, lo, hi, xtol=xtol, maxiter=30)
     T2 = math.exp(z2)
+    (p_mine, hold_mine), (p_theirs, hold_theirs), resolution = _u_n_peaks(mine, theirs, sigma0, at, z2, T2, xtol)
+    p24, p21 = (p_mine, p_theirs) if g.order == 2 else (p_theirs, p_mine)
+    h24, h21 = (hold_mine, hold_theirs) if g.order == 2 else (hold_theirs, hold_mine)
+    return _filter24_vs_21_claim(g, T2, target, sigma0, xtol, (p24, h24), (p21, h21), resolution)
+
+
+def _u_n_peaks(mine, theirs, sigma0, at, z2, T2, xtol):
+    """``((peak, holds) of the design, (peak, holds) of the other filter at T = e^z2, resolution)``:
+    the u_n peaks from e(0) = (sigma0, 0), whether each measured loop settles, and the other filter's
+    peak change over the root-finder's tolerance in log T."""
+    T2 = math.exp(z2)
     with worker_pool() as pool:
         pk_mine, pk_theirs = pool.submit(mine.un_peak, sigma0), pool.submit(theirs.un_peak, sigma0, at(T=T2))
         # the retuned T is known to within the root-finder's tolerance in log T: its u_n peak at either
@@ -315,8 +326,13 @@ def filter24_vs_21(spec, battery):
         resolution = max(abs(f.result()["peak"] - p_theirs) for f in pk_ends)
         hold_mine = mine.holds([f.result() for f in runs_mine])
         hold_theirs = theirs.holds([f.result() for f in runs_theirs])
-    p24, p21 = (p_mine, p_theirs) if g.order == 2 else (p_theirs, p_mine)
-    h24, h21 = (hold_mine, hold_theirs) if g.order == 2 else (hold_theirs, hold_mine)
+    return (p_mine, hold_mine), (p_theirs, hold_theirs), resolution
+
+
+def _filter24_vs_21_claim(g, T2, target, sigma0, xtol, at24, at21, resolution):
+    """The claim's verdict and evidence from the u_n peak and settling ``(peak, holds)`` of (24) and
+    (21) at the same measured error ``target`` (``g``: the design's filter, ``T2``: the other's T)."""
+    (p24, h24), (p21, h21) = at24, at21
     ok = h24 and (p24 < p21 or not h21)
     close = h24 and h21 and abs(p24 - p21) <= resolution
     t24 = g.T if g.order == 2 else T2

@@ -206,11 +206,7 @@ def sensing_analysis(spec: Spec, workers: int = 2) -> dict | None:
     sigma = noise["effective"]
     own_kind, (own_key, own_value) = d.kind, _param(d)
     other_kind = "high_gain" if own_kind == "levant" else "levant"
-    on = sim.estimator_off_at if sim.estimator_off_at is not None else sim.duration
-    n_curve = max(2, min(int(round(min(on, CURVE_SECONDS) / ts)), CURVE_MAX_SAMPLES))
-    t0_curve = _window(spec, n_curve * ts)
-    n_open = max(2, min(int(round(sim.duration / ts)), OPEN_LOOP_MAX_SAMPLES))
-    t0_open = _window(spec, n_open * ts)
+    n_curve, t0_curve, n_open, t0_open = _run_lengths(spec)
     band = sim.settling_band
     seed = int(sim.seed)
     # the observer's gains: the spec's when it is one, else the defaults (double pole)
@@ -231,36 +227,100 @@ def sensing_analysis(spec: Spec, workers: int = 2) -> dict | None:
         # the acceleration bound: the reference's over the scenario, the loop's over its whole run
         own_sensing = own_sensing_f.result()
         ref_log = own_sensing.run(n_open, world={"noise": 0.0, "sensing": 0.0}, seed=seed)
-        accel_ref = float(np.max(np.abs(ref_log[:, 3])))
-        accel_loop = own_run["max_abs_acceleration"] if math.isfinite(own_run["max_abs_acceleration"]) else 0.0
-        accel = max(accel_ref, accel_loop, GAIN_MIN)  # GAIN_MIN: no acceleration measured at all
+        accel_ref, accel_loop, accel = _acceleration_bound(ref_log, own_run)
         L_rec = recommended_L(accel)
         eps_rec = recommended_eps(accel, sigma, ts, a1, a2)
         loops = {own_kind: own_loop, other_kind: other_loop}
         sensing = {own_kind: own_sensing, other_kind: other_sensing_f.result()}
-        # the trade-off's points
-        points = {
-            "levant": sorted({L_rec * 2.0**k for k in LEVANT_STEPS} | ({own_value} if own_kind == "levant" else set())),
-            "high_gain": sorted({eps_rec * 2.0**k for k in HIGH_GAIN_STEPS} | ({own_value} if own_kind == "high_gain"
-                                                                              else set())),
-        }  # fmt: skip
-        points["high_gain"] = [e for e in points["high_gain"]
-                               if high_gain_euler(ts, e, a1, a2)[0] < 1.0 and e <= MAX_EPS_SAMPLES * ts]  # fmt: skip
+        points = _tradeoff_points(L_rec, eps_rec, own_kind, own_value, ts, a1, a2)
         jobs = [(kind, v) for kind in ("levant", "high_gain") for v in points[kind]
                 if not (kind == own_kind and v == own_value)]  # fmt: skip
         futures = [pool.submit(_closed, loops[k], n_curve, t0_curve, _params(k, v), band) for k, v in jobs]
         # open loop, four conditions, while the closed loops run
         rows = [(own_kind, own_value, "the spec's"), ("levant", L_rec, "recommended"),
                 ("high_gain", eps_rec, "recommended")]  # fmt: skip
-        opened = [pool.submit(_open_loop, sensing[kind], n_open, t0_open, _params(kind, value), seed)
-                  for kind, value, _ in rows]  # fmt: skip
-        open_rows = [{"kind": kind, "parameter": "L" if kind == "levant" else "eps", "value": value, "what": what,
-                      "conditions": f.result()} for (kind, value, what), f in zip(rows, opened)]  # fmt: skip
+        open_rows = _open_loop_rows(pool, sensing, rows, n_open, t0_open, seed)
         results = {(k, v): f.result() for (k, v), f in zip(jobs, futures)}
         transients = transients_f.result()
     results[(own_kind, own_value)] = own_run
-    curve = {kind: [{("L" if kind == "levant" else "eps"): v, **results[(kind, v)]} for v in points[kind]]
-             for kind in ("levant", "high_gain")}  # fmt: skip
+    curve = _curve(points, results)
+    best = _best_measured(curve)
+    lam1, lam0 = (d.lambda1, d.lambda0) if own_kind == "levant" else (1.5, 1.1)
+    vel_rms = float(np.sqrt(np.mean(ref_log[ref_log[:, 0] >= t0_open, 2] ** 2)))
+    # Levant's constants of order one, fitted on the open-loop runs at one L (the spec's, or the
+    # recommended one)
+    fit = open_rows[0] if own_kind == "levant" else open_rows[1]
+    levant = _levant_recommended(L_rec, accel_ref, transients, fit, noise, ts, lam1, lam0, vel_rms)
+    doc = {
+        "kind": own_kind,
+        "spec_parameter": {own_key: own_value},
+        "noise_m": noise,
+        "acceleration": {"reference_max": accel_ref, "loop_max": accel_loop, "bound": accel, "margin": MARGIN,
+                         "loop_measured_at": {own_key: own_value}, "check_transients": transients},
+        "recommended": {
+            "levant": levant,
+            "high_gain": {"eps": eps_rec, "alpha1": a1, "alpha2": a2, "eps_min_euler": eps_min,
+                          "eps_reference_only": recommended_eps(max(accel_ref, GAIN_MIN), sigma, ts, a1, a2)},
+        },
+        "open_loop": {"window": [t0_open, n_open * ts], "reference_velocity_rms": vel_rms, "seed": seed,
+                      "conditions": {k: lab for k, lab, _ in CONDITIONS}, "rows": open_rows},
+        "tradeoff": {"window": [t0_curve, n_curve * ts], "seed": seed, "settling_band": band, **curve},
+        "best_measured": best,
+        "seconds": time.perf_counter() - wall0,
+    }
+    return doc
+
+
+def _run_lengths(spec: Spec) -> tuple[int, float, int, float]:
+    """``(n_curve, t0_curve, n_open, t0_open)``: the samples and the window's start of the trade-off's
+    closed-loop runs (the estimator on, at most :data:`CURVE_SECONDS`) and of the open-loop runs."""
+    sim, ts = spec.simulation, spec.sample_time
+    on = sim.estimator_off_at if sim.estimator_off_at is not None else sim.duration
+    n_curve = max(2, min(int(round(min(on, CURVE_SECONDS) / ts)), CURVE_MAX_SAMPLES))
+    t0_curve = _window(spec, n_curve * ts)
+    n_open = max(2, min(int(round(sim.duration / ts)), OPEN_LOOP_MAX_SAMPLES))
+    t0_open = _window(spec, n_open * ts)
+    return n_curve, t0_curve, n_open, t0_open
+
+
+def _acceleration_bound(ref_log, own_run: dict) -> tuple[float, float, float]:
+    """``(reference max, loop max, A)``: max |x_d''| of the reference, max |x''| of the loop's run and
+    the bound A of both (module docstring, step 2)."""
+    accel_ref = float(np.max(np.abs(ref_log[:, 3])))
+    accel_loop = own_run["max_abs_acceleration"] if math.isfinite(own_run["max_abs_acceleration"]) else 0.0
+    return accel_ref, accel_loop, max(accel_ref, accel_loop, GAIN_MIN)  # GAIN_MIN: no acceleration measured at all
+
+
+def _open_loop_rows(pool, sensing: dict, rows: list, n_open: int, t0_open: float, seed: int) -> list[dict]:
+    """The open-loop runs (four conditions) of each ``(kind, value, what)`` of ``rows``, run on ``pool``."""
+    opened = [pool.submit(_open_loop, sensing[kind], n_open, t0_open, _params(kind, value), seed)
+              for kind, value, _ in rows]  # fmt: skip
+    return [{"kind": kind, "parameter": "L" if kind == "levant" else "eps", "value": value, "what": what,
+             "conditions": f.result()} for (kind, value, what), f in zip(rows, opened)]  # fmt: skip
+
+
+def _curve(points: dict, results: dict) -> dict:
+    """``{kind: [row]}``: the closed-loop run at each trade-off point, its parameter first."""
+    return {kind: [{("L" if kind == "levant" else "eps"): v, **results[(kind, v)]} for v in points[kind]]
+            for kind in ("levant", "high_gain")}  # fmt: skip
+
+
+def _tradeoff_points(L_rec: float, eps_rec: float, own_kind: str, own_value: float, ts: float, a1: float,
+                     a2: float) -> dict:
+    """The trade-off's L and eps: L_rec 2^k and eps_rec 2^k and the spec's own value, the eps kept
+    Euler-stable and within :data:`~designer.spec.load.MAX_EPS_SAMPLES` samples."""
+    points = {
+        "levant": sorted({L_rec * 2.0**k for k in LEVANT_STEPS} | ({own_value} if own_kind == "levant" else set())),
+        "high_gain": sorted({eps_rec * 2.0**k for k in HIGH_GAIN_STEPS} | ({own_value} if own_kind == "high_gain"
+                                                                          else set())),
+    }  # fmt: skip
+    points["high_gain"] = [e for e in points["high_gain"]
+                           if high_gain_euler(ts, e, a1, a2)[0] < 1.0 and e <= MAX_EPS_SAMPLES * ts]  # fmt: skip
+    return points
+
+
+def _best_measured(curve: dict) -> dict:
+    """Per kind, the tracking run of the lowest e1 RMS and the quietest within :data:`KNEE` of it."""
     best = {}
     for kind, key in (("levant", "L"), ("high_gain", "eps")):
         ok = [r for r in curve[kind] if r["tracking"]]
@@ -270,15 +330,18 @@ def sensing_analysis(spec: Spec, workers: int = 2) -> dict | None:
             best[kind] = {"lowest_e1": {key: b[key], "e1_rms": b["e1_rms"], "tv_u_per_s": b["tv_u_per_s"]},
                           "quietest_near_lowest_e1": {key: quiet[key], "e1_rms": quiet["e1_rms"],
                                                       "tv_u_per_s": quiet["tv_u_per_s"]}}  # fmt: skip
-    lam1, lam0 = (d.lambda1, d.lambda0) if own_kind == "levant" else (1.5, 1.1)
+    return best
+
+
+def _levant_recommended(L_rec: float, accel_ref: float, transients: dict, fit: dict, noise: dict, ts: float,
+                        lam1: float, lam0: float, vel_rms: float) -> dict:
+    """The recommended L with its predicted errors, and Levant's constants c_s, c_n fitted on the
+    open-loop ``fit`` row: c_s from the clean run, c_n from the noise-only run (its excess over clean)."""
+    sigma = noise["effective"]
 
     def levant_pred(L):
         return math.hypot(lam0 * L * ts, lam1 * math.sqrt(L * sigma))
 
-    vel_rms = float(np.sqrt(np.mean(ref_log[ref_log[:, 0] >= t0_open, 2] ** 2)))
-    # Levant's constants of order one, fitted on the open-loop runs at one L (the spec's, or the
-    # recommended one): c_s from the clean run, c_n from the noise-only run (its excess over clean)
-    fit = open_rows[0] if own_kind == "levant" else open_rows[1]
     Lf, cond = fit["value"], fit["conditions"]
     clean, noisy = cond["clean"]["relative_rms"] * vel_rms, cond["noise"]["relative_rms"] * vel_rms
     c_s = clean / (lam0 * Lf * ts)
@@ -290,31 +353,14 @@ def sensing_analysis(spec: Spec, workers: int = 2) -> dict | None:
             return None
         return math.hypot(c_s * lam0 * L * ts, c_n * lam1 * math.sqrt(L * sigma)) / vel_rms
 
-    doc = {
-        "kind": own_kind,
-        "spec_parameter": {own_key: own_value},
-        "noise_m": noise,
-        "acceleration": {"reference_max": accel_ref, "loop_max": accel_loop, "bound": accel, "margin": MARGIN,
-                         "loop_measured_at": {own_key: own_value}, "check_transients": transients},
-        "recommended": {
-            "levant": {"L": L_rec, "L_reference_only": recommended_L(accel_ref),
-                       "L_check_transients": recommended_L(transients["max"]) if transients["max"] else None,
-                       "predicted_error_bound": levant_error_bound(L_rec, sigma, ts, lam1, lam0),
-                       "predicted_relative_rms": levant_pred(L_rec) / vel_rms if vel_rms > 0 else None,
-                       "predicted_relative_rms_reference_only": (levant_pred(recommended_L(accel_ref)) / vel_rms
-                                                                 if vel_rms > 0 else None),
-                       "fitted_constants": {"L": Lf, "c_s": c_s, "c_n": c_n},
-                       "fitted_relative_rms": fitted(L_rec), "fitted_relative_rms_at_fit": fitted(Lf)},
-            "high_gain": {"eps": eps_rec, "alpha1": a1, "alpha2": a2, "eps_min_euler": eps_min,
-                          "eps_reference_only": recommended_eps(max(accel_ref, GAIN_MIN), sigma, ts, a1, a2)},
-        },
-        "open_loop": {"window": [t0_open, n_open * ts], "reference_velocity_rms": vel_rms, "seed": seed,
-                      "conditions": {k: lab for k, lab, _ in CONDITIONS}, "rows": open_rows},
-        "tradeoff": {"window": [t0_curve, n_curve * ts], "seed": seed, "settling_band": band, **curve},
-        "best_measured": best,
-        "seconds": time.perf_counter() - wall0,
-    }
-    return doc
+    return {"L": L_rec, "L_reference_only": recommended_L(accel_ref),
+            "L_check_transients": recommended_L(transients["max"]) if transients["max"] else None,
+            "predicted_error_bound": levant_error_bound(L_rec, sigma, ts, lam1, lam0),
+            "predicted_relative_rms": levant_pred(L_rec) / vel_rms if vel_rms > 0 else None,
+            "predicted_relative_rms_reference_only": (levant_pred(recommended_L(accel_ref)) / vel_rms
+                                                      if vel_rms > 0 else None),
+            "fitted_constants": {"L": Lf, "c_s": c_s, "c_n": c_n},
+            "fitted_relative_rms": fitted(L_rec), "fitted_relative_rms_at_fit": fitted(Lf)}
 
 
 def _fmt(v, spec=".3g"):

@@ -350,29 +350,9 @@ def decompose(spec, loop, omega, setup=SHORT, band=None) -> dict:
     t0 = time.perf_counter()
     band = _band(spec) if band is None else band
     table, source = terms(loop)
-    defaults = loop.world_defaults
-    known = set(loop.world_names)
-    active, rows = {}, []
-    for name, (doc, over, origin) in table.items():
-        unknown = sorted(set(over) - known)
-        row = {"term": name, "doc": doc, "overrides": over, "source": origin}
-        if unknown:
-            row.update(status="skipped", note=f"not a parameter of the loop: {', '.join(unknown)}")
-        elif _same(over, defaults):
-            row.update(status="inactive", note="its overrides equal the spec's values: the term is off already")
-        else:
-            row["status"] = "active"
-            active[name] = over
-        rows.append(row)
+    active, rows = _term_rows(table, loop.world_defaults, set(loop.world_names))
     everything = {k: v for over in active.values() for k, v in over.items()}
-    jobs = [("full", {})] + [(f"off:{n}", o) for n, o in active.items()]
-    if len(active) > 1:
-        # alone: every other term off, except those that share a parameter with it (dry friction and
-        # the LuGre bristles: switching the Coulomb level off would leave the bristles without g(v))
-        jobs += [(f"alone:{n}", {k: v for m, o in active.items() if m != n and not set(o) & set(active[n])
-                                 for k, v in o.items()}) for n in active]  # fmt: skip
-    if active:
-        jobs.append(("core", everything))
+    jobs = _decomposition_jobs(active, everything)
     feedback = estimator_off_feedback(loop.model)
     results = dict(zip((k for k, _ in jobs),
                        _pool_map(lambda job: _experiment(loop, job[1], omega, setup, band, feedback), jobs)))  # fmt: skip
@@ -392,6 +372,37 @@ def decompose(spec, loop, omega, setup=SHORT, band=None) -> dict:
             "note": "'off': the full model with that term switched off; 'alone': every other term off (but those "
                     "sharing a parameter with it); 'core': every term off.  dc_change / amplitude_change: against the "
                     "full model of the same run."}  # fmt: skip
+
+
+def _term_rows(table: dict, defaults, known: set) -> tuple[dict, list]:
+    """``(active, rows)``: the overrides of each term that can be switched off in the loop, and one
+    row per term with its status (``active``, ``inactive``: off already, ``skipped``: not the loop's)."""
+    active, rows = {}, []
+    for name, (doc, over, origin) in table.items():
+        unknown = sorted(set(over) - known)
+        row = {"term": name, "doc": doc, "overrides": over, "source": origin}
+        if unknown:
+            row.update(status="skipped", note=f"not a parameter of the loop: {', '.join(unknown)}")
+        elif _same(over, defaults):
+            row.update(status="inactive", note="its overrides equal the spec's values: the term is off already")
+        else:
+            row["status"] = "active"
+            active[name] = over
+        rows.append(row)
+    return active, rows
+
+
+def _decomposition_jobs(active: dict, everything: dict) -> list:
+    """``[(name, overrides)]`` of the decomposition's runs: the full model, each term off, each alone, the core."""
+    jobs = [("full", {})] + [(f"off:{n}", o) for n, o in active.items()]
+    if len(active) > 1:
+        # alone: every other term off, except those that share a parameter with it (dry friction and
+        # the LuGre bristles: switching the Coulomb level off would leave the bristles without g(v))
+        jobs += [(f"alone:{n}", {k: v for m, o in active.items() if m != n and not set(o) & set(active[n])
+                                 for k, v in o.items()}) for n in active]  # fmt: skip
+    if active:
+        jobs.append(("core", everything))
+    return jobs
 
 
 def _band(spec):
@@ -416,12 +427,7 @@ def search(spec, loop, omega, setup=SHORT, band=None, target=PAPER_DC) -> dict:
     t0 = time.perf_counter()
     band = _band(spec) if band is None else band
     d, known, feedback = loop.world_defaults, set(loop.world_names), estimator_off_feedback(loop.model)
-    axes = {k: [f * d[k] for f in fs] for k, fs in SEARCH_AXES.items() if k in known}
-    points = [{}]
-    for k, vals in axes.items():
-        points = [dict(p, **{k: v}) for p in points for v in vals]
-    if "io_valve_gain" in known:
-        points += [{"io_valve_gain": f * d["io_valve_gain"]} for f in BEYOND_GAINS]
+    axes, points = _search_points(d, known)
     run = lambda world: _experiment(loop, world, omega, setup, band, feedback)
     grid = [dict(_brief(r), params=p) for p, r in zip(points, _pool_map(run, points))]
     can_solve = {"v_centre", "io_valve_centre"} <= known
@@ -429,55 +435,23 @@ def search(spec, loop, omega, setup=SHORT, band=None, target=PAPER_DC) -> dict:
     ranked = sorted((g for g in grid if g["tracks_with_estimator"] and g["amplitude"] is not None),
                     key=lambda g: g["amplitude"])  # fmt: skip
     runs = len(points)
-
-    def solve(g):
-        """Secant on the null offset dv for dc(dv) = target, from dv = the spec's offset."""
-        base = dict(g["params"])
-        dv0 = d["v_centre"] - centre
-        hist = [(dv0, g)]
-        dv1 = dv0 + NULL_OFFSET_STEP
-        for _ in range(3):
-            r = dict(_brief(run(dict(base, v_centre=centre + dv1))), params=dict(base, v_centre=centre + dv1))
-            r["null_offset"] = dv1
-            hist.append((dv1, r))
-            if r["dc"] is None or abs(r["dc"] - target) <= 0.05 * abs(target):
-                break
-            (xa, ra), (xb, rb) = hist[-2], hist[-1]
-            if ra["dc"] is None or rb["dc"] is None or rb["dc"] == ra["dc"]:
-                break
-            nxt = xb + (target - rb["dc"]) * (xb - xa) / (rb["dc"] - ra["dc"])
-            nxt = min(max(nxt, NULL_OFFSET_RANGE[0]), NULL_OFFSET_RANGE[1])
-            if nxt == xb:
-                break
-            dv1 = nxt
-        return [r for _, r in hist[1:]]
-
     solved = []
     if can_solve:
-        for tries in _pool_map(solve, ranked[:SOLVE_BEST]):
+        for tries in _pool_map(lambda g: _secant_null_offset(g, run, d, centre, target), ranked[:SOLVE_BEST]):
             solved += tries
             runs += len(tries)
     for g in grid:
         g["null_offset"] = d["v_centre"] - centre if "v_centre" in d else None
     candidates = [c for c in grid + solved if c["dc"] is not None and c["tracks_with_estimator"]]
-
-    def score(c):  # distance from the paper's (target, 0), in units of |target|
-        return math.hypot((c["dc"] - target) / abs(target), c["amplitude"] / abs(target))
-
-    best = min(candidates, key=score) if candidates else None
+    best = min(candidates, key=lambda c: _score(c, target)) if candidates else None
     smallest = min((c["amplitude"] for c in candidates), default=None)
-    ranges = {k: [min(v), max(v)] for k, v in axes.items()}
-    if "io_valve_gain" in axes:
-        ranges["io_valve_gain_beyond"] = [f * d["io_valve_gain"] for f in BEYOND_GAINS]
-    if can_solve:
-        ranges["null_offset"] = list(NULL_OFFSET_RANGE)
     return {
         "target": {"dc": target, "max_amplitude": MATCH["max_amplitude_over_dc"] * abs(target),
                    "criterion": f"|DC| within {MATCH['dc_rel_tolerance']:.0%} of {abs(target):g} m with the paper's "
                                 f"sign, sinusoid amplitude below {MATCH['max_amplitude_over_dc']:.0%} of |DC|, and the "
                                 f"estimator-on phase tracking (e1 RMS over its second half <= {band:g} m)"},
         "axes": {k: list(v) for k, v in axes.items()},
-        "ranges": ranges,
+        "ranges": _search_ranges(axes, d, can_solve),
         "assumptions": "io_valve_gain (the board's volts per unit of u), f_coulomb and a_leak over factors "
                        f"{', '.join(f'{k}: {list(SEARCH_AXES[k])}' for k in axes)} of the spec's values; the "
                        f"valve's null offset v_centre - io_valve_centre within {list(NULL_OFFSET_RANGE)} V, solved "
@@ -487,12 +461,63 @@ def search(spec, loop, omega, setup=SHORT, band=None, target=PAPER_DC) -> dict:
         "grid": grid,
         "solved": solved,
         "best": best,
-        "best_score": score(best) if best else None,
+        "best_score": _score(best, target) if best else None,
         "smallest_amplitude_tracking": smallest,
         "reproduced": any(_matches(c, target) for c in candidates),
         "runs": runs,
         "seconds": time.perf_counter() - t0,
     }  # fmt: skip
+
+
+def _search_points(d, known: set) -> tuple[dict, list]:
+    """``(axes, points)``: the stage-A axes the loop has (values, from the spec's ``d``) and their grid
+    of world overrides, then the :data:`BEYOND_GAINS` points."""
+    axes = {k: [f * d[k] for f in fs] for k, fs in SEARCH_AXES.items() if k in known}
+    points = [{}]
+    for k, vals in axes.items():
+        points = [dict(p, **{k: v}) for p in points for v in vals]
+    if "io_valve_gain" in known:
+        points += [{"io_valve_gain": f * d["io_valve_gain"]} for f in BEYOND_GAINS]
+    return axes, points
+
+
+def _secant_null_offset(g, run, d, centre, target) -> list:
+    """Secant on the null offset dv for dc(dv) = target, from dv = the spec's offset: the runs made
+    from the grid point ``g``."""
+    base = dict(g["params"])
+    dv0 = d["v_centre"] - centre
+    hist = [(dv0, g)]
+    dv1 = dv0 + NULL_OFFSET_STEP
+    for _ in range(3):
+        r = dict(_brief(run(dict(base, v_centre=centre + dv1))), params=dict(base, v_centre=centre + dv1))
+        r["null_offset"] = dv1
+        hist.append((dv1, r))
+        if r["dc"] is None or abs(r["dc"] - target) <= 0.05 * abs(target):
+            break
+        (xa, ra), (xb, rb) = hist[-2], hist[-1]
+        if ra["dc"] is None or rb["dc"] is None or rb["dc"] == ra["dc"]:
+            break
+        nxt = xb + (target - rb["dc"]) * (xb - xa) / (rb["dc"] - ra["dc"])
+        nxt = min(max(nxt, NULL_OFFSET_RANGE[0]), NULL_OFFSET_RANGE[1])
+        if nxt == xb:
+            break
+        dv1 = nxt
+    return [r for _, r in hist[1:]]
+
+
+def _score(c, target) -> float:
+    """The distance of a run's (DC, amplitude) from the paper's (target, 0), in units of |target|."""
+    return math.hypot((c["dc"] - target) / abs(target), c["amplitude"] / abs(target))
+
+
+def _search_ranges(axes: dict, d, can_solve: bool) -> dict:
+    """The ranges the search covered: each axis, the valve gains beyond the grid, the null offset."""
+    ranges = {k: [min(v), max(v)] for k, v in axes.items()}
+    if "io_valve_gain" in axes:
+        ranges["io_valve_gain_beyond"] = [f * d["io_valve_gain"] for f in BEYOND_GAINS]
+    if can_solve:
+        ranges["null_offset"] = list(NULL_OFFSET_RANGE)
+    return ranges
 
 
 def _brief(r):
@@ -573,70 +598,91 @@ def format_switch_off(doc) -> str:
     lines = []
     fit = doc.get("fit")
     if fit:
-        f = fit["e1_without_estimator"]
-        lines.append(f"spec's run, estimator off, {f['window'][0]:.4g}-{f['window'][1]:.4g} s ({f['periods']:.2g} "
-                     f"periods of w = {_g(doc['omega'])} rad/s): e1 ~ {f['c0']:+.4g} + {f['amplitude']:.4g} sin(w t "
-                     f"{f['phase']:+.3g}) m ({_g(fit.get('amplitude_over_reference'), '.0%')} of the reference's "
-                     f"amplitude), residual RMS {f['residual_rms']:.2g} m, R^2 {f['r2']:.3f}, drift "
-                     f"{f['drift']:+.2g} m "
-                     f"(paper: about {doc['paper_dc']:g} m, roughly constant)")  # fmt: skip
-        for key, wf in fit["disturbance"].items():
-            lines.append(f"  lumped w {key.replace('_', ' ')}: w ~ {wf['c']:.4g} {wf['a_y']:+.4g} y {wf['a_x']:+.4g} x "
-                         f"(R^2 {wf['r2']:.3f})")  # fmt: skip
-        p = fit.get("predicted")
-        if p:
-            lines.append(f"  linearised loop with that w: DC {p['dc']:+.4g} m, sinusoid {p['amplitude']:.4g} m")
-            if p.get("target_amplitude") is not None:
-                req, req0 = p.get("a_y_required"), p.get("a_y_required_a_x_zero")
-                with_ax = (f"|a_y| <= {abs(req):.3g} with a_x as fitted" if req is not None else
-                           f"a_x below its fitted value (a_y = 0 alone leaves {p['amplitude_a_y_zero']:.2g} m)")
-                lines.append(f"  a sinusoid below {p['target_amplitude']:.2g} m would need {with_ax}; |a_y| <= "
-                             f"{_g(abs(req0) if req0 is not None else None, '.3g')} with a_x = 0")  # fmt: skip
+        lines += _fit_lines(doc, fit)
     if doc.get("not_run"):
         lines += ["", f"decomposition and parameter search: {doc['not_run']}"]
     dec = doc.get("decomposition")
     if dec:
-        s = dec["setup"]
-        lines.append("")
-        lines.append(f"decomposition (terms: {dec['terms_source']}): estimator off at {s['off_at']:g} s of "
-                     f"{s['duration']:g} s, e1 fitted from {s['off_at'] + s['settle']:g} s; {dec['runs']} runs in "
-                     f"{dec['seconds']:.1f} s")  # fmt: skip
-        lines.append(f"  {'variant':<34} {'est.RMS':>9} {'DC [m]':>9} {'sin [m]':>8} {'dDC':>9} {'dsin':>9} {'R^2':>6} "
-                     f"{'drift':>8} {'a_y':>9}")  # fmt: skip
-        lines.append(_row("full model", dec["full"]))
-        for row in dec["terms"]:
-            if row["status"] != "active":
-                lines.append(f"  {row['term'] + ': ' + row['status']:<34} ({row['note']})")
-                continue
-            lines.append(_row(f"{row['term']} off", row["off"]))
-            if row.get("alone") is not None:
-                lines.append(_row(f"{row['term']} alone", row["alone"]))
-        if dec.get("core") is not None:
-            lines.append(_row("core (every term off)", dec["core"]))
-        lines.append("  est.RMS: e1 RMS over the second half of the estimator-on phase ('!': the loop does not track "
-                     "with the estimator); dDC, dsin: against the full model; drift: the change of a linear trend over "
-                     "the window (the DC still moving); a_y: of w ~ c + a_y y + a_x x, 1/s")
+        lines += _decomposition_lines(dec)
     se = doc.get("search")
     if se:
-        lines.append("")
-        lines.append(f"parameter search ({se['runs']} runs in {se['seconds']:.1f} s): {se['assumptions']}")
-        lines.append(f"  target: {se['target']['criterion']}")
-        b = se["best"]
-        if b:
-            params = ", ".join(f"{k} = {v:.4g}" for k, v in b["params"].items()) or "the spec's values"
-            lines.append(f"  closest set: {params} (null offset {_g(b.get('null_offset'), '+.3g')} V): DC "
-                         f"{b['dc']:+.4f} m, sinusoid {b['amplitude']:.4f} m")  # fmt: skip
-        lines.append(f"  smallest sinusoid of any set that tracks with the estimator: "
-                     f"{_g(se['smallest_amplitude_tracking'], '.4f')} m (needed: < "
-                     f"{se['target']['max_amplitude']:.2g} m)")  # fmt: skip
-        lines.append(f"  reproduced: {'yes' if se['reproduced'] else 'no'}")
-        beyond = [g for g in se["grid"] if set(g["params"]) == {"io_valve_gain"}]
-        for g in beyond:
-            lines.append(f"  beyond the grid, io_valve_gain = {g['params']['io_valve_gain']:.4g}: DC "
-                         f"{_g(g['dc'], '+.4f')}, "
-                         f"sinusoid {_g(g['amplitude'], '.4f')} m, tracks with the estimator: "
-                         f"{'yes' if g['tracks_with_estimator'] else 'no'}")  # fmt: skip
+        lines += _search_lines(se)
     return "\n".join(lines)
+
+
+def _fit_lines(doc, fit) -> list[str]:
+    """The text of the fits of the spec's own run: e1, the lumped w and the linearised loop's prediction."""
+    lines = []
+    f = fit["e1_without_estimator"]
+    lines.append(f"spec's run, estimator off, {f['window'][0]:.4g}-{f['window'][1]:.4g} s ({f['periods']:.2g} "
+                 f"periods of w = {_g(doc['omega'])} rad/s): e1 ~ {f['c0']:+.4g} + {f['amplitude']:.4g} sin(w t "
+                 f"{f['phase']:+.3g}) m ({_g(fit.get('amplitude_over_reference'), '.0%')} of the reference's "
+                 f"amplitude), residual RMS {f['residual_rms']:.2g} m, R^2 {f['r2']:.3f}, drift "
+                 f"{f['drift']:+.2g} m "
+                 f"(paper: about {doc['paper_dc']:g} m, roughly constant)")  # fmt: skip
+    for key, wf in fit["disturbance"].items():
+        lines.append(f"  lumped w {key.replace('_', ' ')}: w ~ {wf['c']:.4g} {wf['a_y']:+.4g} y {wf['a_x']:+.4g} x "
+                     f"(R^2 {wf['r2']:.3f})")  # fmt: skip
+    p = fit.get("predicted")
+    if p:
+        lines.append(f"  linearised loop with that w: DC {p['dc']:+.4g} m, sinusoid {p['amplitude']:.4g} m")
+        if p.get("target_amplitude") is not None:
+            req, req0 = p.get("a_y_required"), p.get("a_y_required_a_x_zero")
+            with_ax = (f"|a_y| <= {abs(req):.3g} with a_x as fitted" if req is not None else
+                       f"a_x below its fitted value (a_y = 0 alone leaves {p['amplitude_a_y_zero']:.2g} m)")
+            lines.append(f"  a sinusoid below {p['target_amplitude']:.2g} m would need {with_ax}; |a_y| <= "
+                         f"{_g(abs(req0) if req0 is not None else None, '.3g')} with a_x = 0")  # fmt: skip
+    return lines
+
+
+def _decomposition_lines(dec) -> list[str]:
+    """The decomposition's table: the full model, each term off and alone, the core."""
+    lines = []
+    s = dec["setup"]
+    lines.append("")
+    lines.append(f"decomposition (terms: {dec['terms_source']}): estimator off at {s['off_at']:g} s of "
+                 f"{s['duration']:g} s, e1 fitted from {s['off_at'] + s['settle']:g} s; {dec['runs']} runs in "
+                 f"{dec['seconds']:.1f} s")  # fmt: skip
+    lines.append(f"  {'variant':<34} {'est.RMS':>9} {'DC [m]':>9} {'sin [m]':>8} {'dDC':>9} {'dsin':>9} {'R^2':>6} "
+                 f"{'drift':>8} {'a_y':>9}")  # fmt: skip
+    lines.append(_row("full model", dec["full"]))
+    for row in dec["terms"]:
+        if row["status"] != "active":
+            lines.append(f"  {row['term'] + ': ' + row['status']:<34} ({row['note']})")
+            continue
+        lines.append(_row(f"{row['term']} off", row["off"]))
+        if row.get("alone") is not None:
+            lines.append(_row(f"{row['term']} alone", row["alone"]))
+    if dec.get("core") is not None:
+        lines.append(_row("core (every term off)", dec["core"]))
+    lines.append("  est.RMS: e1 RMS over the second half of the estimator-on phase ('!': the loop does not track "
+                 "with the estimator); dDC, dsin: against the full model; drift: the change of a linear trend over "
+                 "the window (the DC still moving); a_y: of w ~ c + a_y y + a_x x, 1/s")
+    return lines
+
+
+def _search_lines(se) -> list[str]:
+    """The parameter search's text: its closest set, its smallest sinusoid, whether it reproduced the paper."""
+    lines = []
+    lines.append("")
+    lines.append(f"parameter search ({se['runs']} runs in {se['seconds']:.1f} s): {se['assumptions']}")
+    lines.append(f"  target: {se['target']['criterion']}")
+    b = se["best"]
+    if b:
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in b["params"].items()) or "the spec's values"
+        lines.append(f"  closest set: {params} (null offset {_g(b.get('null_offset'), '+.3g')} V): DC "
+                     f"{b['dc']:+.4f} m, sinusoid {b['amplitude']:.4f} m")  # fmt: skip
+    lines.append(f"  smallest sinusoid of any set that tracks with the estimator: "
+                 f"{_g(se['smallest_amplitude_tracking'], '.4f')} m (needed: < "
+                 f"{se['target']['max_amplitude']:.2g} m)")  # fmt: skip
+    lines.append(f"  reproduced: {'yes' if se['reproduced'] else 'no'}")
+    beyond = [g for g in se["grid"] if set(g["params"]) == {"io_valve_gain"}]
+    for g in beyond:
+        lines.append(f"  beyond the grid, io_valve_gain = {g['params']['io_valve_gain']:.4g}: DC "
+                     f"{_g(g['dc'], '+.4f')}, "
+                     f"sinusoid {_g(g['amplitude'], '.4f')} m, tracks with the estimator: "
+                     f"{'yes' if g['tracks_with_estimator'] else 'no'}")  # fmt: skip
+    return lines
 
 
 def study(decompose_terms: bool = False):

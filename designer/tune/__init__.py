@@ -301,31 +301,15 @@ def tune(spec: Spec, law: str | None = None, budget: int = DEFAULT_BUDGET, seed:
     designer.errors.SpecError
         No ``[simulation]``, or a bad ``--law``, ``--budget`` or ``--workers`` (the key names it).
     """
-    if spec.simulation is None:
-        raise SpecError("simulation", "designer tune measures every candidate on the [simulation] scenario; the spec "
-                                      "has none")  # fmt: skip
-    if isinstance(budget, bool) or not isinstance(budget, int) or not 1 <= budget <= MAX_BUDGET:
-        raise SpecError("--budget", f"must be an integer from 1 to {MAX_BUDGET}, got {budget!r}")
-    if workers is not None and workers < 1:
-        raise SpecError("--workers", f"must be >= 1, got {workers}")
+    _check_arguments(spec, budget, workers)
     keys = law_keys(spec, law)
     seed = int(spec.simulation.seed if seed is None else seed)
     t_start = time.perf_counter()
     main = variant_key(spec.law, spec.gains)
     todo = {k: s for k, s in variants(spec, [k for k in keys if k != main] or False) if k in keys}
     spaces = {k: space_of(k, s, spec.tune.span) for k, s in todo.items()}
-    loops = {}
-    for k, s in todo.items():
-        for st in spaces[k].structures():
-            ss = _structure_spec(s, st)
-            loops[("loop", k, st)] = Loop(ss, compile=False)
-            loops[("battery", k, st)] = Loop(nominal_world(ss), compile=False)
-    _say(progress, f"compiling {len(loops)} loops ({len(keys)} laws)")
-    with ThreadPoolExecutor(max_workers=2) as pool:  # the compilers run in parallel
-        list(pool.map(Loop.compile, loops.values()))
-    main_loop = loops.get(("loop", main, spaces[main].structure(spaces[main].start))) if main in spaces else None
-    band, error, command = _scales(spec, main_loop if main_loop is not None else Loop(spec))
-    objective = Objective(dict(spec.tune.weights), error, band, command, float(spec.simulation.duration))
+    loops = _compiled_loops(todo, spaces, len(keys), progress)
+    objective, band = _objective(spec, main, spaces, loops)
     t_end = transient_end(spec)
     search_screen = screen_of(spec, objective, band, t_end, search_worlds(spec, seed))
     held_screen = screen_of(spec, objective, band, t_end, held_out_worlds(spec, seed), with_battery=False)
@@ -337,60 +321,16 @@ def tune(spec: Spec, law: str | None = None, budget: int = DEFAULT_BUDGET, seed:
         session.ship(("held",), held_screen)
         for key, lp in loops.items():
             session.ship(key, lp.portable())
-        t0 = time.perf_counter()
-        c_seconds, evaluations = 0.0, 0
-        while any(s.remaining for s in searches.values()):
-            batch = [(k, cand) for k in keys for _, cand in searches[k].ask()]
-            tasks = [((("loop", k, c.structure), ("battery", k, c.structure), ("screen",)), c) for k, c in batch]
-            for (k, _), res in zip(batch, session.map(evaluate, tasks, bar)):
-                searches[k].tell(res)
-                c_seconds += res["c_seconds"]
-                evaluations += 1
-        search_seconds = time.perf_counter() - t0
+        c_seconds, evaluations, search_seconds = _run_search(session, keys, searches, bar)
         confirmed, attempts = {}, {}
         for k in keys:
             confirmed[k], attempts[k] = _confirm(spec, todo[k], spaces[k], searches[k], seed, budget, progress)
-        held_tasks, held_index = [], []
-        for k in keys:
-            s = searches[k]
-            first = s.results()[0]
-            picks = [("initial", first[0])] + ([("tuned", confirmed[k]["gains"])] if confirmed[k] else [])
-            for what, gains in picks:
-                st = spaces[k].structure(gains)
-                cand = dataclasses.replace(_candidate(spaces[k], gains), trial=-1)
-                held_tasks.append(((("loop", k, st), ("battery", k, st), ("held",)), cand))
-                held_index.append((k, what))
-        held = dict(zip(held_index, session.map(evaluate, held_tasks))) if held_screen.worlds else {}
+        held = _held_out(session, keys, spaces, searches, confirmed, held_screen)
         backend, n_workers = session.backend, session.workers
     laws_doc, texts, specs, checks = {}, {}, {}, {}
     for k in keys:
-        s = searches[k]
-        hist = s.history
-        initial = s.results()[0][1]
         c = confirmed[k]
-        doc = {
-            "label": style(k)[0],
-            "law": spaces[k].law,
-            "feasible": c is not None,
-            "gains": spaces[k].searched(c["gains"]) if c else None,
-            "objective": c["result"]["objective"] if c else None,
-            "initial_gains": spaces[k].searched(spaces[k].start),
-            "initial_objective": initial["objective"],
-            "initial_feasible": initial["feasible"],
-            "metrics": c["result"]["worlds"][0] if c else None,
-            "initial_metrics": initial["worlds"][0],
-            "evaluations": len(hist),
-            "feasible_fraction": sum(h["feasible"] for h in hist) / len(hist) if hist else 0.0,
-            "trial": c["trial"] if c else None,
-            "checks_run": attempts[k],
-            "binding": None if c else _binding(hist, attempts[k], search_screen),
-            "space": {a.name: a.as_dict() for a in spaces[k].axes}
-            | ({"p/q": [f"{p}/{q}" for p, q in spaces[k].pq]} if spaces[k].pq else {}),
-            "held_out": _held_doc(held, k, held_screen),
-            "spec": f"{k}.toml" if c else None,
-            "history": hist,
-        }
-        laws_doc[k] = doc
+        laws_doc[k] = _law_doc(k, spaces[k], searches[k], c, attempts[k], held, search_screen, held_screen)
         if c:
             texts[k], specs[k], checks[k] = c["text"], c["spec"], c["checks"]
     doc = {
@@ -405,15 +345,111 @@ def tune(spec: Spec, law: str | None = None, budget: int = DEFAULT_BUDGET, seed:
         "search_worlds": [w.label for w in search_screen.worlds],
         "held_out_worlds": [w.label for w in held_screen.worlds],
         "laws": laws_doc,
-        "engine": {
-            "backend": backend, "workers": n_workers, "evaluations": evaluations, "batch": BATCH,
-            "search_seconds": search_seconds, "seconds": time.perf_counter() - t_start,
-            "evaluations_per_s": evaluations / search_seconds if search_seconds > 0 else None,
-            "c_fraction": c_seconds / (search_seconds * n_workers) if search_seconds > 0 else None,
-        },
+        "engine": _engine_doc(backend, n_workers, evaluations, search_seconds, c_seconds, t_start),
         "figures": [PARETO],
     }
     return TuneResult(doc, texts, specs, checks)
+
+
+def _check_arguments(spec: Spec, budget, workers) -> None:
+    """Refuse a spec without a scenario, and a bad ``--budget`` or ``--workers``."""
+    if spec.simulation is None:
+        raise SpecError("simulation", "designer tune measures every candidate on the [simulation] scenario; the spec "
+                                      "has none")  # fmt: skip
+    if isinstance(budget, bool) or not isinstance(budget, int) or not 1 <= budget <= MAX_BUDGET:
+        raise SpecError("--budget", f"must be an integer from 1 to {MAX_BUDGET}, got {budget!r}")
+    if workers is not None and workers < 1:
+        raise SpecError("--workers", f"must be >= 1, got {workers}")
+
+
+def _compiled_loops(todo: dict, spaces: dict, n_laws: int, progress: bool) -> dict:
+    """``{("loop" | "battery", law, structure): Loop}`` of every law and structure searched, compiled."""
+    loops = {}
+    for k, s in todo.items():
+        for st in spaces[k].structures():
+            ss = _structure_spec(s, st)
+            loops[("loop", k, st)] = Loop(ss, compile=False)
+            loops[("battery", k, st)] = Loop(nominal_world(ss), compile=False)
+    _say(progress, f"compiling {len(loops)} loops ({n_laws} laws)")
+    with ThreadPoolExecutor(max_workers=2) as pool:  # the compilers run in parallel
+        list(pool.map(Loop.compile, loops.values()))
+    return loops
+
+
+def _objective(spec: Spec, main: str, spaces: dict, loops: dict) -> tuple[Objective, float]:
+    """``(objective, band)``, scaled by the spec's own design (its compiled loop when it is tuned too)."""
+    main_loop = loops.get(("loop", main, spaces[main].structure(spaces[main].start))) if main in spaces else None
+    band, error, command = _scales(spec, main_loop if main_loop is not None else Loop(spec))
+    return Objective(dict(spec.tune.weights), error, band, command, float(spec.simulation.duration)), band
+
+
+def _run_search(session, keys: list, searches: dict, bar) -> tuple[float, int, float]:
+    """``(C seconds, evaluations, wall seconds)`` of the search: every law's batches until each budget is spent."""
+    t0 = time.perf_counter()
+    c_seconds, evaluations = 0.0, 0
+    while any(s.remaining for s in searches.values()):
+        batch = [(k, cand) for k in keys for _, cand in searches[k].ask()]
+        tasks = [((("loop", k, c.structure), ("battery", k, c.structure), ("screen",)), c) for k, c in batch]
+        for (k, _), res in zip(batch, session.map(evaluate, tasks, bar)):
+            searches[k].tell(res)
+            c_seconds += res["c_seconds"]
+            evaluations += 1
+    return c_seconds, evaluations, time.perf_counter() - t0
+
+
+def _held_out(session, keys: list, spaces: dict, searches: dict, confirmed: dict, held_screen) -> dict:
+    """``{(law, "initial" | "tuned"): result}`` on the held-out worlds (empty: there are none)."""
+    held_tasks, held_index = [], []
+    for k in keys:
+        s = searches[k]
+        first = s.results()[0]
+        picks = [("initial", first[0])] + ([("tuned", confirmed[k]["gains"])] if confirmed[k] else [])
+        for what, gains in picks:
+            st = spaces[k].structure(gains)
+            cand = dataclasses.replace(_candidate(spaces[k], gains), trial=-1)
+            held_tasks.append(((("loop", k, st), ("battery", k, st), ("held",)), cand))
+            held_index.append((k, what))
+    return dict(zip(held_index, session.map(evaluate, held_tasks))) if held_screen.worlds else {}
+
+
+def _law_doc(k: str, space: Space, search: LawSearch, c: dict | None, attempts: list, held: dict, search_screen,
+             held_screen) -> dict:
+    """One law's entry of ``tune.json``'s ``laws`` (``c``: its confirmed design, None if infeasible)."""
+    hist = search.history
+    initial = search.results()[0][1]
+    return {
+        "label": style(k)[0],
+        "law": space.law,
+        "feasible": c is not None,
+        "gains": space.searched(c["gains"]) if c else None,
+        "objective": c["result"]["objective"] if c else None,
+        "initial_gains": space.searched(space.start),
+        "initial_objective": initial["objective"],
+        "initial_feasible": initial["feasible"],
+        "metrics": c["result"]["worlds"][0] if c else None,
+        "initial_metrics": initial["worlds"][0],
+        "evaluations": len(hist),
+        "feasible_fraction": sum(h["feasible"] for h in hist) / len(hist) if hist else 0.0,
+        "trial": c["trial"] if c else None,
+        "checks_run": attempts,
+        "binding": None if c else _binding(hist, attempts, search_screen),
+        "space": {a.name: a.as_dict() for a in space.axes}
+        | ({"p/q": [f"{p}/{q}" for p, q in space.pq]} if space.pq else {}),
+        "held_out": _held_doc(held, k, held_screen),
+        "spec": f"{k}.toml" if c else None,
+        "history": hist,
+    }
+
+
+def _engine_doc(backend, n_workers: int, evaluations: int, search_seconds: float, c_seconds: float,
+                t_start: float) -> dict:
+    """``tune.json``'s ``engine``: where the candidates ran and how fast (``seconds`` since ``t_start``)."""
+    return {
+        "backend": backend, "workers": n_workers, "evaluations": evaluations, "batch": BATCH,
+        "search_seconds": search_seconds, "seconds": time.perf_counter() - t_start,
+        "evaluations_per_s": evaluations / search_seconds if search_seconds > 0 else None,
+        "c_fraction": c_seconds / (search_seconds * n_workers) if search_seconds > 0 else None,
+    }
 
 
 def _candidate(space: Space, gains: dict) -> Candidate:

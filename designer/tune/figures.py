@@ -33,30 +33,42 @@ def _positive(v):
     return v is not None and math.isfinite(v) and v > 0
 
 
+def _on_log_axes(m: dict) -> bool:
+    """Whether a history row or metrics ``m`` has a point on the log axes (positive TV(u)/s and l2(e1))."""
+    return _positive(m["tv_u_per_s"]) and _positive(m["l2"])
+
+
+def _draw_law(ax, key: str, doc: dict) -> bool:
+    """One law's feasible points, Pareto front, starting gains and tuned design (or its legend entry
+    alone); True if it drew a point."""
+    drawn = False
+    label, colour, _ = style(key)
+    pts = [(h["tv_u_per_s"], h["l2"]) for h in doc["history"] if h["feasible"] and _on_log_axes(h)]
+    if pts:
+        drawn = True
+        ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=6, color=colour, alpha=0.35, lw=0)
+        front = pareto_front(pts)
+        ax.plot([p[0] for p in front], [p[1] for p in front], "-", color=colour, lw=1.0)
+    first = doc["history"][0] if doc["history"] else None
+    if first is not None and _on_log_axes(first):
+        drawn = True
+        ax.scatter([first["tv_u_per_s"]], [first["l2"]], s=40, facecolors="none", edgecolors=colour, lw=1.2)
+    m = doc.get("metrics")
+    tag = f"{label}: {'tuned' if doc.get('feasible') else 'no feasible design'}"
+    if doc.get("feasible") and m and _on_log_axes(m):
+        ax.scatter([m["tv_u_per_s"]], [m["l2"]], s=120, marker="*", color=colour, edgecolors="black", lw=0.5,
+                   label=tag)  # fmt: skip
+    else:
+        ax.scatter([], [], s=40, facecolors="none", edgecolors=colour, label=tag)
+    return drawn
+
+
 def pareto_png(laws: dict) -> bytes:
     """The figure (module docstring) of tune.json's ``laws``, as PNG bytes."""
     fig, ax = subplots(figsize=(7.5, 5.0))
     drawn = False
     for key, doc in laws.items():
-        label, colour, _ = style(key)
-        pts = [(h["tv_u_per_s"], h["l2"]) for h in doc["history"] if h["feasible"]
-               and _positive(h["tv_u_per_s"]) and _positive(h["l2"])]  # fmt: skip
-        if pts:
-            drawn = True
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=6, color=colour, alpha=0.35, lw=0)
-            front = pareto_front(pts)
-            ax.plot([p[0] for p in front], [p[1] for p in front], "-", color=colour, lw=1.0)
-        first = doc["history"][0] if doc["history"] else None
-        if first is not None and _positive(first["tv_u_per_s"]) and _positive(first["l2"]):
-            drawn = True
-            ax.scatter([first["tv_u_per_s"]], [first["l2"]], s=40, facecolors="none", edgecolors=colour, lw=1.2)
-        m = doc.get("metrics")
-        tag = f"{label}: {'tuned' if doc.get('feasible') else 'no feasible design'}"
-        if doc.get("feasible") and m and _positive(m["tv_u_per_s"]) and _positive(m["l2"]):
-            ax.scatter([m["tv_u_per_s"]], [m["l2"]], s=120, marker="*", color=colour, edgecolors="black", lw=0.5,
-                       label=tag)  # fmt: skip
-        else:
-            ax.scatter([], [], s=40, facecolors="none", edgecolors=colour, label=tag)
+        drawn = _draw_law(ax, key, doc) or drawn
     if drawn:  # a log axis needs a positive point (a loop that never moves u has TV(u) = 0)
         ax.set_xscale("log")
         ax.set_yscale("log")
