@@ -16,7 +16,7 @@ from .checks import CheckResult, checked, worst
 from .codegen import Target, artefacts, family, file_names
 from .errors import DesignerError, SpecError
 from .ir import StepIR
-from .lowering import build_io, lower
+from .lowering import build_io, example_run, lower
 from .measured import Battery
 from .measured.robustness import RESULTS_CACHE, results_key
 from .measured.robustness import start as start_measurement
@@ -55,9 +55,10 @@ def target_of(spec: Spec, ir: StepIR, model: Model | None = None) -> Target:
     """What the backends print ``spec``'s files from: its lowered step ``ir``, its preamble meta,
     with [io] the maps of the fixed-rate entry, and the rules every run-time parameter value is
     held to (:func:`designer.model.rules.param_rules` of ``model``, built from ``spec`` when not
-    given)."""
+    given), and the run of the example program (:func:`designer.lowering.example_run`)."""
     rules = param_rules(model if model is not None else build_model(spec))
-    return Target(ir, spec.meta, build_io(spec) if spec.io is not None else None, rules=rules)
+    return Target(ir, spec.meta, build_io(spec) if spec.io is not None else None, rules=rules,
+                  example=example_run(spec))
 
 
 def require_source(spec: Spec) -> Spec:
@@ -196,7 +197,9 @@ def manifest(spec: Spec, model: Model, results, files, extra=None) -> str:
             "inputs": [i.name for i in model.inputs],
             "outputs": [o.name for o in ds.outputs],
         },
-        "checks": None if results is None else [{k: v for k, v in r.as_dict().items() if k != "data"} for r in results],
+        # a check's evidence and its one-line headline are the report's, not the manifest's
+        "checks": None if results is None else [{k: v for k, v in r.as_dict().items() if k not in ("data", "headline")}
+                                                for r in results],
         "spec_source": spec.source,
     }
     return strict_json.dumps(doc, ensure_ascii=True) + "\n"

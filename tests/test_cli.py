@@ -35,9 +35,10 @@ def test_generate_then_verify(tmp_path, capsys):
     need_tool("gcc")
     out = tmp_path / "gen"
     assert main(["generate", str(EXAMPLES / "paper_sim.toml"), "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "paper_sim.c", "paper_sim.h", "paper_sim_ref.py"]
+    design = ["CMakeLists.txt", "Makefile", "paper_sim.c", "paper_sim.h", "paper_sim_example.c", "paper_sim_ref.py"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(["manifest.json", *design])
     man = json.loads((out / "manifest.json").read_text())
-    assert man["version"] and len(man["spec_sha256"]) == 64 and set(man["files"]) == {"paper_sim.c", "paper_sim.h", "paper_sim_ref.py"}
+    assert man["version"] and len(man["spec_sha256"]) == 64 and set(man["files"]) == set(design)
     # every check passes, each with the status that earned it
     assert {c["id"] for c in man["checks"] if c["severity"] != "pass"} == set()
     assert {c["status"] for c in man["checks"]} <= {"proven", "measured"}

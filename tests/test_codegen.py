@@ -195,8 +195,10 @@ class _Listing(Backend):
 
 
 def _design_files(name: str, io: bool) -> set[str]:
-    """The files of a design as CONTRACT sections 3 and 4 name them."""
-    return {f"{name}.h", f"{name}.c", f"{name}_ref.py"} | ({f"{name}_isr.h", f"{name}_isr.c"} if io else set())
+    """The files of a design as CONTRACT sections 3, 4 and 11 name them (section 11: the example
+    program and its two build files)."""
+    return ({f"{name}.h", f"{name}.c", f"{name}_ref.py", f"{name}_example.c", "CMakeLists.txt", "Makefile"}
+            | ({f"{name}_isr.h", f"{name}_isr.c"} if io else set()))  # fmt: skip
 
 
 @pytest.mark.parametrize("key", ["paper_sim", "pneumatic_rig"])

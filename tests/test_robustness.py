@@ -585,7 +585,7 @@ def fast_path(tmp_path):
 
 
 #: what generate writes for the fast spec
-FILES = ["manifest.json", "t_ctl.c", "t_ctl.h", "t_ctl_ref.py"]
+FILES = ["CMakeLists.txt", "Makefile", "manifest.json", "t_ctl.c", "t_ctl.h", "t_ctl_example.c", "t_ctl_ref.py"]
 
 
 @pytest.mark.parametrize("value", ["", " ", "\t"])

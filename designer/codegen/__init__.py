@@ -59,7 +59,7 @@ def artefacts(target: Target, backends=None) -> dict[str, str]:
     for name in _named(backends):
         backend = BACKENDS[name]
         written = backend.artefacts(target)
-        declared = backend.file_names(target.ir.name, target.io is not None)
+        declared = backend.file_names(target.ir.name, target.io is not None, target.example is not None)
         if set(written) != set(declared):
             raise ValueError(f"the {name} backend wrote {sorted(written)} but declares {sorted(declared)}")
         files.update(written)

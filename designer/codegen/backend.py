@@ -22,7 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from ..ir import IoSystems, Scenario, StepIR
+from ..ir import ExampleRun, IoSystems, Scenario, StepIR
 
 __all__ = ["Backend", "Target"]
 
@@ -39,6 +39,9 @@ class Target:
     #: what a run-time value of each parameter must satisfy (designer.symbolic.rules records, from
     #: designer.model.rules.param_rules): printed into <name>_params_check; none: finite only
     rules: tuple = ()
+    #: the run of the design's example program and build files (a design's Target has it; a
+    #: tool's loop does not, and gets no example files: :attr:`Backend.example_roles`)
+    example: ExampleRun | None = None
 
 
 class Backend(abc.ABC):
@@ -52,6 +55,8 @@ class Backend(abc.ABC):
     files: Mapping[str, str]
     #: the roles of :attr:`files` written only for a spec with [io]
     io_roles: tuple[str, ...] = ()
+    #: the roles of :attr:`files` written only for a target with an example run (a design's)
+    example_roles: tuple[str, ...] = ()
     #: role -> file name over ``{name}`` of the files :meth:`tool` prints (none by default)
     tools: Mapping[str, str] = MappingProxyType({})
 
@@ -63,9 +68,11 @@ class Backend(abc.ABC):
                            f"{', '.join([*self.files, *self.tools])})")  # fmt: skip
         return pattern.format(name=name)
 
-    def file_names(self, name: str, io: bool) -> tuple[str, ...]:
-        """The files :meth:`artefacts` writes for the design ``name``, with or without [io]."""
-        return tuple(p.format(name=name) for role, p in self.files.items() if io or role not in self.io_roles)
+    def file_names(self, name: str, io: bool, example: bool = True) -> tuple[str, ...]:
+        """The files :meth:`artefacts` writes for the design ``name``, with or without [io], with
+        or without the example program and build files (``example``: a design has them)."""
+        return tuple(p.format(name=name) for role, p in self.files.items()
+                     if (io or role not in self.io_roles) and (example or role not in self.example_roles))  # fmt: skip
 
     def family(self, name: str) -> tuple[str, ...]:
         """Every file some design named ``name`` has from this backend, whatever its [io]."""

@@ -7,7 +7,7 @@ model or the laws.
 """
 
 from .step import Assign, Constant, Derived, Guard, InputField, OutputField, ParamField, StateField, StepIR, Update
-from .world import IoSystems, Scenario
+from .world import ExampleRun, IoSystems, Scenario
 
 __all__ = ["StepIR", "Assign", "InputField", "ParamField", "StateField", "OutputField", "Constant", "Update",
-           "Derived", "Guard", "Scenario", "IoSystems"]  # fmt: skip
+           "Derived", "Guard", "Scenario", "IoSystems", "ExampleRun"]  # fmt: skip

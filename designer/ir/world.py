@@ -14,7 +14,7 @@ import sympy as sp
 
 from .step import ParamField, StepIR
 
-__all__ = ["Scenario", "IoSystems"]
+__all__ = ["Scenario", "IoSystems", "ExampleRun"]
 
 
 @dataclass
@@ -57,3 +57,16 @@ class Scenario:
     world_params: list[ParamField] = field(default_factory=list)  # the loop's run-time world
     seed: int = 1  # of the sensor noise
     plant_rates_ir: StepIR | None = None  # the plant's rates, one output per state (named as the state)
+
+
+@dataclass(frozen=True)
+class ExampleRun:
+    """The run a design's example program (``<name>_example.c``) makes: the nominal world it
+    integrates (forward Euler at Ts, the [simulation] x0/y0 or the first [check] start), for how
+    long, and what it is in words for the program's comment (sympy's spelling: never ``*/``)."""
+
+    world: Scenario
+    duration: float
+    plant: str  # "f = ..., g = ..." with the parameters' values
+    reference: str
+    disturbance: str

@@ -8,6 +8,6 @@ the printers and the numeric evaluations read.
 
 from .io import IO_PARAMS, build_io, reference_ir
 from .step import lower, lower_system
-from .world import build_scenario
+from .world import build_scenario, example_run
 
-__all__ = ["lower", "lower_system", "build_scenario", "build_io", "reference_ir", "IO_PARAMS"]
+__all__ = ["lower", "lower_system", "build_scenario", "example_run", "build_io", "reference_ir", "IO_PARAMS"]

@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..ir import OutputField, ParamField, Scenario
+import dataclasses
+
+from ..ir import ExampleRun, OutputField, ParamField, Scenario
 from ..laws.base import Param, Signal, State
 from ..model import Input
-from ..model.world import disturbance_with_tests
+from ..model.world import disturbance_with_tests, nominal_world
 from ..plants import build_pneumatic
 from ..spec import Spec
 from ..spec.uncertainty import MAX_DELAY_SAMPLES
@@ -36,7 +38,10 @@ from ..symbolic.names import LOOP_KNOBS
 from .io import build_io, reference_ir
 from .step import lower_system
 
-__all__ = ["build_scenario"]
+__all__ = ["build_scenario", "example_run", "EXAMPLE_DURATION"]
+
+#: how long the example program runs a spec without [simulation], s
+EXAMPLE_DURATION = 1.0
 
 
 def _world_params(sc: Scenario, spec: Spec) -> list[ParamField]:
@@ -157,3 +162,22 @@ def build_scenario(spec: Spec) -> Scenario:
                   seed=int(sim.seed), plant_rates_ir=plant_rates_ir)  # fmt: skip
     sc.world_params = _world_params(sc, spec)
     return sc
+
+
+def example_run(spec: Spec) -> ExampleRun:
+    """The run of ``spec``'s example program (``<name>_example.c``): the nominal plant of [plant]
+    by forward Euler at Ts -- the world the checks run on -- with [simulation]'s reference,
+    disturbance, x0, y0 and duration; without [simulation], from the first [check] initial error
+    for :data:`EXAMPLE_DURATION` (the reference 0: x0 is that error)."""
+    sim = spec.simulation
+    if sim is not None:
+        duration, (x0, y0) = sim.duration, (sim.x0, sim.y0)
+    else:
+        duration, (x0, y0) = EXAMPLE_DURATION, spec.check.initial_errors[0]
+    world = nominal_world(spec, duration)
+    world = dataclasses.replace(world, simulation=dataclasses.replace(world.simulation, x0=float(x0), y0=float(y0)))
+    plant = world.simulation.plant
+    given = ", ".join(f"{n} = {v:g}" for n, v in plant.params.items())
+    text = f"f = {plant.f}, g = {plant.g}" + (f" with {given}" if given else "")
+    return ExampleRun(build_scenario(world), float(duration), text, str(world.simulation.reference),
+                      str(world.simulation.disturbance))

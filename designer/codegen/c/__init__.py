@@ -11,7 +11,8 @@ globals: every value that persists lives in the caller's ``<name>_state_t``.
 from __future__ import annotations
 
 from ..backend import Backend, Target
-from .artefacts import (BATCH_LANES, FILES, HELPERS, IO_ROLES, SIM_NSTATS, TOOLS, generate, generate_batch, generate_eva_driver,
+from .artefacts import (BATCH_LANES, EXAMPLE_ROLES, FILES, HELPERS, IO_ROLES, SIM_NSTATS, TOOLS, generate, generate_batch,
+                        generate_eva_driver, generate_example,
                         generate_harness, generate_helper_test, generate_isr, generate_sensing, generate_sim,
                         generate_soak)  # fmt: skip
 from .layout import real_ctype, struct_types
@@ -33,6 +34,7 @@ class CBackend(Backend):
     templates = "c"
     files = FILES
     io_roles = IO_ROLES
+    example_roles = EXAMPLE_ROLES
     tools = TOOLS
 
     def printer(self, names, dtype="double"):
@@ -40,10 +42,13 @@ class CBackend(Backend):
         return CPrinter(names, "", dtype)
 
     def artefacts(self, target: Target) -> dict[str, str]:
-        """``<name>.h`` and ``<name>.c``, and with [io] ``<name>_isr.h``/``.c``."""
+        """``<name>.h`` and ``<name>.c``, with [io] ``<name>_isr.h``/``.c``, and for a design's
+        target (:attr:`Target.example`) ``<name>_example.c``, ``CMakeLists.txt`` and ``Makefile``."""
         files = generate(target.ir, target.meta, target.rules)
         if target.io is not None:
             files.update(generate_isr(target.ir, target.meta, target.io))
+        if target.example is not None:
+            files.update(generate_example(target.ir, target.meta, target.example, target.io is not None))
         return files
 
     def tool(self, role: str, target: Target, **options) -> dict[str, str]:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import ctypes
 
-from ...ir import IoSystems, Scenario, StepIR
+from ...ir import ExampleRun, IoSystems, Scenario, StepIR
+from ...util.cc import STRICT
 from ...symbolic.names import CONFIG_FAULT_FIELD, FAULT_CONFIG
 from ...symbolic.rules import rule_texts
 from ..printer import TimeTerms
@@ -20,17 +21,27 @@ from .printer import CPrinter
 
 __all__ = ["generate", "generate_isr", "generate_harness", "generate_eva_driver", "generate_soak", "generate_sim",
            "generate_helper_test", "generate_sensing", "generate_batch", "HELPERS", "FILES", "IO_ROLES", "TOOLS",
+           "EXAMPLE_ROLES", "BUILD_DIR", "generate_example",
            "BATCH_LANES", "SIM_NSTATS"]  # fmt: skip
 
-#: role -> file name over ``{name}``: a design's C files (CONTRACT section 3)
-FILES = {"header": "{name}.h", "source": "{name}.c", "isr_header": "{name}_isr.h", "isr_source": "{name}_isr.c"}
+#: role -> file name over ``{name}``: a design's C files (CONTRACT section 3), and the example
+#: program with the two build files that build it against the controller's static library
+FILES = {"header": "{name}.h", "source": "{name}.c", "isr_header": "{name}_isr.h", "isr_source": "{name}_isr.c",
+         "example": "{name}_example.c", "cmake": "CMakeLists.txt", "make": "Makefile"}  # fmt: skip
 #: the fixed-rate entry's files: only for a spec with [io]
 IO_ROLES = ("isr_header", "isr_source")
+#: the example program and its build files: only for a design's target (:attr:`Target.example`)
+EXAMPLE_ROLES = ("example", "cmake", "make")
+#: where both build files put what they build, under the design's directory (verify ignores it)
+BUILD_DIR = "build"
 #: role -> file name over ``{name}`` of the tools' files (printed on request, never part of a design)
 TOOLS = {"sim": "{name}_sim.c", "harness": "{name}_harness.c", "eva": "{name}_eva.c", "soak": "{name}_soak.c",
          "helpers_test": "{name}_helpers_test.c", "sensing": "{name}_sensing.c", "batch": "{name}_sim_batch.c"}  # fmt: skip
 
 HEADER_TEMPLATE = "c/header.h.jinja"
+EXAMPLE_TEMPLATE = "c/example.c.jinja"
+CMAKE_TEMPLATE = "c/CMakeLists.txt.jinja"
+MAKE_TEMPLATE = "c/Makefile.jinja"
 SOURCE_TEMPLATE = "c/source.c.jinja"
 SIM_TEMPLATE = "c/sim.c.jinja"
 HARNESS_TEMPLATE = "c/harness.c.jinja"
@@ -95,6 +106,61 @@ def generate(ir: StepIR, meta: dict, rules=()) -> dict[str, str]:
     h = render(HEADER_TEMPLATE, preamble=preamble_lines(HEADER_TEMPLATE, meta), **common)
     c = render(SOURCE_TEMPLATE, preamble=preamble_lines(SOURCE_TEMPLATE, meta), **common)
     return {_file("header", ir.name): h, _file("source", ir.name): c}
+
+
+#: the controller inputs the example program drives, and from what (any other input is held at 0)
+_EXAMPLE_INPUTS = {"x": "plant.x", "y": "plant.y", "xd": "xd", "xd_dot": "xd_dot", "xd_ddot": "xd_ddot",
+                   "ude_enable": "1"}  # fmt: skip
+
+
+def generate_example(ir: StepIR, meta: dict, run: ExampleRun, io: bool) -> dict[str, str]:
+    """``<name>_example.c``, ``CMakeLists.txt`` and ``Makefile``: a program that steps the
+    controller at Ts against the nominal plant of ``run`` (integrated in the program) and prints
+    the final error, and the two builds of it (the controller, with [io] its fixed-rate entry, as a
+    static library; verify's flags, :data:`designer.util.cc.STRICT`; everything under build/)."""
+    name, sc = ir.name, run.world
+    states = [(st.name, st.doc) for st in sc.plant_ir.states]
+    if [n for n, _ in states] != ["x", "y"]:
+        raise ValueError(f"the example integrates the nominal plant x' = y, y' = f + g u + w; got the states {states}")
+    mk = lambda names: CPrinter(names, f"{name}_example_", "double")  # noqa: E731
+    ctx = parts_context({"ref": sc.reference_ir, "plant_rates": sc.plant_rates_ir},
+                        _sim_view(mk, lambda n: f"pp->{n}", lambda n: f"ps->{n}"))  # fmt: skip
+    real = ir.dtype
+    inputs = []
+    for i in ir.inputs:
+        source = _EXAMPLE_INPUTS.get(i.name)
+        value = ("0" if source is None else source) if i.ctype == "int" else f"({real})({source or '0.0'})"
+        inputs.append({"name": i.name, "value": value + ("" if source else "; /* not driven by this example */")})
+    lit = CPrinter({}, "", "double").literal
+    values = {p.name: p.value for p in sc.world_params}
+    ts = values["Ts"]
+    # the world's parameters the program reads: the rates' and the start (not the loop's knobs)
+    read = {"Ts", "x0", "y0", *sc.plant_rates_ir.used("param")}
+    example = render(
+        EXAMPLE_TEMPLATE,
+        preamble=preamble_lines(EXAMPLE_TEMPLATE, meta),
+        name=name,
+        world_params=[(p.name, lit(p.value), p.doc) for p in sc.world_params if p.name in read],
+        plant_state_fields=states,
+        rates_used=set(sc.plant_rates_ir.used("input")),
+        inputs=inputs,
+        samples=int(round(run.duration / ts)),
+        ts_text=f"{ts:g}",
+        duration_text=f"{run.duration:g}",
+        x0_text=f"{values['x0']:g}",
+        y0_text=f"{values['y0']:g}",
+        plant_text=run.plant,
+        has_reference=run.reference != "0",
+        reference_text=run.reference,
+        has_disturbance=run.disturbance != "0",
+        disturbance_text=run.disturbance,
+        **ctx,
+    )
+    build = dict(name=name, sources=[_file("source", name)] + ([_file("isr_source", name)] if io else []),
+                 example=_file("example", name), flags=" ".join(STRICT), build_dir=BUILD_DIR)  # fmt: skip
+    return {_file("example", name): example,
+            _file("cmake", name): render(CMAKE_TEMPLATE, preamble=preamble_lines(CMAKE_TEMPLATE, meta), **build),
+            _file("make", name): render(MAKE_TEMPLATE, preamble=preamble_lines(MAKE_TEMPLATE, meta), **build)}  # fmt: skip
 
 
 def _fields(ir):
