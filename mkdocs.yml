@@ -48,6 +48,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # the docstrings' Sphinx roles (:func:`load`) as cross-references (docs/hooks/griffe_roles.py)
+            extensions:
+              - docs/hooks/griffe_roles.py:SphinxRoles
             docstring_style: numpy
             show_source: false
             show_root_heading: true

@@ -37,6 +37,7 @@ from .spec import load_spec
 from .util.cache import json_stored
 from .util.files import check_out_dir, make_out_dir
 from .util.progress import Activity
+from .util.terminal import echo
 
 
 def _emit_json(doc, default=None) -> None:
@@ -73,7 +74,7 @@ def cmd_check(args) -> int:
         worlds = [w.as_dict() for w in declared_worlds(spec)]  # the worlds the measured checks ran on
         _emit_json({"name": spec.name, "checks": [r.as_dict() for r in results], "worlds": worlds}, default=float)
     else:
-        print(format_results(model, results))
+        echo(format_results(model, results, verbose=args.verbose))
     return 1 if worst(results) == "error" else 0
 
 
@@ -86,7 +87,7 @@ def cmd_generate(args) -> int:
     b = done.build
     if not done.written:
         if not b.ok:
-            print(format_results(b.model, b.checks), file=sys.stderr)
+            echo(format_results(b.model, b.checks, verbose=args.verbose), file=sys.stderr)
         else:
             print(done.report.format(), file=sys.stderr)
         print(f"designer: {done.refused}; nothing written to {args.out}", file=sys.stderr)
@@ -119,7 +120,7 @@ def cmd_simulate(args) -> int:
     spec = load_spec(args.spec)
     tuned = load_tuned(args.tuned, spec) if args.tuned is not None else None
     make_out_dir(args.out)  # before the work: a --out that cannot be a directory is refused first
-    doc = simulate(spec, compare_all=args.compare == "all", out_dir=args.out, progress=not args.json,
+    doc = simulate(spec, compare_all=compared(args.compare), out_dir=args.out, progress=not args.json,
                    studies=[switch_off.study(decompose_terms=args.decompose)], tuned=tuned)
     if args.json:
         _emit_json(doc)
@@ -165,7 +166,7 @@ def cmd_sweep(args) -> int:
 
     spec = load_spec(args.spec)
     check_out_dir(args.out)  # before the runs, not after them
-    doc = sweep(spec, args.samples, seed=args.seed, compare_all=args.compare == "all", grid=args.grid or (),
+    doc = sweep(spec, args.samples, seed=args.seed, compare_all=compared(args.compare), grid=args.grid or (),
                 workers=args.workers, scheduler=args.scheduler, progress=not args.json,
                 sensitivity_method=args.sensitivity)  # fmt: skip
     out = write_sweep(doc, args.out)
@@ -240,7 +241,10 @@ def cmd_run(args) -> int:
     from .app import run
 
     check_out_dir(args.out)
-    return run(args.spec or default_spec(), args.out)
+    return run(args.spec or default_spec(), args.out, verbose=args.verbose)
+
+
+VERBOSE_HELP = "each check's whole evidence (default: one line of at most 100 characters per check)"
 
 
 def parser() -> argparse.ArgumentParser:
@@ -251,11 +255,13 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="prove the design's conditions")
     c.add_argument("spec")
     c.add_argument("--json", action="store_true", help="results as JSON on stdout")
+    c.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     c.set_defaults(func=cmd_check)
 
     g = sub.add_parser("generate", help="write <name>.h, <name>.c, <name>_ref.py and manifest.json")
     g.add_argument("spec")
     g.add_argument("--out", required=True, metavar="DIR")
+    g.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     g.set_defaults(func=cmd_generate)
 
     v = sub.add_parser("verify", help="compile the C and test it against the Python reference")
@@ -267,7 +273,8 @@ def parser() -> argparse.ArgumentParser:
 
     sm = sub.add_parser("simulate", help="closed-loop simulation of the [simulation] scenario")
     sm.add_argument("spec")
-    sm.add_argument("--compare", choices=("all",), help="also simulate the other five laws and both estimators")
+    sm.add_argument("--compare", metavar="all|LAW,...", help="also simulate the other laws of the comparison: all of "
+                                                              "them, or the variant keys named (e.g. pid,fosm)")
     sm.add_argument("--out", required=True, metavar="DIR")
     sm.add_argument("--json", action="store_true", help="metrics as JSON on stdout")
     sm.add_argument("--decompose", action="store_true",
@@ -294,7 +301,8 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("spec")
     sw.add_argument("--samples", type=int, default=0, metavar="N", help="Monte Carlo draws from [uncertainty]")
     sw.add_argument("--seed", type=int, help="seed of the draws (default: [simulation] seed)")
-    sw.add_argument("--compare", choices=("all",), help="every law of the comparison, on the same draws")
+    sw.add_argument("--compare", metavar="all|LAW,...", help="every law of the comparison (all) or those named "
+                                                              "(e.g. pid,fosm), on the same draws")
     sw.add_argument("--grid", nargs="+", metavar="NAME=LO:HI:POINTS", help="a grid over the law's run-time gains")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="W", help="local Dask workers (default: one per core; 1: in-process)")
@@ -349,17 +357,41 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="the main job: check, generate, verify, simulate, analyze, report")
     r.add_argument("spec", nargs="?", help="spec file (default: the shipped paper example)")
     r.add_argument("--out", default="designer-out", metavar="DIR", help="output directory (default: designer-out)")
+    r.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     r.set_defaults(func=cmd_run)
     return p
 
 
+def compared(value: str | None):
+    """``--compare``'s value as :func:`designer.sim.variants` takes it: False (absent), True
+    (``all``) or the list of variant keys it names (``pid,fosm``); ValueError naming the key that is
+    no variant of :data:`designer.laws.VARIANTS`."""
+    from .laws import VARIANTS
+
+    if value is None:
+        return False
+    if value.strip() == "all":
+        return True
+    known = [v.key for v in VARIANTS]
+    keys = [k.strip() for k in value.split(",")]
+    for k in keys:
+        if k not in known:
+            raise ValueError(f"{k!r} is no law of the comparison (all, or a comma-separated list of: "
+                             f"{', '.join(known)})")  # fmt: skip
+    return keys
+
+
 def _bad_argument(args) -> str | None:
     """The one-line complaint about an argument argparse cannot see is wrong, or None: an empty
-    ``--out`` or DIR would quietly mean the current directory."""
+    ``--out`` or DIR would quietly mean the current directory; a ``--compare`` naming no law."""
     for attr, flag in (("out", "--out"), ("dir", "DIR")):
         value = getattr(args, attr, None)
         if value is not None and not str(value).strip():
             return f"{flag}: must name a directory, got an empty string"
+    try:
+        compared(getattr(args, "compare", None))
+    except ValueError as exc:
+        return f"--compare: {exc}"
     return None
 
 
@@ -418,7 +450,7 @@ def main(argv=None) -> int:
                 return args.func(args)
     except SpecError as exc:
         for e in getattr(exc, "errors", [exc]):  # SpecErrors: every independent error, one line each
-            print(f"designer: invalid spec: {e.key}: {e.message}", file=sys.stderr)
+            print(f"designer: {e.line()}", file=sys.stderr)
         return 2
     except DesignerError as exc:
         print(f"designer: error: {' '.join(str(exc).split())}", file=sys.stderr)

@@ -23,10 +23,49 @@ class SpecError(Exception):
         What is wrong with it, in one line.
     """
 
+    #: what the CLI's line calls it: ``designer: invalid spec: <key>: <message>``
+    kind = "invalid spec"
+    #: further keys this error already accounts for (a misspelt key covers the required key it
+    #: misspells: reporting that one missing too would say the same thing twice)
+    covers: tuple[str, ...] = ()
+
     def __init__(self, key: str, message: str):
         self.key = printable(key)  # a key is spec text: a TOML key may hold a newline
         self.message = printable(" ".join(str(message).split()))  # always one line
         super().__init__(f"{key}: {self.message}")
+
+    def line(self) -> str:
+        """The one line the CLI prints for this error (without the program's name)."""
+        return f"{self.kind}: {self.key}: {self.message}"
+
+
+class SpecFileError(SpecError):
+    """A spec file that cannot be read (missing, a directory, unreadable): not an invalid spec, but
+    the same exit 2 -- the command line named it.
+
+    Parameters
+    ----------
+    name : str
+        The path as the user gave it.
+    message : str
+        Why it cannot be read, e.g. ``"no such file"``.
+    """
+
+    kind = "cannot read the spec"
+
+    def __init__(self, name: str, message: str):
+        super().__init__("spec", message)  # the key of every error about the spec as a whole
+        self.path = printable(repr(str(name)))
+
+    def line(self) -> str:
+        """``no such file: 'x.toml'`` for a missing file, else ``cannot read the spec 'x': why``."""
+        if self.message == NO_SUCH_FILE:
+            return f"{NO_SUCH_FILE}: {self.path}"
+        return f"{self.kind} {self.path}: {self.message}"
+
+
+#: the message of :class:`SpecFileError` for a path that does not exist
+NO_SUCH_FILE = "no such file"
 
 
 class SpecErrors(SpecError):

@@ -240,3 +240,10 @@ def test_site_builds_strict(tmp_path):
         assert (site / name).is_file(), f"{name} not built"
     api = (site / "api" / "index.html").read_text(encoding="utf-8")
     assert 'class="doc doc-' in api, "the API page has no mkdocstrings output"
+    # the docstrings' Sphinx roles became cross-references (docs/hooks/griffe_roles.py): none as raw text
+    raw = re.findall(r":(?:func|meth|class|mod|attr|data|exc|obj|const):", api)
+    assert not raw, f"{len(raw)} Sphinx roles rendered as text on the API page"
+    assert api.count('class="autorefs autorefs-internal"') >= 10, "the API page's cross-references are gone"
+    for result in ("designer.checks.CheckResult", "designer.verification.VerifyReport", "designer.tune.TuneResult",
+                   "designer.analysis.core.AnalysisResult"):  # fmt: skip
+        assert f'id="{result}"' in api, f"{result} has no reference entry"

@@ -412,7 +412,7 @@ def test_not_toml(data, fragment, write_spec, capsys):
 
 def test_missing_file(capsys, tmp_path):
     assert main(["check", str(tmp_path / "nope.toml")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "no such file" in capsys.readouterr().err
 
 
 def test_nothing_executed():

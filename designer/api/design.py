@@ -809,6 +809,154 @@ class Design:
             result.write(out)
         return result
 
+    def claims(self, *, tuned=None) -> dict:
+        """The paper's claims judged on this design (what ``designer claims`` prints).
+
+        Parameters
+        ----------
+        tuned : str or pathlib.Path, optional
+            A directory ``designer tune`` (or :meth:`tune` with ``out``) wrote: the comparison
+            claims are then judged on every law's tuned gains.
+
+        Returns
+        -------
+        dict
+            ``{"claims": [{"id", "text", "verdict", "evidence"}, ...], ...}``: each verdict one of
+            ``verified``, ``refuted``, ``conditional``, ``inconclusive``, ``not_checkable``.
+        """
+        from ..sim.tuned import load_tuned
+        from ..studies.claims import claims as _claims
+
+        with _quiet():
+            return _claims(self._spec, tuned=load_tuned(tuned, self._spec) if tuned is not None else None)
+
+    def sweep(self, samples: int = 0, *, seed: int | None = None, compare=None, grid=(), workers: int | None = 1,
+              scheduler: str | None = None, sensitivity: str | None = None, out=None) -> dict:
+        """Monte Carlo over ``[uncertainty]`` and gain grids (what ``designer sweep`` runs).
+
+        Parameters
+        ----------
+        samples : int, optional
+            Draws from ``[uncertainty]`` (with ``sensitivity``: Saltelli's base sample or the
+            number of Morris trajectories).
+        seed : int, optional
+            Of the draws (default ``[simulation] seed``).
+        compare : None, "all" or list of str, optional
+            As :meth:`simulate`: the other laws of the comparison on the same draws.
+        grid : sequence of str, optional
+            ``"NAME=LO:HI:POINTS"`` grids over the law's run-time gains.
+        workers : int, optional
+            1 (default): in this process; more: a local Dask cluster of that many processes.
+        scheduler : str, optional
+            An existing Dask scheduler's address instead.
+        sensitivity : {"sobol", "morris"}, optional
+            Sensitivity indices of every metric instead of plain Monte Carlo (SALib).
+        out : str or pathlib.Path, optional
+            Also write ``sweep.json``, the per-run table and the figures there.
+
+        Returns
+        -------
+        dict
+            ``sweep.json``'s document (with the per-run ``rows``).
+        """
+        from ..sweep import sweep as _sweep
+        from ..sweep import write_sweep
+
+        which = compare == "all" if isinstance(compare, str) or compare is None else list(compare)
+        if isinstance(compare, str) and compare != "all":
+            raise ValueError(f"compare must be None, 'all' or a list of law keys, got {compare!r}")
+        with _quiet():
+            doc = _sweep(self._spec, samples, seed=seed, compare_all=which, grid=tuple(grid), workers=workers,
+                         scheduler=scheduler, progress=False, sensitivity_method=sensitivity)  # fmt: skip
+            if out is not None:
+                write_sweep(doc, out)
+        return doc
+
+    def fit(self, data=None, *, params=None, columns=None, bounds: dict | None = None, fit_initial: bool = False,
+            starts: int = 1, out=None) -> dict:
+        """Fit the plant's parameters to a rig log or to ``[fit.targets]`` (what ``designer fit`` runs).
+
+        Parameters
+        ----------
+        data : str or pathlib.Path, optional
+            A CSV or Parquet log (without: the spec's ``[fit.targets]``).
+        params : str or sequence of str, optional
+            The parameters to fit (``"mass,beta"`` or a list; default ``[fit] params``, ...).
+        columns : dict or str, optional
+            The log's column of each signal (``{"x": "pos"}`` or ``"x=pos,t=time"``).
+        bounds : dict, optional
+            ``{name: (lo, hi)}``.
+        fit_initial : bool, optional
+            Also fit the initial velocity.
+        starts : int, optional
+            Starts of the solver.
+        out : str or pathlib.Path, optional
+            Also write the calibrated spec, ``fit.json`` and the figures there.
+
+        Returns
+        -------
+        dict
+            ``fit.json``'s document: ``params`` (value, bounds, std_error, interval_95,
+            identifiable), ``correlation``, ``residual_rms``, ...; the calibrated spec is the file
+            ``calibrated_spec`` names in ``out``.
+        """
+        from ..fit import fit as _fit
+        from ..fit import fit_files, parse_columns, public, read_log
+        from ..util.files import write_files
+
+        mapping = parse_columns(columns) if isinstance(columns, str) or columns is None else dict(columns)
+        with _quiet():
+            log = read_log(data, mapping) if data is not None else None
+            doc = _fit(self._spec, log, params=params, bounds=bounds, fit_initial=fit_initial, starts=starts)
+            if out is not None:
+                write_files(fit_files(doc), out, last="fit.json")
+        return public(doc)
+
+    def export_fmu(self, path, fmi: int = 2, *, closed_loop: bool = False) -> Path:
+        """The verified controller as an FMI co-simulation FMU at ``path`` (``designer export fmu``
+        of a directory :meth:`generate` writes; ``closed_loop``: with the plant, an SSP package).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            ``FILE.fmu`` (``FILE.ssp`` with ``closed_loop``).
+        fmi : {2, 3}, optional
+            FMI 2.0 (default) or 3.0.
+        closed_loop : bool, optional
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        from ..export import export_fmu as _export_fmu
+
+        with tempfile.TemporaryDirectory(prefix="designer-fmu-") as tmp, _quiet():
+            where = self.generate(Path(tmp) / self.name)
+            return _export_fmu(where, int(fmi), path, closed_loop=closed_loop)
+
+    def report(self, out, *, verbose: bool = False) -> Path:
+        """The main job (``designer run``): check, generate, verify, simulate, analyze, claims and
+        ``report.html`` into ``out/<name>/``; a design a check refuses gets its report too (verdict
+        first, the failing checks' evidence), and no code.
+
+        Parameters
+        ----------
+        out : str or pathlib.Path
+            The output root (``designer run --out``).
+        verbose : bool, optional
+            The printed check lines in full (the output goes to this process's stdout).
+
+        Returns
+        -------
+        pathlib.Path
+            The report.
+        """
+        from ..app import run_spec
+
+        with _quiet():
+            run_spec(self._spec, out, verbose=verbose, label=self.origin or self.name)
+        return Path(out) / self.name / "report.html"
+
     def save(self, path) -> Path:
         """Write :attr:`source` to ``path`` (a spec file ``designer`` and :func:`load` read back).
 

@@ -10,10 +10,10 @@ from importlib import import_module
 
 from .generate import Generation, generate
 
-__all__ = ["Generation", "generate", "run", "summary_table", "write_report"]
+__all__ = ["Generation", "generate", "run", "run_spec", "summary_table", "write_report"]
 
 #: each public name -> the module of this package that defines it
-_HOME = {"run": "job", "summary_table": "job", "write_report": "report"}
+_HOME = {"run": "job", "run_spec": "job", "summary_table": "job", "write_report": "report"}
 
 
 def __getattr__(name):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import textwrap
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from ..studies.claims import claims_without_comparison
 from ..studies.sensing import sensing_section
 from ..sweep import format_sweep, sweep, write_sweep
 from ..util.files import staged_directory
+from ..util.numbers import number
+from ..util.terminal import echo
 from .evidence import failure_section
 from .generate import generate
 from .report import verdict, write_report
@@ -56,25 +59,32 @@ def _gains_text(table: dict, prefix: str = "") -> str:
 
 
 def summary_table(sim) -> str:
-    """The per-law metrics of a simulation as a text table: the metrics, l2(e1) split at
-    transient_end (and, for NTSM+UDE, the l2 its surface imposes), whether the actuator limited u
-    (``sat``: the share of the run), and each law's gains."""
-    head = (f"  {'law':<24} {'l2(e1)':>10} {'l2 trans':>9} {'l2 steady':>9} {'l2 (5)':>8} {'energy':>10} "
-            f"{'max|u|':>9} {'sat':>6} {'TV(u)/s':>10} {'settle[s]':>9} {'max|w-w^|':>10}  gains")  # fmt: skip
-    lines = [head]
+    """The per-law metrics of a simulation as text at most 100 columns wide: the tracking table
+    (l2(e1) split at transient_end and, for NTSM+UDE, the l2 its surface imposes; the settling
+    time), the effort table (whether the actuator limited u -- ``sat``: the share of the run --
+    and the estimate's error in the steady state, labelled so: not its peak), and each law's gains."""
+    rows = []
     for key, m in sim["laws"].items():
         st = f"{m['settling_time']:.3g}" if m["settling_time"] is not None else "never"
         if m.get("diverged_at_sample") is not None:  # the loop stopped: its other figures cover the samples before
             st = f"diverged@{m['diverged_at_sample']}"
-        we = f"{m['max_abs_w_error_steady']:.3g}" if "max_abs_w_error_steady" in m else "-"
-        tr = f"{m['l2_transient']:.4g}" if "l2_transient" in m else "-"
-        ss = f"{m['l2_steady']:.3g}" if "l2_steady" in m else "-"
-        bound = f"{m['l2_surface']:.4g}" if "l2_surface" in m else "-"
+        rows.append((style(key)[0], m, st))
+    track = [f"  {'law':<24} {'l2(e1)':>10} {'l2 trans':>10} {'l2 steady':>10} {'l2 bound (5)':>12} {'settle [s]':>11}"]
+    effort = [f"  {'law':<24} {'energy':>10} {'max|u|':>10} {'sat':>6} {'TV(u)/s':>10} {'max|w-w^| steady':>16}"]
+    gains = ["  gains:"]
+    for label, m, st in rows:
+        tr = number(m.get("l2_transient"))
+        ss = number(m.get("l2_steady"), ".3g")
+        track.append(f"  {label:<24} {number(m['l2']):>10} {tr:>10} {ss:>10} {number(m.get('l2_surface')):>12} {st:>11}")
+        we = number(m.get("max_abs_w_error_steady"), ".3g")
         sat = f"{m['saturated_fraction']:.1%}" if m.get("saturated") else "-"
-        lines.append(f"  {style(key)[0]:<24} {m['l2']:10.4g} {tr:>9} {ss:>9} {bound:>8} {m['energy']:10.4g} "
-                     f"{m['max_abs_u']:9.4g} {sat:>6} {m['tv_u_per_s']:10.4g} {st:>9} {we:>10}  {_gains_text(m.get('gains') or {})}")  # fmt: skip
+        effort.append(f"  {label:<24} {number(m['energy']):>10} {number(m['max_abs_u']):>10} {sat:>6} "
+                      f"{number(m['tv_u_per_s']):>10} {we:>16}")  # fmt: skip
+        gains += textwrap.wrap(f"{label}: {_gains_text(m.get('gains') or {}) or '-'}", 100, initial_indent="    ",
+                               subsequent_indent="      ", break_on_hyphens=False)  # fmt: skip
+    lines = [*track, "", *effort, "", *gains]
     if sim.get("tuned"):
-        lines.append(f"  {sim['tuned']['protocol']}")
+        lines += textwrap.wrap(sim["tuned"]["protocol"], 100, initial_indent="  ", subsequent_indent="  ")
     return "\n".join(lines)
 
 
@@ -182,9 +192,9 @@ def _sections(spec, out: Path, linear, sweeping) -> list[dict]:
 
 def _summary(spec, b, out: Path, report, sim) -> None:
     n_warn = sum(r.severity == "warning" for r in b.checks)
-    print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), generated {len(b.files)} files in {out}, "
-          f"verify {'PASS' if report.ok else 'FAIL'} (C vs Python {report.max_cpy_rel:.3g}, "
-          f"C vs model {report.max_cmodel_rel:.3g})")  # fmt: skip
+    print(f"\nsummary: {spec.name}: {len(b.checks)} checks ({n_warn} warning), {len(b.files)} files in {out}")
+    print(f"  verify {'PASS' if report.ok else 'FAIL'}: C vs Python max rel {report.max_cpy_rel:.3g}, "
+          f"C vs model max rel {report.max_cmodel_rel:.3g}")  # fmt: skip
     if sim is None:
         return
     eng = sim["engine"]
@@ -196,16 +206,21 @@ def _summary(spec, b, out: Path, report, sim) -> None:
               f"(mean {sim['e1_mean_with_estimator']:.3g} / {sim['e1_mean_without_estimator']:.3g} m)")  # fmt: skip
 
 
-def run(spec_path, out_root) -> int:
+def run(spec_path, out_root, verbose: bool = False) -> int:
     """The main job: check, generate, verify, simulate, analyze, claims, report; the exit code
     (1 when a check refused the design -- its report is written all the same -- or the
-    verification failed)."""
-    spec = load_spec(spec_path)
+    verification failed).  ``verbose``: each check's whole evidence, not its one-line headline."""
+    return run_spec(load_spec(spec_path), out_root, verbose, label=str(spec_path))
+
+
+def run_spec(spec, out_root, verbose: bool = False, label: str | None = None) -> int:
+    """:func:`run` on a loaded spec (``label``: how the first line names it, default its origin):
+    everything into ``out_root/<name>/``, the report ``report.html`` there."""
     steps = 5 if spec.simulation is not None else 3
     out = Path(out_root) / spec.name
-    print(f"[1/{steps}] check     {spec_path}")
+    print(f"[1/{steps}] check     {label or spec.origin or spec.name}")
     b = build(spec)
-    print(format_results(b.model, b.checks))
+    echo(format_results(b.model, b.checks, verbose=verbose))
     if not b.ok:
         return _refused(spec, b, out)
     report = _generated(spec, b, out, steps)
@@ -213,7 +228,7 @@ def run(spec_path, out_root) -> int:
         return 1
     linear = None
     if applies_to(spec):
-        print("[+] analyze   frequency response, margins, (T, k) map, limit cycles (linear; designer analyze measures)")
+        print("[+] analyze   linear: frequency response, margins, (T, k) map, cycles (designer analyze measures)")
         result = analyze(b.model, simulate=False)
         # drawn in forked processes from here on: forked before any thread of this job starts
         linear = (result, start_plots(result, out / "analysis"))

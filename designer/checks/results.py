@@ -27,7 +27,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results", "W_HAT_EXACT"]
+__all__ = ["CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results", "check_line", "shortened",
+           "LINE_WIDTH", "W_HAT_EXACT"]
 
 SEVERITIES = ("pass", "warning", "error")
 STATUSES = ("proven", "measured", "unproven", "violated", "not_applicable")
@@ -39,6 +40,29 @@ W_HAT_EXACT = "w_hat = w"
 
 @dataclass
 class CheckResult:
+    """One check's verdict (``designer check --json``'s entry).
+
+    Attributes
+    ----------
+    id : str
+        ``"a"`` ... ``"l"``, ``"l.sim"``, ``"est"``, ...: the letters of the checks page.
+    title : str
+        What is checked, in a few words.
+    severity : {"pass", "warning", "error"}
+        What the user must do about it.
+    message : str
+        The evidence, in words and numbers.
+    data : dict
+        The evidence as JSON-ready values.
+    status : {"proven", "measured", "unproven", "violated", "not_applicable"}
+        How the verdict was earned.
+    assumes : tuple of str
+        The hypotheses of a conditional proof (empty: unconditional).
+    headline : str
+        The message's deciding number in a few words, for the one-line output (empty: the
+        message, shortened).
+    """
+
     id: str  # "a" ... "l", or "l.sim": the issue's letters, so the output reads like the paper
     title: str
     severity: str
@@ -47,6 +71,9 @@ class CheckResult:
     status: str = ""
     #: the hypotheses a proof rests on that the design does not guarantee (empty: unconditional)
     assumes: tuple = ()
+    #: the message's headline (its deciding number, in a few words) for the one-line output;
+    #: empty: the message itself, shortened to whole statements
+    headline: str = ""
 
     def __post_init__(self):
         self.assumes = tuple(self.assumes)
@@ -61,12 +88,13 @@ class CheckResult:
     def from_dict(cls, d: dict) -> "CheckResult":
         """The inverse of :meth:`as_dict` (a cached result)."""
         return cls(d["id"], d["title"], d["severity"], d["message"], d["data"], status=d["status"],
-                   assumes=tuple(d.get("assumes", ())))  # fmt: skip
+                   assumes=tuple(d.get("assumes", ())), headline=d.get("headline", ""))  # fmt: skip
 
     def as_dict(self):
         """The result as JSON-ready values (``designer check --json``'s entry)."""
         return {"id": self.id, "title": self.title, "severity": self.severity, "status": self.status,
-                "assumes": list(self.assumes), "message": self.message, "data": self.data}  # fmt: skip
+                "assumes": list(self.assumes), "message": self.message, "headline": self.headline,
+                "data": self.data}  # fmt: skip
 
 
 def by_proof(cid, title, ok, message, failure=None, data=None, fails="error", assumes=()) -> CheckResult:
@@ -84,15 +112,65 @@ def worst(results) -> str:
     return max((r.severity for r in results), key=order.__getitem__, default="pass")
 
 
-def format_results(model, results) -> str:
-    """The results as ``designer check`` prints them: one line per check, the counts last."""
+#: the default width of a printed check line (``--verbose`` prints the whole evidence)
+LINE_WIDTH = 100
+_ELLIPSIS = " ..."
+
+
+def _cuts(text: str):
+    """The positions where ``text`` may be cut so that what precedes is whole statements: after
+    ``"; "``, ``": "`` or ``", "`` and before ``" ("``, outside brackets (a cut inside ``(1, 0)``
+    would leave half a number pair)."""
+    depth = 0
+    for i, c in enumerate(text):
+        if c in "([{":
+            if depth == 0 and text[i - 1:i] == " " and (text[i - 2:i - 1].isalnum() or text[i - 2:i - 1] in ")%"):
+                yield i - 1  # an aside "word (...)", not a value "= (1, 0)"
+            depth += 1
+        elif c in ")]}":
+            depth = max(depth - 1, 0)
+        elif depth == 0 and c in ";:," and text[i + 1:i + 2] == " ":
+            yield i + (c != ",")  # keep ": " and "; " out of the cut text; a list's comma too
+    return
+
+
+def shortened(text: str, width: int) -> str:
+    """``text`` if it fits in ``width`` characters, else its longest prefix of whole statements
+    (:func:`_cuts`) followed by `` ...``; a prefix, never a rewording, so that no number loses its
+    qualifier mid-clause (a cut cannot fall between a bound and what it bounds)."""
+    if len(text) <= width:
+        return text
+    room = width - len(_ELLIPSIS)
+    fits = [i for i in _cuts(text) if i <= room]
+    if not fits:  # a single statement longer than the line: cut at a space
+        fits = [text.rfind(" ", 0, room)] if text.rfind(" ", 0, room) > 0 else [room]
+    return text[:max(fits)].rstrip(" ;:,") + _ELLIPSIS
+
+
+def check_line(r: CheckResult, width: int | None = LINE_WIDTH, id_width: int = 7) -> str:
+    """One check as ``designer check`` prints it: severity, status, id, then the title and the
+    headline (``width=None``: the whole message, as ``--verbose`` and the report give it)."""
+    head = f"  {r.severity:<7} {r.status:<14} {('(' + r.id + ')'):<{id_width}} "
+    text = f"{r.title}: {r.message}"
+    if width is not None and len(head) + len(text) > width:
+        text = shortened(f"{r.title}: {r.headline}" if r.headline else text, width - len(head))
+    return head + text
+
+
+def format_results(model, results, verbose: bool = False) -> str:
+    """The results as ``designer check`` prints them: one line per check, the counts last; each
+    line at most :data:`LINE_WIDTH` characters unless ``verbose`` (the whole evidence)."""
     spec = model.spec
     lines = [f"{spec.name}: {model.parts.title}; Ts = {spec.sample_time:g} s"]
+    if not verbose:
+        lines[0] = shortened(lines[0], LINE_WIDTH)
     width = max(len(r.id) for r in results) + 2
     for r in results:
-        lines.append(f"  {r.severity:<7} {r.status:<14} {('(' + r.id + ')'):<{width}} {r.title}: {r.message}")
+        lines.append(check_line(r, None if verbose else LINE_WIDTH, width))
     counts = {s: sum(r.severity == s for r in results) for s in SEVERITIES}
     how = {s: sum(r.status == s for r in results) for s in STATUSES}
     lines.append(f"  {counts['pass']} pass, {counts['warning']} warning, {counts['error']} error "
                  f"({', '.join(f'{v} {k}' for k, v in how.items() if v)})")  # fmt: skip
+    if not verbose and any(len(ln) > LINE_WIDTH or ln.endswith(_ELLIPSIS) for ln in lines):
+        lines.append("  (each line shortened to its headline: --verbose or --json for the whole evidence)")
     return "\n".join(lines)

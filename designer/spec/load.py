@@ -325,7 +325,7 @@ def _further_errors(doc: dict, first: SpecError, parse) -> list[SpecError]:
     """The errors after ``first``: the offending key set aside (:func:`_set_aside`) and the spec
     read again, up to :data:`MAX_REPORTED_ERRORS` -- stopping where setting a key aside could
     itself cause the next error (a name others refer to, a table others depend on)."""
-    found, seen = [], [first.key]
+    found, seen = [], [first.key, *first.covers]
     work = copy.deepcopy(doc)
     last, twice = first, False
     while len(found) + 1 < MAX_REPORTED_ERRORS:
@@ -342,7 +342,7 @@ def _further_errors(doc: dict, first: SpecError, parse) -> list[SpecError]:
             if any(exc.key == k or exc.key.startswith(k + ".") or k.startswith(exc.key + ".") for k in seen):
                 break
             found.append(exc)
-            seen.append(exc.key)
+            seen.extend((exc.key, *exc.covers))
             last, twice = exc, False
     return found
 
@@ -624,25 +624,31 @@ def _within_input_max(doc: dict, limits: LimitsSpec, check: CheckSpec, sim: Simu
     n = max(1, round(sim.duration / ts))
     for order, label in ((0, "x_d"), (1, "x_d'"), (2, "x_d''")):
         expr = sp.diff(sim.reference, sim.t, order) if order else sim.reference
-        if not expr.free_symbols:  # a constant: one value
-            peak, t_peak, t_first = abs(float(expr)), 0.0, 0.0
-        else:
-            fn = sp.lambdify(sim.t, expr, "numpy")
-            peak, t_peak, t_first = 0.0, 0.0, None
-            for k0 in range(0, n, 250_000):  # the sample instants the controller sees, in bounded chunks
-                t = np.arange(k0, min(n, k0 + 250_000), dtype=float) * ts
-                with np.errstate(all="ignore"):
-                    vals = np.abs(np.broadcast_to(np.asarray(fn(t), dtype=float), t.shape))
-                bad = ~(vals <= m)  # NaN counts as beyond
-                if bad.any() and t_first is None:
-                    t_first = float(t[int(np.argmax(bad))])
-                j = int(np.argmax(np.where(np.isnan(vals), np.inf, vals)))
-                if not vals[j] <= peak:
-                    peak, t_peak = float(vals[j]), float(t[j])
+        peak, t_peak, t_first = _peak_at_samples(expr, sim.t, n, ts, m)
         if not peak <= m:
             first = "" if t_first in (None, t_peak) else f", first beyond it at t = {t_first:g} s"
             refuse(key, f"{label} reaching {peak:g} (at t = {t_peak:g} s{first})", "raise input_max or change the "
                    "reference")  # fmt: skip
+
+
+def _peak_at_samples(expr, t_sym, n: int, ts: float, m: float):
+    """``(peak, t_peak, t_first)``: the largest |expr| over the sample instants k Ts, k < n (a NaN
+    counts as infinite), where it is, and the first instant beyond ``m`` (None: none)."""
+    if not expr.free_symbols:  # a constant: one value
+        return abs(float(expr)), 0.0, 0.0
+    fn = sp.lambdify(t_sym, expr, "numpy")
+    peak, t_peak, t_first = 0.0, 0.0, None
+    for k0 in range(0, n, 250_000):  # the sample instants the controller sees, in bounded chunks
+        t = np.arange(k0, min(n, k0 + 250_000), dtype=float) * ts
+        with np.errstate(all="ignore"):
+            vals = np.abs(np.broadcast_to(np.asarray(fn(t), dtype=float), t.shape))
+        bad = ~(vals <= m)  # NaN counts as beyond
+        if bad.any() and t_first is None:
+            t_first = float(t[int(np.argmax(bad))])
+        j = int(np.argmax(np.where(np.isnan(vals), np.inf, vals)))
+        if not vals[j] <= peak:
+            peak, t_peak = float(vals[j]), float(t[j])
+    return peak, t_peak, t_first
 
 
 def _check(t: Table | None, ts: float) -> CheckSpec:

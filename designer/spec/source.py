@@ -15,7 +15,7 @@ import stat
 import sys
 import tomllib
 
-from ..errors import SpecError
+from ..errors import NO_SUCH_FILE, SpecError, SpecFileError
 
 __all__ = ["MAX_SPEC_BYTES", "STDIN", "read_spec_bytes", "parse_toml"]
 
@@ -48,14 +48,16 @@ def read_spec_bytes(path, limit: int = MAX_SPEC_BYTES) -> bytes:
     try:
         # O_NONBLOCK: opening a FIFO without a writer returns at once instead of waiting forever
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise SpecFileError(name, NO_SUCH_FILE) from None
     except OSError as exc:
-        raise SpecError("spec", f"cannot read {name!r}: {exc.strerror or exc}") from None
+        raise SpecFileError(name, exc.strerror or str(exc)) from None
     try:
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):
             what = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
                     else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")  # fmt: skip
-            raise SpecError("spec", f"cannot read {name!r}: it is {what}; a spec is a regular file (or - for stdin)")
+            raise SpecFileError(name, f"it is {what}; a spec is a regular file (or - for stdin)")
         chunks, size = [], 0
         while size <= limit:
             chunk = os.read(fd, limit + 1 - size)
@@ -64,7 +66,7 @@ def read_spec_bytes(path, limit: int = MAX_SPEC_BYTES) -> bytes:
             chunks.append(chunk)
             size += len(chunk)
     except OSError as exc:
-        raise SpecError("spec", f"cannot read {name!r}: {exc.strerror or exc}") from None
+        raise SpecFileError(name, exc.strerror or str(exc)) from None
     finally:
         os.close(fd)
     if size > limit:

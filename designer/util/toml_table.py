@@ -6,6 +6,7 @@ reader did not ask for, so a misspelt key is an error rather than a silently ign
 
 from __future__ import annotations
 
+import difflib
 import math
 import sys
 
@@ -61,9 +62,25 @@ class Table:
         self.used.add(name)
         if name not in self.data:
             if default is _MISSING:
+                typo = self._typo_of(name)
+                if typo is not None:  # the unknown key is the error to fix, the missing one its symptom
+                    err = SpecError(self.key(typo), f"unknown key; did you mean {name!r}? "
+                                                    f"({self.key(name)} is required and missing)")  # fmt: skip
+                    err.covers = (self.key(name),)
+                    raise err
                 raise SpecError(self.key(name), "required key is missing")
             return default
         return self.data[name]
+
+    def _typo_of(self, name: str) -> str | None:
+        """The key of this table not read yet that most likely misspells ``name`` (case-insensitive
+        difflib ratio above 0.65 -- ``rh0`` for ``rho``, not ``u_max`` for ``u_min`` (0.6); a one- or
+        two-letter name only by case: ``t`` for ``T``), or None."""
+        unread = {k.lower(): k for k in self.data if isinstance(k, str) and k not in self.used}
+        if len(name) <= 2:
+            return unread.get(name.lower())
+        close = difflib.get_close_matches(name.lower(), list(unread), n=1, cutoff=0.65)
+        return unread[close[0]] if close else None
 
     def number(self, name, default=_MISSING, *, gt=None, ge=None, lt=None, le=None) -> float:
         """``name`` as a finite float within the bounds (:func:`check_number`)."""

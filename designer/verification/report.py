@@ -146,8 +146,9 @@ class VerifyReport:
     def format(self) -> str:
         """The report as ``designer verify`` prints it."""
         lines = [
-            f"verify {self.name} ({self.target}, {self.compiler}, {self.precision}): "
-            f"{len(self.sequences)} sequences ({', '.join(self.sequences)}), {self.samples} samples",
+            f"verify {self.name} ({self.target}, {self.precision}): {self.samples} samples in "
+            f"{len(self.sequences)} sequences",
+            f"  compiler {self.compiler}; sequences {', '.join(self.sequences)}",
             f"  {'output':<8} {'C-Python abs':>13} {'rel':>9} {'rel(norm)':>9}   {'C-model abs':>12} {'rel(norm)':>9}",
         ]
         for r in self.rows:
