@@ -153,63 +153,21 @@ def differentiator_check(model: Model, battery: Battery | None = None) -> CheckR
     (|slope - 1|), each defaulting to :data:`DIF_DEFAULTS` when not stated.
     """
     d = model.spec.differentiator
-    ts = model.spec.sample_time
     title = DIFFERENTIATOR_TITLES[d.kind]
     w = 2 * math.pi * 2.0  # a 2 Hz test signal
-    if d.kind == "high_gain":
-        A = 1e-2
-        meas, _ = _alone(model, A, w, max(2.0, 40.0 * d.eps))
-        pred = A * abs(high_gain_response(ts, d.eps, d.alpha1, d.alpha2, w) - 1j * w)
-        ok = math.isfinite(meas) and abs(meas - pred) <= 1e-2 * pred + 1e-9 * A * w
-        standard = True
-        msg = (f"eps = {d.eps:g} s, alpha1 = {d.alpha1:g}, alpha2 = {d.alpha2:g}; alone, at Ts on A sin(wt) at 2 Hz: "
-               f"max |y_hat - x'| = {meas:.4g} after convergence = {meas / (A * w):.3g} of A w; its Euler step's "
-               f"transfer function predicts {pred:.4g} (pass within 1 %)")  # fmt: skip
-        data = {"max_velocity_error": meas, "predicted_velocity_error": pred, "test_velocity_amplitude": A * w}
-    else:
-        A = d.L / (2 * w * w)
-        meas, _ = _alone(model, A, w, 2.0)
-        scale = d.lambda0 * d.L * ts
-        standard = (d.lambda1, d.lambda0) == (1.5, 1.1)
-        gains = ("lambda1 = 1.5, lambda0 = 1.1: Levant's standard pair, finite-time exact for |x''| <= L"
-                 if standard else f"lambda1 = {d.lambda1:g}, lambda0 = {d.lambda0:g} are not the standard pair (1.5, 1.1)")
-        msg = (f"{gains}; alone, at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
-               f"convergence = {meas / scale:.2g} lambda0 L Ts (lambda0 L Ts = {scale:.3g}; pass below 20)")  # fmt: skip
-        ok = math.isfinite(meas) and meas < 20 * scale + 1e-3 * A * w
-        data = {"max_velocity_error": meas, "L_Ts": scale}
+    alone = _high_gain_alone if d.kind == "high_gain" else _levant_alone
+    ok, standard, msg, data = alone(model, w)
     data["kind"] = d.kind
     loop = differentiator_in_loop(battery) if battery is not None else None
     req = model.spec.requirements
-    limit = req.max_velocity_error_ratio
     violated = False
     if loop is not None:
         data["closed_loop"] = loop
-        parts = []
-        for key, label in (("noise", "with the sensing path"), ("no_noise", "without the noise")):
-            r = loop.get(key)
-            if r is not None:
-                parts.append(f"{label}: RMS(y_hat - y)/RMS(y) = {r['velocity_error_ratio']:.3g}, y_hat ~ "
-                             f"{r['slope']:.3g} y, TV(u) {r['tv_u_per_s']:.3g}/s")  # fmt: skip
-        msg += "; in the loop (the [simulation] scenario on the nominal plant, second half) " + "; ".join(parts)
-        runs = [r for r in (loop.get("noise"), loop.get("no_noise")) if r is not None]
-        worst = max(r["velocity_error_ratio"] for r in runs)
-        # a slope that cannot be computed (y = 0 throughout) is no evidence of an unbiased estimate
-        bias = max(abs(r["slope"] - 1.0) if math.isfinite(r["slope"]) else math.inf for r in runs)
-        graded = []
-        for name, value, stated in (("max_velocity_error_ratio", worst, limit),
-                                    ("max_velocity_bias", bias, req.max_velocity_bias)):  # fmt: skip
-            bound = DIF_DEFAULTS[name] if stated is None else stated
-            met = value <= bound
-            violated = violated or not met
-            graded.append(f"{'|slope - 1|' if name == 'max_velocity_bias' else 'ratio'} {value:.3g} against "
-                          f"{name} <= {bound:g} ({'stated' if stated is not None else 'default'}): "
-                          f"{'met' if met else 'VIOLATED'}")  # fmt: skip
-        data["thresholds"] = {"max_velocity_error_ratio": limit if limit is not None else
-                              DIF_DEFAULTS["max_velocity_error_ratio"],
-                              "max_velocity_bias": req.max_velocity_bias if req.max_velocity_bias is not None else
-                              DIF_DEFAULTS["max_velocity_bias"]}  # fmt: skip
-        msg += "; worst of the runs: " + "; ".join(graded)
-    elif limit is not None or req.max_velocity_bias is not None:
+        runs_txt, graded, violated, thresholds = _graded_in_loop(loop, req)
+        data["thresholds"] = thresholds
+        msg += "; in the loop (the [simulation] scenario on the nominal plant, second half) " + runs_txt
+        msg += "; worst of the runs: " + graded
+    elif req.max_velocity_error_ratio is not None or req.max_velocity_bias is not None:
         return CheckResult("dif", title, "warning", status="unproven",
                            message=f"UNPROVEN: max_velocity_error_ratio and max_velocity_bias need a [simulation] "
                                    f"scenario to measure; {msg}",
@@ -219,6 +177,70 @@ def differentiator_check(model: Model, battery: Battery | None = None) -> CheckR
     if not standard:
         return CheckResult("dif", title, "warning", msg, data, status="unproven")
     return CheckResult("dif", title, "pass", msg, data, status="measured")
+
+
+def _high_gain_alone(model: Model, w: float):
+    """``(ok, standard, msg, data)`` of the high-gain observer alone: its error against its Euler
+    step's transfer function."""
+    d = model.spec.differentiator
+    ts = model.spec.sample_time
+    A = 1e-2
+    meas, _ = _alone(model, A, w, max(2.0, 40.0 * d.eps))
+    pred = A * abs(high_gain_response(ts, d.eps, d.alpha1, d.alpha2, w) - 1j * w)
+    ok = math.isfinite(meas) and abs(meas - pred) <= 1e-2 * pred + 1e-9 * A * w
+    msg = (f"eps = {d.eps:g} s, alpha1 = {d.alpha1:g}, alpha2 = {d.alpha2:g}; alone, at Ts on A sin(wt) at 2 Hz: "
+           f"max |y_hat - x'| = {meas:.4g} after convergence = {meas / (A * w):.3g} of A w; its Euler step's "
+           f"transfer function predicts {pred:.4g} (pass within 1 %)")  # fmt: skip
+    return ok, True, msg, {"max_velocity_error": meas, "predicted_velocity_error": pred, "test_velocity_amplitude": A * w}
+
+
+def _levant_alone(model: Model, w: float):
+    """``(ok, standard, msg, data)`` of Levant's differentiator alone: its error against its
+    asymptotic accuracy lambda0 L Ts, its gains against the standard pair."""
+    d = model.spec.differentiator
+    ts = model.spec.sample_time
+    A = d.L / (2 * w * w)
+    meas, _ = _alone(model, A, w, 2.0)
+    scale = d.lambda0 * d.L * ts
+    standard = (d.lambda1, d.lambda0) == (1.5, 1.1)
+    gains = ("lambda1 = 1.5, lambda0 = 1.1: Levant's standard pair, finite-time exact for |x''| <= L"
+             if standard else f"lambda1 = {d.lambda1:g}, lambda0 = {d.lambda0:g} are not the standard pair (1.5, 1.1)")
+    msg = (f"{gains}; alone, at Ts on A sin(wt) with |x''| = L/2: max |y_hat - x'| = {meas:.3g} after "
+           f"convergence = {meas / scale:.2g} lambda0 L Ts (lambda0 L Ts = {scale:.3g}; pass below 20)")  # fmt: skip
+    ok = math.isfinite(meas) and meas < 20 * scale + 1e-3 * A * w
+    return ok, standard, msg, {"max_velocity_error": meas, "L_Ts": scale}
+
+
+def _graded_in_loop(loop: dict, req):
+    """``(runs, graded, violated, thresholds)`` of the loop's runs (:func:`differentiator_in_loop`):
+    each in words, the worst of them graded in words against ``req`` (or :data:`DIF_DEFAULTS`),
+    whether a bound is violated, and the bounds."""
+    limit = req.max_velocity_error_ratio
+    parts = []
+    for key, label in (("noise", "with the sensing path"), ("no_noise", "without the noise")):
+        r = loop.get(key)
+        if r is not None:
+            parts.append(f"{label}: RMS(y_hat - y)/RMS(y) = {r['velocity_error_ratio']:.3g}, y_hat ~ "
+                         f"{r['slope']:.3g} y, TV(u) {r['tv_u_per_s']:.3g}/s")  # fmt: skip
+    runs = [r for r in (loop.get("noise"), loop.get("no_noise")) if r is not None]
+    worst = max(r["velocity_error_ratio"] for r in runs)
+    # a slope that cannot be computed (y = 0 throughout) is no evidence of an unbiased estimate
+    bias = max(abs(r["slope"] - 1.0) if math.isfinite(r["slope"]) else math.inf for r in runs)
+    graded = []
+    violated = False
+    for name, value, stated in (("max_velocity_error_ratio", worst, limit),
+                                ("max_velocity_bias", bias, req.max_velocity_bias)):  # fmt: skip
+        bound = DIF_DEFAULTS[name] if stated is None else stated
+        met = value <= bound
+        violated = violated or not met
+        graded.append(f"{'|slope - 1|' if name == 'max_velocity_bias' else 'ratio'} {value:.3g} against "
+                      f"{name} <= {bound:g} ({'stated' if stated is not None else 'default'}): "
+                      f"{'met' if met else 'VIOLATED'}")  # fmt: skip
+    thresholds = {"max_velocity_error_ratio": limit if limit is not None else
+                  DIF_DEFAULTS["max_velocity_error_ratio"],
+                  "max_velocity_bias": req.max_velocity_bias if req.max_velocity_bias is not None else
+                  DIF_DEFAULTS["max_velocity_bias"]}  # fmt: skip
+    return "; ".join(parts), "; ".join(graded), violated, thresholds
 
 
 def differentiator_in_loop(battery: Battery):

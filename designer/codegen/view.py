@@ -37,11 +37,7 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
     inits = [Line(real_type, st.name, init_printer.code(st.init), st.doc) for st in ir.states]
     derived = [Line(real_type, d.name, init_printer.code(d.expr), f"= {d.expr}, computed by init and retune")
                for d in ir.derived]  # fmt: skip
-    guard = None
-    if ir.guard is not None:
-        fault = names[ir.guard.fault]
-        guard = {"fault": fault, "zero": body_printer.literal(0.0),
-                 "hold": {o: body_printer.code(e) for o, e in ir.guard.hold.items()} | {"fault": fault}}  # fmt: skip
+    guard = None if ir.guard is None else _guard_view(ir.guard, names, body_printer)
     copies = [] if copy_ref is None else [Line(real_type, p.name, param_ref(p.name), p.doc) for p in ir.params]
     return {
         "guard": guard,
@@ -54,11 +50,23 @@ def step_view(ir, printer_for, real_type: str, input_ref, param_ref, state_ref, 
         "uses_params": copy_ref is None and bool(ir.used("param")),
         "inputs_used": set(ir.used("input")),
         "uses_state": bool(ir.used("state")) or bool(ir.updates) or (copy_ref is not None and bool(ir.used("param"))),
-        "outputs": [Line("int" if ir.output_types.get(o.name) == "int" else real_type, o.name, names[o.symbol], o.doc)
-                    for o in ir.outputs],  # fmt: skip
+        "outputs": _output_lines(ir, names, real_type),
         "updates": [Line(real_type, u.state, names[u.symbol]) for u in ir.updates],
         "helpers": sorted(body_printer.helpers_used | init_printer.helpers_used),
     }
+
+
+def _guard_view(guard, names: dict, printer) -> dict:
+    """The fault guard printed: the fault flag, a zero, and each output's held value."""
+    fault = names[guard.fault]
+    return {"fault": fault, "zero": printer.literal(0.0),
+            "hold": {o: printer.code(e) for o, e in guard.hold.items()} | {"fault": fault}}  # fmt: skip
+
+
+def _output_lines(ir, names: dict, real_type: str) -> list[Line]:
+    """The outputs, each of its own type (an ``int`` output, or the real type)."""
+    return [Line("int" if ir.output_types.get(o.name) == "int" else real_type, o.name, names[o.symbol], o.doc)
+            for o in ir.outputs]  # fmt: skip
 
 
 def param_checks(ir, rules, printer, param_ref) -> list[dict]:

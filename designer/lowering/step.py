@@ -53,10 +53,38 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
     ``constants`` :class:`~designer.ir.Constant` rows.  With ``advance=False`` the states are
     only read (an observation of the state), never updated.
     """
+    body_exprs, update_syms = _assignments(signals, states if advance else [], ts)
+    if fast_powers:
+        body_exprs = _power_families(body_exprs)
+    derived = []
+    if precompute:
+        body_exprs, derived = _hoist_params(body_exprs, {p.symbol for p in params})
+    body = _shared_subexpressions(body_exprs)
+    updates = [Update(st.name, sym) for st, sym in zip(states, update_syms)] if advance else []
+    body = _live(body, {o.symbol for o in outputs} | {u.symbol for u in updates} | set(extra_roots))
+    kinds, derived = _kinds(inputs, params, states, body, derived)
+    return StepIR(
+        name=name,
+        dtype=dtype,
+        inputs=[InputField(i.name, i.ctype, i.doc) for i in inputs],
+        params=[ParamField(p.name, p.value, p.doc) for p in params],
+        states=[StateField(st.name, st.init, st.doc) for st in states] if advance else [],
+        constants=list(constants),
+        body=body,
+        outputs=list(outputs),
+        updates=updates,
+        kinds=kinds,
+        derived=derived,
+    )
+
+
+def _assignments(signals, states, ts):
+    """``(assignments, next-state symbols)``: the named signals, then each state's next value
+    (its own ``next``, else a forward-Euler step) where it is not a named signal already."""
     body_exprs = [Assign(s.name, s.symbol, s.expr, "signal", s.doc) for s in signals]
     signal_syms = {s.symbol for s in signals}
     update_syms = []
-    for st in (states if advance else []):
+    for st in states:
         nxt = st.next if st.next is not None else st.symbol + ts * st.rate
         if nxt in signal_syms:  # already a named signal: update from it directly
             update_syms.append(nxt)
@@ -64,12 +92,12 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
         sym = sp.Symbol(f"{st.name}_next", real=True)
         body_exprs.append(Assign(sym.name, sym, nxt, "next", f"{st.name} at k+1"))
         update_syms.append(sym)
+    return body_exprs, update_syms
 
-    if fast_powers:
-        body_exprs = _power_families(body_exprs)
-    derived = []
-    if precompute:
-        body_exprs, derived = _hoist_params(body_exprs, {p.symbol for p in params})
+
+def _shared_subexpressions(body_exprs):
+    """The assignments with their common sub-expressions as ``cse<i>`` temporaries, each emitted
+    just before its first use."""
     temps, reduced = sp.cse([a.expr for a in body_exprs], symbols=sp.numbered_symbols("cse", real=True),
                             order="canonical")  # fmt: skip
     temp_deps = {t: e for t, e in temps}
@@ -86,10 +114,12 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
     for a, red in zip(body_exprs, reduced):
         emit_temps(red)
         body.append(dataclasses.replace(a, expr=red))
+    return body
 
-    updates = [Update(st.name, sym) for st, sym in zip(states, update_syms)] if advance else []
-    body = _live(body, {o.symbol for o in outputs} | {u.symbol for u in updates} | set(extra_roots))
 
+def _kinds(inputs, params, states, body, derived):
+    """``(kinds, derived)``: every name's kind (input, param, state, local, derived), and the
+    derived values the body still reads."""
     kinds = {}
     for i in inputs:
         kinds[i.symbol] = "input"
@@ -103,19 +133,7 @@ def lower_system(name, dtype, inputs, params, states, signals, outputs, constant
     derived = [d for d in derived if d.symbol in free]
     for d in derived:
         kinds[d.symbol] = "derived"
-    return StepIR(
-        name=name,
-        dtype=dtype,
-        inputs=[InputField(i.name, i.ctype, i.doc) for i in inputs],
-        params=[ParamField(p.name, p.value, p.doc) for p in params],
-        states=[StateField(st.name, st.init, st.doc) for st in states] if advance else [],
-        constants=list(constants),
-        body=body,
-        outputs=list(outputs),
-        updates=updates,
-        kinds=kinds,
-        derived=derived,
-    )
+    return kinds, derived
 
 
 def _hoist_params(body_exprs, params):

@@ -18,6 +18,96 @@ from ..symbolic.catalogue import BY_SYMPY
 _FUNCS = {cls: getattr(ca, f.casadi) for cls, f in BY_SYMPY.items()}
 
 
+def _sum(e, conv):
+    """The sum of the converted terms, in the order of ``e.args``."""
+    out = conv(e.args[0])
+    for a in e.args[1:]:
+        out = out + conv(a)
+    return out
+
+
+def _product(e, conv):
+    """The product of the converted factors, in the order of ``e.args``."""
+    out = conv(e.args[0])
+    for a in e.args[1:]:
+        out = out * conv(a)
+    return out
+
+
+def _power(e, conv):
+    """A power: a reciprocal, a positive integer power (constpow) or a general one."""
+    b, x = e.args
+    if x == -1:
+        return 1 / conv(b)
+    if x.is_Integer and x > 0:
+        return ca.constpow(conv(b), int(x))
+    return conv(b) ** conv(x)
+
+
+def _sig(e, conv):
+    """sign(v)|v|^a, deliberately not the printers' branch form."""
+    v, a = (conv(x) for x in e.args)
+    return ca.sign(v) * ca.fabs(v) ** a
+
+
+def _clamp(e, conv):
+    """v limited to [lo, hi]."""
+    v, lo, hi = (conv(x) for x in e.args)
+    return ca.if_else(v > hi, hi, ca.if_else(v < lo, lo, v))
+
+
+def _select(e, conv):
+    """a where c is non-zero, else b."""
+    c, a, b = (conv(x) for x in e.args)
+    return ca.if_else(c != 0, a, b)
+
+
+def _finite(e, conv):
+    """1 where every argument is finite, else 0."""
+    flag = ca.DM(1.0)
+    for a in e.args:  # |a| < inf is false for NaN and +-inf
+        flag = flag * ca.if_else(ca.fabs(conv(a)) < ca.inf, 1.0, 0.0)
+    return flag
+
+
+def _bounded(e, conv):
+    """1 where every argument after the first is within the first in magnitude, else 0."""
+    m, *args = (conv(a) for a in e.args)
+    flag = ca.DM(1.0)
+    for a in args:  # false for NaN (and for +-inf below a finite bound)
+        flag = flag * ca.if_else(ca.fabs(a) <= m, 1.0, 0.0)
+    return flag
+
+
+def _positive(e, conv):
+    """1 where the argument is positive, else 0."""
+    return ca.if_else(conv(e.args[0]) > 0, 1.0, 0.0)
+
+
+#: node class -> its conversion ``(e, conv)``; looked up along the node's MRO, so that a subclass
+#: (Step of Positive) converts as its base does
+_NODES = {
+    sp.Add: _sum,
+    sp.Mul: _product,
+    sp.Pow: _power,
+    Sig: _sig,
+    Clamp: _clamp,
+    Select: _select,
+    Finite: _finite,
+    Bounded: _bounded,
+    Positive: _positive,
+}
+
+
+def _node_rule(e):
+    """The conversion of ``e``'s class (or of its nearest base) in :data:`_NODES`; None if none."""
+    for cls in type(e).__mro__:
+        rule = _NODES.get(cls)
+        if rule is not None:
+            return rule
+    return None
+
+
 def to_casadi(expr, env: dict):
     """Convert a sympy expression; ``env`` maps sympy symbols to casadi expressions."""
     memo = {}
@@ -34,45 +124,9 @@ def to_casadi(expr, env: dict):
             return env[e]
         if e.is_Number or e in (sp.pi, sp.E):
             return ca.DM(float(e))
-        if e.is_Add:
-            out = conv(e.args[0])
-            for a in e.args[1:]:
-                out = out + conv(a)
-            return out
-        if e.is_Mul:
-            out = conv(e.args[0])
-            for a in e.args[1:]:
-                out = out * conv(a)
-            return out
-        if e.is_Pow:
-            b, x = e.args
-            if x == -1:
-                return 1 / conv(b)
-            if x.is_Integer and x > 0:
-                return ca.constpow(conv(b), int(x))
-            return conv(b) ** conv(x)
-        if isinstance(e, Sig):
-            v, a = (conv(x) for x in e.args)
-            return ca.sign(v) * ca.fabs(v) ** a
-        if isinstance(e, Clamp):
-            v, lo, hi = (conv(x) for x in e.args)
-            return ca.if_else(v > hi, hi, ca.if_else(v < lo, lo, v))
-        if isinstance(e, Select):
-            c, a, b = (conv(x) for x in e.args)
-            return ca.if_else(c != 0, a, b)
-        if isinstance(e, Finite):
-            flag = ca.DM(1.0)
-            for a in e.args:  # |a| < inf is false for NaN and +-inf
-                flag = flag * ca.if_else(ca.fabs(conv(a)) < ca.inf, 1.0, 0.0)
-            return flag
-        if isinstance(e, Bounded):
-            m, *args = (conv(a) for a in e.args)
-            flag = ca.DM(1.0)
-            for a in args:  # false for NaN (and for +-inf below a finite bound)
-                flag = flag * ca.if_else(ca.fabs(a) <= m, 1.0, 0.0)
-            return flag
-        if isinstance(e, Positive):
-            return ca.if_else(conv(e.args[0]) > 0, 1.0, 0.0)
+        rule = _node_rule(e)
+        if rule is not None:
+            return rule(e, conv)
         f = _FUNCS.get(e.func)
         if f is not None:
             return f(*[conv(a) for a in e.args])

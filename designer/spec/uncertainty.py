@@ -282,12 +282,9 @@ def refuse_vanishing_gain(unc: UncertaintySpec, g: sp.Expr | None, symbols: dict
         when only their ranges together can).
     """
     g = sp.S.One if g is None else g
-    shown = sp.Symbol("input_gain") * g if any(e.name == "input_gain" for e in unc.entries) else g  # the message's
-    uncertain = {e.name for e in unc.entries}
-    g = g.xreplace({symbols[n]: sp.Rational(v) for n, v in params.items() if n in symbols and n not in uncertain})
-    free = g.free_symbols
-    by_symbol = {symbols[e.name]: e for e in unc.entries if e.name in symbols and symbols[e.name] in free}
     c = next((e for e in unc.entries if e.name == "input_gain"), None)
+    shown = sp.Symbol("input_gain") * g if c is not None else g  # the message's
+    g, by_symbol = _uncertain_g(unc, g, symbols, params)
     if c is None and not by_symbol:
         return
     c_sym = sp.Dummy("c", real=True)
@@ -298,33 +295,72 @@ def refuse_vanishing_gain(unc: UncertaintySpec, g: sp.Expr | None, symbols: dict
     gain = (c_sym if c is not None else sp.S.One) * g
     g0 = g.xreplace(nominal)
     ratio = sp.cancel(gain / g0) if g0 != 0 else sp.nan
-    base = {s: (-xy_bound, xy_bound) for s in (symbols.get("x"), symbols.get("y")) if s is not None and s in free}
+    base = _operating_box(g, symbols, xy_bound)
     at_nominal = {s: (float(v), float(v)) for s, v in nominal.items()}
     if c is not None:
         at_nominal[c_sym] = (c.nominal, c.nominal)
+    where, expr = _refusal_words(base, xy_bound, c is not None, shown)
+    alone = _unkept_alone(entries, gain, ratio, base, at_nominal)
+    if alone is not None:
+        raise _vanishing_gain_error(alone[0], alone[1], "its range", where, expr)
+    if len(entries) > 1:  # together: a product of their ranges may reach what none does alone
+        found = _unkept_together(entries, gain, ratio, base)
+        if found is not None:
+            scope = "the ranges of " + ", ".join(e.name for e in entries.values()) + " together"
+            raise _vanishing_gain_error(next(iter(entries.values())), found, scope, where, expr)
+
+
+def _refusal_words(base: dict, xy_bound: float, has_c: bool, shown: sp.Expr) -> tuple[str, str]:
+    """``(where, expr)`` of a refusal: the operating range when g has x or y, and the gain tested."""
     where = f" and |x|, |y| <= {xy_bound:g} ([limits] input_max)" if base else ""
-    expr = f"{'c g' if c is not None else 'g'} = {shown}"
+    return where, f"{'c g' if has_c else 'g'} = {shown}"
 
-    def refuse(entry, found, alone):
-        lo, hi = entry.law.support(entry.nominal)
-        scope = "its range" if alone else "the ranges of " + ", ".join(e.name for e in entries.values()) + " together"
-        raise SpecError(f"uncertainty.{entry.name}",
-                        f"{scope} ({lo:g} .. {hi:g} for {entry.name}) can make the true plant's input gain vanish or "
-                        f"change sign: interval arithmetic over the ranges{where} cannot show that {expr} keeps the "
-                        f"sign of its nominal value ({found}); narrow the range")  # fmt: skip
 
-    for s, e in entries.items():  # each entry alone, the others at their nominal values
+def _uncertain_g(unc: UncertaintySpec, g: sp.Expr, symbols: dict, params: dict) -> tuple[sp.Expr, dict]:
+    """``(g, {symbol: entry})``: g with the parameters that have no entry at their nominal values,
+    and the entries of the symbols it still has."""
+    uncertain = {e.name for e in unc.entries}
+    g = g.xreplace({symbols[n]: sp.Rational(v) for n, v in params.items() if n in symbols and n not in uncertain})
+    free = g.free_symbols
+    return g, {symbols[e.name]: e for e in unc.entries if e.name in symbols and symbols[e.name] in free}
+
+
+def _operating_box(g: sp.Expr, symbols: dict, xy_bound: float) -> dict:
+    """``{symbol: (-xy_bound, xy_bound)}`` of the x and y that ``g`` has."""
+    free = g.free_symbols
+    return {s: (-xy_bound, xy_bound) for s in (symbols.get("x"), symbols.get("y")) if s is not None and s in free}
+
+
+def _unkept_alone(entries: dict, gain: sp.Expr, ratio: sp.Expr, base: dict, at_nominal: dict):
+    """``(entry, found)`` of the first entry whose range alone (the others at their nominal
+    values) is not proven to keep the sign of c g, with what :func:`_keeps_sign` found; None."""
+    for s, e in entries.items():
         for piece in _pieces(*e.law.support(e.nominal), SPLITS):
             found = _keeps_sign(gain, ratio, {**base, **at_nominal, s: piece})
             if found is not None:
-                refuse(e, found, alone=True)
-    if len(entries) > 1:  # together: a product of their ranges may reach what none does alone
-        k = max(1, int(MAX_BOXES ** (1.0 / len(entries))))
-        axes = [[(s, p) for p in _pieces(*e.law.support(e.nominal), k)] for s, e in entries.items()]
-        for cell in itertools.product(*axes):
-            found = _keeps_sign(gain, ratio, {**base, **dict(cell)})
-            if found is not None:
-                refuse(next(iter(entries.values())), found, alone=False)
+                return e, found
+    return None
+
+
+def _unkept_together(entries: dict, gain: sp.Expr, ratio: sp.Expr, base: dict) -> str | None:
+    """What :func:`_keeps_sign` found on the first sub-box of all the entries' ranges together
+    (at most :data:`MAX_BOXES`) not proven to keep the sign of c g; None."""
+    k = max(1, int(MAX_BOXES ** (1.0 / len(entries))))
+    axes = [[(s, p) for p in _pieces(*e.law.support(e.nominal), k)] for s, e in entries.items()]
+    for cell in itertools.product(*axes):
+        found = _keeps_sign(gain, ratio, {**base, **dict(cell)})
+        if found is not None:
+            return found
+    return None
+
+
+def _vanishing_gain_error(entry: Uncertain, found: str, scope: str, where: str, expr: str) -> SpecError:
+    """The refusal of ``entry`` (``scope``: its range alone, or the ranges together)."""
+    lo, hi = entry.law.support(entry.nominal)
+    return SpecError(f"uncertainty.{entry.name}",
+                     f"{scope} ({lo:g} .. {hi:g} for {entry.name}) can make the true plant's input gain vanish or "
+                     f"change sign: interval arithmetic over the ranges{where} cannot show that {expr} keeps the "
+                     f"sign of its nominal value ({found}); narrow the range")  # fmt: skip
 
 
 def refuse_outside_domain(unc: UncertaintySpec, bounds: dict) -> None:

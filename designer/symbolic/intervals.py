@@ -90,6 +90,64 @@ _FUNCTIONS = {
 }
 
 
+def _widened(v: float) -> mpmath.iv.mpf:
+    """The float ``v`` widened by one unit of the last place either way."""
+    return _iv.mpf([math.nextafter(v, -math.inf), math.nextafter(v, math.inf)])
+
+
+def _symbol(e, box):
+    """The range of the symbol ``e`` in ``box``."""
+    if e not in box:
+        raise Undefined(f"{e} has no range")
+    lo, hi = box[e]
+    return _iv.mpf([lo, hi])
+
+
+def _sum(e, ev):
+    """The sum of the terms' intervals, in the order of ``e.args``."""
+    out = ev(e.args[0])
+    for a in e.args[1:]:
+        out = out + ev(a)
+    return out
+
+
+def _product(e, ev):
+    """The product of the factors' intervals, in the order of ``e.args``."""
+    out = ev(e.args[0])
+    for a in e.args[1:]:
+        out = out * ev(a)
+    return out
+
+
+def _power(e, ev):
+    """A power with a constant exponent: integer, positive rational, or any other over b > 0."""
+    b = ev(e.base)
+    if e.exp.is_Integer:
+        n = int(e.exp)
+        if n < 0 and b.a <= 0 <= b.b:
+            raise Undefined("a division by an interval holding 0")
+        return b**n
+    if e.exp.is_Rational and e.exp > 0 and b.a >= 0:  # sqrt(b), b**(3/2): increasing on b >= 0
+        r = _iv.mpf(e.exp.p) / e.exp.q
+        return _iv.mpf([0 if b.a == 0 else (_point(b.a) ** r).a, (_point(b.b) ** r).b])
+    if e.exp.is_number:  # b**r, r < 0 or irrational: over b > 0 only
+        return _iv.exp(ev(e.exp) * _iv.log(_positive_domain(b, "a fractional power")))
+    raise Undefined("a power with a variable exponent")
+
+
+#: node class -> its rule ``(e, ev)`` (looked up along the node's MRO)
+_OPERATIONS = {sp.Add: _sum, sp.Mul: _product, sp.Pow: _power}
+
+
+def _operation(e):
+    """The rule of ``e``'s class (or of its nearest base) in :data:`_OPERATIONS`; None if none."""
+    for cls in type(e).__mro__:
+        rule = _OPERATIONS.get(cls)
+        if rule is not None:
+            return rule
+    return None
+
+
 def interval(expr: sp.Expr, box: dict):
     """The mpmath interval of ``expr`` over ``box`` (symbol -> ``(lo, hi)``).
 
@@ -102,41 +160,18 @@ def interval(expr: sp.Expr, box: dict):
 
     def ev(e):
         if e.is_Symbol:
-            if e not in box:
-                raise Undefined(f"{e} has no range")
-            lo, hi = box[e]
-            return _iv.mpf([lo, hi])
+            return _symbol(e, box)
         if e.is_Rational:
             return _iv.mpf(e.p) / e.q
         if e.is_Float:
-            v = float(e)
-            return _iv.mpf([math.nextafter(v, -math.inf), math.nextafter(v, math.inf)])
-        if e.is_number and e.is_real:  # pi, E, ...: 30 digits, widened by a unit of the last place
-            v = float(e.evalf(30))
-            return _iv.mpf([math.nextafter(v, -math.inf), math.nextafter(v, math.inf)])
-        if e.is_Add:
-            out = ev(e.args[0])
-            for a in e.args[1:]:
-                out = out + ev(a)
-            return out
-        if e.is_Mul:
-            out = ev(e.args[0])
-            for a in e.args[1:]:
-                out = out * ev(a)
-            return out
-        if e.is_Pow:
-            b = ev(e.base)
-            if e.exp.is_Integer:
-                n = int(e.exp)
-                if n < 0 and b.a <= 0 <= b.b:
-                    raise Undefined("a division by an interval holding 0")
-                return b**n
-            if e.exp.is_Rational and e.exp > 0 and b.a >= 0:  # sqrt(b), b**(3/2): increasing on b >= 0
-                r = _iv.mpf(e.exp.p) / e.exp.q
-                return _iv.mpf([0 if b.a == 0 else (_point(b.a) ** r).a, (_point(b.b) ** r).b])
-            if e.exp.is_number:  # b**r, r < 0 or irrational: over b > 0 only
-                return _iv.exp(ev(e.exp) * _iv.log(_positive_domain(b, "a fractional power")))
-            raise Undefined("a power with a variable exponent")
+            return _widened(float(e))
+        # pi, E, ...: 30 digits, widened by a unit of the last place; before the rules below, so a
+        # constant sum or product (1 + sqrt(2)) is one number, not a sum of intervals
+        if e.is_number and e.is_real:
+            return _widened(float(e.evalf(30)))
+        rule = _operation(e)
+        if rule is not None:
+            return rule(e, ev)
         f = _FUNCTIONS.get(e.func)
         if f is not None and len(e.args) == 1:
             return f(ev(e.args[0]))

@@ -90,48 +90,70 @@ def compare(model: Model, ir: StepIR, ref, seqs, c_outs, target, compiler_desc, 
     for k, (seq, c_out) in enumerate(zip(seqs, c_outs)):
         py_out, py_before, py_after = run_python_states(ref, seq.inputs, snames, seq.states)
         m_out, m_next, m_mag, m_next_mag, near = model_per_step(fn, py_before, seq.inputs)
-        # a sample at a decision boundary is left out only where the two evaluations really took
-        # different branches: where they agree anyway (u = u_raw exactly, so e1*u - e1*u_raw is
-        # exactly 0 in both) it is compared like any other
-        width = py_out.shape[1] if py_out.ndim == 2 else 0
-        agree = _agrees(py_out.reshape(len(seq.inputs), width), m_out.reshape(len(seq.inputs), width),
-                        m_mag.reshape(len(seq.inputs), width))  # fmt: skip
-        if py_after.shape[1]:
-            agree &= _agrees(py_after, m_next[:, : py_after.shape[1]], m_next_mag[:, : py_after.shape[1]])
-        ambiguous = near & ~agree
+        ambiguous = near & ~_agreeing_samples(len(seq.inputs), py_out, py_after, m_out, m_next, m_mag, m_next_mag)
         report.decision_samples += int(np.count_nonzero(ambiguous))
-        if seq.nominal:  # finite inputs within input_max: a working design computes a u from them
-            ins = seq.inputs[:, :5]
-            ok_in = np.all(np.isfinite(ins) & (np.abs(ins) <= input_max), axis=1)
-            faulted = ok_in & ((c_out[:, fcol] != 0) | (py_out[:, fcol] != 0))
-            if np.any(faulted):
-                report.nominal_faults.append(f"{seq.name}: {int(np.count_nonzero(faulted))} of "
-                                             f"{int(np.count_nonzero(ok_in))}")  # fmt: skip
+        if seq.nominal:
+            _nominal_faults(report, seq, c_out, py_out, fcol, input_max)
         if f32 and cctl is not None:
             _float_bound(report, model, ir, ref, cctl, seq.inputs, names)
-        for j, st in enumerate(snames):
-            r = rows[f"{st}'"]
-            mab, mrel = _rel_magnitude(py_after[:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
-            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
-            if c_states is not None and not f32:
-                ab, rel, _ = _rel_elementwise(c_states[k][:, j], py_after[:, j])
-                r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
-        for j, o in enumerate(names):
-            ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
-            mab, mrel = _rel_magnitude(py_out[:, j], m_out[:, j], m_mag[:, j], ambiguous)
-            _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
-            _, mgrel = _rel_magnitude(c_out[:, j], py_out[:, j], m_mag[:, j], ambiguous)
-            r = rows[o]
-            r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
-            r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)
-            r.cpy_rel_mag = max(r.cpy_rel_mag, mgrel)
-            r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
-            if not same and not f32:
-                report.mismatched_nonfinite.append(f"{o} ({seq.name})")
-            if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
-                report.nonfinite.append(f"{o} ({seq.name})")
+        _compare_states(rows, snames, py_after, m_next, m_next_mag, ambiguous, None if f32 else c_states, k)
+        _compare_outputs(report, rows, names, seq, c_out, py_out, m_out, m_mag, ambiguous, f32)
     report.rows = list(rows.values())
     return report
+
+
+def _agreeing_samples(n, py_out, py_after, m_out, m_next, m_mag, m_next_mag):
+    """Per sample: whether the reference and the model agree anyway on every output and next state."""
+    # a sample at a decision boundary is left out only where the two evaluations really took
+    # different branches: where they agree anyway (u = u_raw exactly, so e1*u - e1*u_raw is
+    # exactly 0 in both) it is compared like any other
+    width = py_out.shape[1] if py_out.ndim == 2 else 0
+    agree = _agrees(py_out.reshape(n, width), m_out.reshape(n, width), m_mag.reshape(n, width))
+    if py_after.shape[1]:
+        agree &= _agrees(py_after, m_next[:, : py_after.shape[1]], m_next_mag[:, : py_after.shape[1]])
+    return agree
+
+
+def _nominal_faults(report, seq, c_out, py_out, fcol, input_max):
+    """Record in ``report`` the samples of a nominal sequence where the C or the reference faulted."""
+    # finite inputs within input_max: a working design computes a u from them
+    ins = seq.inputs[:, :5]
+    ok_in = np.all(np.isfinite(ins) & (np.abs(ins) <= input_max), axis=1)
+    faulted = ok_in & ((c_out[:, fcol] != 0) | (py_out[:, fcol] != 0))
+    if np.any(faulted):
+        report.nominal_faults.append(f"{seq.name}: {int(np.count_nonzero(faulted))} of "
+                                     f"{int(np.count_nonzero(ok_in))}")  # fmt: skip
+
+
+def _compare_states(rows, snames, py_after, m_next, m_next_mag, ambiguous, c_states, k):
+    """The next states' rows of sequence ``k``: the reference against the model, and the C's
+    (``c_states[k]``) against the reference when there are any."""
+    for j, st in enumerate(snames):
+        r = rows[f"{st}'"]
+        mab, mrel = _rel_magnitude(py_after[:, j], m_next[:, j], m_next_mag[:, j], ambiguous)
+        r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+        if c_states is not None:
+            ab, rel, _ = _rel_elementwise(c_states[k][:, j], py_after[:, j])
+            r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+
+
+def _compare_outputs(report, rows, names, seq, c_out, py_out, m_out, m_mag, ambiguous, f32):
+    """The outputs' rows: the C against the reference, the reference against the model; the
+    sequence's non-finite values noted in ``report``."""
+    for j, o in enumerate(names):
+        ab, rel, same = _rel_elementwise(c_out[:, j], py_out[:, j])
+        mab, mrel = _rel_magnitude(py_out[:, j], m_out[:, j], m_mag[:, j], ambiguous)
+        _, nrel = _rel_normwise(c_out[:, j], py_out[:, j])
+        _, mgrel = _rel_magnitude(c_out[:, j], py_out[:, j], m_mag[:, j], ambiguous)
+        r = rows[o]
+        r.cpy_abs, r.cpy_rel = max(r.cpy_abs, ab), max(r.cpy_rel, rel)
+        r.cpy_rel_norm = max(r.cpy_rel_norm, nrel)
+        r.cpy_rel_mag = max(r.cpy_rel_mag, mgrel)
+        r.cmodel_abs, r.cmodel_rel = max(r.cmodel_abs, mab), max(r.cmodel_rel, mrel)
+        if not same and not f32:
+            report.mismatched_nonfinite.append(f"{o} ({seq.name})")
+        if seq.require_finite and not (np.all(np.isfinite(c_out[:, j])) and np.all(np.isfinite(py_out[:, j]))):
+            report.nonfinite.append(f"{o} ({seq.name})")
 
 
 def _float_bound(report, model, ir, ref, cctl, inputs, names):

@@ -235,6 +235,26 @@ def load_generated(out_dir) -> Generated:
         raise DesignerError(f"{_q(d)} is not a directory")
     mpath = d / MANIFEST
     man = _read_manifest(mpath)
+    spec, model, ir = _stored_design(mpath, man)
+    # what generate writes for this spec: the files the design has, and their bytes
+    listed = set(man["files"]) - {MANIFEST}
+    fmus = listed & fmu_family(spec.name)  # built from the checked files: held to their hashes below
+    listed -= fmus
+    # the backends the directory was generated with: those verify runs, and any other whose files are listed
+    backends = tuple(b for b, backend in BACKENDS.items()
+                     if b in REQUIRED_BACKENDS or listed & set(backend.family(spec.name)))  # fmt: skip
+    regenerated = {n: t.encode("utf-8") for n, t in artefacts(target_of(spec, ir, model), backends).items()}
+    expected = set(regenerated)
+    _refuse_other_listing(mpath, listed, expected)
+    files = _checked_files(d, mpath, man, regenerated)
+    files.update(_checked_fmus(d, mpath, man, spec, fmus, files))
+    _refuse_stale(d, spec, expected, fmus)
+    return Generated(d, man, spec, model, ir, files)
+
+
+def _stored_design(mpath: Path, man: dict):
+    """``(spec, model, ir)`` of the spec stored in the manifest, which this version wrote and
+    whose recorded hash and name it has; refused otherwise."""
     if man["version"] != __version__:
         raise DesignerError(f"{_q(mpath)} was written by designer {printable(man['version'])[:40]}, this is "
                             f"{__version__}: regenerate the directory with this version")  # fmt: skip
@@ -249,23 +269,24 @@ def load_generated(out_dir) -> Generated:
         raise DesignerError(f"the spec stored in the manifest is invalid: {exc}") from None
     if man["name"] != spec.name:
         raise DesignerError(f"{_q(mpath)}: name {_q(man['name'][:60])} is not the stored spec's {spec.name!r}")
-    # what generate writes for this spec: the files the design has, and their bytes
-    listed = set(man["files"]) - {MANIFEST}
-    fmus = listed & fmu_family(spec.name)  # built from the checked files: held to their hashes below
-    listed -= fmus
-    # the backends the directory was generated with: those verify runs, and any other whose files are listed
-    backends = tuple(b for b, backend in BACKENDS.items()
-                     if b in REQUIRED_BACKENDS or listed & set(backend.family(spec.name)))  # fmt: skip
-    regenerated = {n: t.encode("utf-8") for n, t in artefacts(target_of(spec, ir, model), backends).items()}
-    expected = set(regenerated)
+    return spec, model, ir
+
+
+def _refuse_other_listing(mpath: Path, listed: set, expected: set) -> None:
+    """Refuse a manifest whose files (``listed``, FMUs apart) are not those the design has."""
     if listed != expected:
         missing, extra = sorted(expected - listed), sorted(printable(n) for n in listed - expected)
         what = "; ".join(x for x in (f"lacks {', '.join(missing)}" if missing else "",
                                      f"lists {', '.join(extra)[:200]}, which this design does not have" if extra
                                      else "") if x)  # fmt: skip
         raise DesignerError(f"{_q(mpath)} {what}: regenerate the directory")
+
+
+def _checked_files(d: Path, mpath: Path, man: dict, regenerated: dict) -> dict:
+    """``{name: bytes}`` of the design's files in ``d``, each byte for byte the ``regenerated`` one
+    and recorded with its hash; refused otherwise."""
     files = {}
-    for name in sorted(expected):
+    for name in sorted(regenerated):
         digest, want = man["files"][name], regenerated[name]
         if not isinstance(digest, str) or not _HEX64.match(digest):
             raise DesignerError(f"{_q(mpath)}: the hash of {name} is not a sha256")
@@ -278,13 +299,16 @@ def load_generated(out_dir) -> Generated:
             raise DesignerError(f"{_q(mpath)}: the hash recorded for {name} is not that of the generated file: the "
                                 "manifest was edited")  # fmt: skip
         files[name] = data
-    files.update(_checked_fmus(d, mpath, man, spec, fmus, files))
-    # a file generate writes for some design of this name, but not for this one (an ISR after [io]
-    # was removed, an FMU the manifest does not list): refused; any other file is no product of
-    # generate and is ignored (nothing in DIR is compiled or imported), a build/ folder included
+    return files
+
+
+def _refuse_stale(d: Path, spec: Spec, expected: set, fmus: set) -> None:
+    """Refuse a file in ``d`` that generate writes for some design of this name, but not for this one."""
+    # an ISR after [io] was removed, an FMU the manifest does not list: refused; any other file is
+    # no product of generate and is ignored (nothing in DIR is compiled or imported), a build/
+    # folder included
     family = artefact_family(spec.name) | fmu_family(spec.name)
     stale = sorted(n for n in family - expected - fmus if os.path.lexists(d / n))
     if stale:
         raise DesignerError(f"{', '.join(stale)} in {_q(d)} is not part of this design (stale from an earlier "
                             "one?): remove it or regenerate into an empty directory")  # fmt: skip
-    return Generated(d, man, spec, model, ir, files)
