@@ -33,6 +33,12 @@ def test_check_prints_one_short_line_per_check_and_verbose_the_whole_evidence(ca
         assert verbose_lines[c["id"]].endswith(f"{c['title']}: {c['message']}"), c["id"]
         assert brief_lines[c["id"]].split()[:2] == [c["severity"], c["status"]]
     assert len(brief) == len(verbose) + 1  # the note on how to see the rest
+    # the headlines state the deciding numbers the evidence holds
+    est = next(c for c in doc["checks"] if c["id"] == "est")
+    ratio = float(re.search(r"ratio (\S+) <", brief_lines["est"])[1])
+    assert ratio == pytest.approx(est["data"]["worst_relative_error"], rel=1e-3)
+    lsim = next(c for c in doc["checks"] if c["id"] == "l.sim")
+    assert f"{len(lsim['data']['worlds'])}/{len(lsim['data']['worlds'])} worlds hold" in brief_lines["l.sim"]
 
 
 _TEXT = st.text(alphabet=st.sampled_from(list("ab1 ,;:()[]=|<.")), min_size=0, max_size=300)
@@ -99,3 +105,17 @@ def test_a_missing_spec_file_is_no_such_file(tmp_path, capsys):
     assert capsys.readouterr().err == f"designer: no such file: {str(tmp_path / 'nope.toml')!r}\n"
     assert main(["check", str(tmp_path)]) == 2
     assert "it is a directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("key,text,where", [
+    ("disturbance", "step(t - 1)", "simulation.reference"),  # a set-point change belongs to the reference
+    ("disturbance", "sig(t, 2)", "a custom law's signals"),
+])  # fmt: skip
+def test_a_refused_function_says_where_it_is_allowed(key, text, where, tmp_path, capsys):
+    spec = (EXAMPLES / "paper_sim.toml").read_text(encoding="utf-8")
+    line = next(ln for ln in spec.splitlines() if ln.startswith(f"{key} = "))
+    path = tmp_path / "f.toml"
+    path.write_text(spec.replace(line, f'{key} = "{text}"'), encoding="utf-8")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"simulation.{key}: call of" in err and f"is allowed in {where}" in err, err

@@ -105,42 +105,70 @@ def stability_margins(model, res, battery, points=None) -> CheckResult:
     if battery is not None:
         if points is None:
             points = measured_robustness(battery, *margin_points(battery, req))
-        pts_txt = "measured (the generated step, battery (a) with the actuator limits): " + ", ".join(
-            f"{k}: {'holds' if v else 'FAILS'}" for k, v in points.items())
+        pts_txt = _points_text(points)
+    data = _margins_data(res, points)
+    if res is not None and res["linearisation"]["exact"]:
+        ok_sampled, ok_delay = _sampled_stable(res)
+        txt = "p = q, the loop itself (unsaturated): " + _linear_margins_text(res)
+        if points is not None:
+            txt += "; " + pts_txt
+        return _proven_margins(title, ok_sampled, ok_delay, points, txt, data)
+    lin = _frozen_margins_text(res)
+    if points is None:
+        return CheckResult("m", title, "warning", "UNPROVEN: the measured battery did not run" + lin, data,
+                           status="unproven")  # fmt: skip
+    head = ", ".join(f"{k} {'holds' if v else 'FAILS'}" for k, v in points.items())
+    if all(points.values()):
+        return CheckResult("m", title, "pass", pts_txt + lin, data, status="measured", headline=head)
+    relax = ("" if req.min_gain_margin_db is not None or req.min_delay_margin_s is not None else
+             " (the default points: [requirements] min_gain_margin_db and min_delay_margin_s relax them, 0 drops one)")
+    return CheckResult("m", title, "error", "MARGIN: " + pts_txt + " -- the loop does not hold at every point" + relax
+                       + lin, data, status="violated", headline="MARGIN: " + head)  # fmt: skip
+
+
+def _points_text(points: dict) -> str:
+    """The measured robustness points in words: each holds or fails."""
+    return "measured (the generated step, battery (a) with the actuator limits): " + ", ".join(
+        f"{k}: {'holds' if v else 'FAILS'}" for k, v in points.items())
+
+
+def _margins_data(res, points) -> dict:
+    """(m)'s data: the measured points, and the linear loop's figures where the analysis has them."""
     data = {"measured_points": points}
     if res is not None:
         data.update({k: core.jsonable(res[k]) for k in ("gain_margin", "phase_margin_deg", "delay_margin_s",
                                                         "closed_loop_stable", "euler_max_Ts_loop",
                                                         "sampled_max_Ts_loop", "sampled_max_Ts_loop_delay")})  # fmt: skip
-    if res is not None and res["linearisation"]["exact"]:
-        rad = res["spectral_radius"]
-        ok_sampled = res["closed_loop_stable_continuous"] and rad["euler"] < 1 and rad["sampled"] < 1
-        ok_delay = rad["sampled_delay"] < 1
-        txt = "p = q, the loop itself (unsaturated): " + _linear_margins_text(res)
-        if points is not None:
-            txt += "; " + pts_txt
-        if not ok_sampled:
-            return CheckResult("m", title, "error", "UNSTABLE: " + txt, data, status="violated")
-        if points is not None and not all(points.values()):
-            return CheckResult("m", title, "error", "MARGIN: the measured loop does not hold at every point: " + txt,
-                               data, status="violated")  # fmt: skip
-        if not ok_delay:
-            return CheckResult("m", title, "warning", "UNSTABLE with a one-sample delay: " + txt, data, status="violated")
-        return CheckResult("m", title, "pass", txt, data, status="proven")
-    lin = ""
-    if res is not None:
-        l_ = res["linearisation"]
-        lin = (f"; for orientation only, the frozen linearisation at e2* = {_f(l_['e2'])} on sigma = 0 (not a proof): "
-               + _linear_margins_text(res))  # fmt: skip
-    if points is None:
-        return CheckResult("m", title, "warning", "UNPROVEN: the measured battery did not run" + lin, data,
-                           status="unproven")  # fmt: skip
-    if all(points.values()):
-        return CheckResult("m", title, "pass", pts_txt + lin, data, status="measured")
-    relax = ("" if req.min_gain_margin_db is not None or req.min_delay_margin_s is not None else
-             " (the default points: [requirements] min_gain_margin_db and min_delay_margin_s relax them, 0 drops one)")
-    return CheckResult("m", title, "error", "MARGIN: " + pts_txt + " -- the loop does not hold at every point" + relax
-                       + lin, data, status="violated")  # fmt: skip
+    return data
+
+
+def _sampled_stable(res) -> tuple[bool, bool]:
+    """``(sampled, delayed)``: whether the exact linear loop is stable continuous, Euler-stepped and
+    sampled, and whether it is with one sample of delay."""
+    rad = res["spectral_radius"]
+    ok_sampled = res["closed_loop_stable_continuous"] and rad["euler"] < 1 and rad["sampled"] < 1
+    return ok_sampled, rad["sampled_delay"] < 1
+
+
+def _proven_margins(title: str, ok_sampled, ok_delay, points, txt: str, data: dict) -> CheckResult:
+    """(m) for p = q: the exact linear loop's stability decides, and the measured points must hold."""
+    if not ok_sampled:
+        return CheckResult("m", title, "error", "UNSTABLE: " + txt, data, status="violated")
+    if points is not None and not all(points.values()):
+        return CheckResult("m", title, "error", "MARGIN: the measured loop does not hold at every point: " + txt,
+                           data, status="violated")  # fmt: skip
+    if not ok_delay:
+        return CheckResult("m", title, "warning", "UNSTABLE with a one-sample delay: " + txt, data, status="violated")
+    return CheckResult("m", title, "pass", txt, data, status="proven")
+
+
+def _frozen_margins_text(res) -> str:
+    """The frozen linearisation's margins, for orientation ("" without the linear analysis)."""
+    if res is None:
+        return ""
+    l_ = res["linearisation"]
+    return (f"; for orientation only, the frozen linearisation at e2* = {_f(l_['e2'])} on sigma = 0 (not a proof): "
+            + _linear_margins_text(res))  # fmt: skip
 
 
 def describing_function_cycles(model, results, battery=None, hb=None) -> CheckResult:

@@ -98,64 +98,39 @@ def loop_check(verdict: LoopVerdict) -> CheckResult:
             "cycle_bound_basis": b.cycle_basis}  # fmt: skip
     if not verdict.holds:
         kinds = sorted({r.kind for r in runs if b.verdict(r) == "fails"})
+        failing = [r for r in runs if b.verdict(r) == "fails"]
+        head = (f"{' / '.join(kinds).upper()}: {len(failing)} of {len(runs)} runs fail; {failing[0].label}: "
+                f"{failing[0].describe()}")  # fmt: skip
         return CheckResult("l.sim", "closed loop, measured", "error", f"{' / '.join(kinds).upper()}: " + verdict.text(),
-                           data, status="violated")  # fmt: skip
+                           data, status="violated", headline=head)  # fmt: skip
     if any(b.verdict(r) == "chatters" for r in runs):
         return CheckResult("l.sim", "closed loop, measured", "warning",
                            "CHATTERING above the tolerance and the cycle bound (a switching law at fixed Ts cannot "
                            "settle below its sampled band; max_limit_cycle_amplitude accepts it): " + verdict.text(),
                            data,
                            status="measured")  # fmt: skip
-    return CheckResult("l.sim", "closed loop, measured", "pass", verdict.text(), data, status="measured")
+    head = f"{len(runs)} runs hold, cycles <= {_f(b.cycle_accept)}"
+    return CheckResult("l.sim", "closed loop, measured", "pass", verdict.text(), data, status="measured",
+                       headline=head)
 
 
 def estimation_check(battery, measured, linear=None) -> CheckResult:
     """(est): batteries (b)-(d), beside the linear |E(jw)| where the analysis has it."""
-    parts = []
     lin = {round(e["omega"], 12): e for e in (linear or {}).get("estimation_error_gain", [])}
-    finite = True
-    faults = 0
     req = battery.spec.requirements.max_estimation_error_ratio
     limit = EST_DEFAULT_LIMIT if req is None else req
-    relative = []  # (what, relative estimation error)
-    for s in measured["sinusoids"]:
-        finite = finite and s["finite"]
-        faults += s.get("fault_samples", 0)
-        if battery.has_estimate:
-            relative.append((f"|w - w_hat|/A at {_f(s['omega'])} rad/s", s["measured_gain"]))
-        w = s["omega"]
-        txt = f"w = {_f(w)} rad/s, A = {_f(s['amplitude'])}: |e1|/A {_f(s['e1_gain'])}"
-        if battery.has_estimate:
-            txt += f", |w - w_hat|/A {_f(s['measured_gain'])}"
-            e = lin.get(round(w, 12))
-            if e is not None:
-                ratio = s["measured_gain"] / e["gain"] if e["gain"] > 0 else math.inf
-                txt += f" (linear |E| {_f(e['gain'])}: measured x{_f(ratio)})"
-        parts.append(txt)
+    parts, finite, faults, relative = _sinusoid_runs(measured["sinusoids"], battery.has_estimate, lin)
     st = measured["step"]
     faults += st.get("fault_samples", 0)
     finite = finite and st.get("finite", True)
-    step = f"step of {_f(st['amplitude'])} in w: max |e1| {_f(st['max_abs_e1'])}"
-    if "w_hat_overshoot" in st:
-        step += f", w_hat overshoot {_f(100 * st['w_hat_overshoot'])} %"
-        if linear:
-            step += f" (linear Gf {_f(100 * linear['step_overshoot'])} %)"
-    if "un_peak" in st:
-        step += f", peak |u_n| {_f(st['un_peak'])}"
-    parts.append(step)
+    parts.append(_step_text(st, linear))
     sc = measured["scenario"]
     if sc is not None:
         finite = finite and sc["finite"]
         faults += sc.get("fault_samples", 0)
-        txt = f"the [simulation] scenario on this world, second half: max |e1| {_f(sc['max_abs_e1'])}"
-        if sc.get("estimation_error_scenario") is not None:
-            txt += f", max |w - w_hat| / max |w| = {_f(sc['estimation_error_scenario'])}"
-            relative.append(("max |w - w_hat| / max |w| in the scenario", sc["estimation_error_scenario"]))
-        parts.append(txt)
+        parts.append(_scenario_text(sc, relative))
     msg = (f"measured on the generated step and {battery.world.description}, after the transient, fundamental "
            "over 3 periods: " + "; ".join(parts))  # fmt: skip
-    basis = ("[requirements] max_estimation_error_ratio" if req is not None
-             else "the default: at 1 the estimate does no better than w_hat = 0")  # fmt: skip
     worst = max(relative, key=lambda r: r[1], default=None)
     data = {"sinusoids": measured["sinusoids"], "step": st, "scenario": sc, "fault_samples": faults,
             "relative_error_limit": limit if battery.has_estimate else None,
@@ -166,16 +141,69 @@ def estimation_check(battery, measured, linear=None) -> CheckResult:
     if faults:
         return CheckResult("est", title, "error", f"FAULTS: the controller faulted on {faults} samples of the "
                            "disturbance runs (it computed no u there): " + msg, data, status="violated")  # fmt: skip
-    if worst is not None:
-        # the default bound is strict (an error equal to 1 is no estimate); a stated one is inclusive
-        bad = not (worst[1] < limit if req is None else worst[1] <= limit)
-        bound = f"{worst[0]} = {_f(worst[1])}, pass {'below' if req is None else 'at most'} {_f(limit)} ({basis})"
-        if bad:
-            return CheckResult("est", title, "error", f"ESTIMATION ERROR: {bound}; " + msg, data, status="violated")
-        msg += f"; worst relative estimation error: {bound}"
-    else:
-        msg += "; pass: every run bounded, no fault (the law has no estimate to grade)"
-    return CheckResult("est", title, "pass", msg, data, status="measured")
+    return _graded_estimate(title, msg, data, worst, req, limit)
+
+
+def _sinusoid_runs(sinusoids, has_estimate: bool, lin: dict):
+    """``(parts, finite, faults, relative)`` of battery (b): each run in words (beside the linear
+    |E| at its frequency, ``lin``), whether all stayed finite, their fault samples, and their
+    relative estimation errors ``[(what, value)]`` when the law has an estimate."""
+    parts, finite, faults, relative = [], True, 0, []
+    for s in sinusoids:
+        finite = finite and s["finite"]
+        faults += s.get("fault_samples", 0)
+        if has_estimate:
+            relative.append((f"|w - w_hat|/A at {_f(s['omega'])} rad/s", s["measured_gain"]))
+        w = s["omega"]
+        txt = f"w = {_f(w)} rad/s, A = {_f(s['amplitude'])}: |e1|/A {_f(s['e1_gain'])}"
+        if has_estimate:
+            txt += f", |w - w_hat|/A {_f(s['measured_gain'])}"
+            e = lin.get(round(w, 12))
+            if e is not None:
+                ratio = s["measured_gain"] / e["gain"] if e["gain"] > 0 else math.inf
+                txt += f" (linear |E| {_f(e['gain'])}: measured x{_f(ratio)})"
+        parts.append(txt)
+    return parts, finite, faults, relative
+
+
+def _step_text(st: dict, linear) -> str:
+    """Battery (c), the step in w, in words (beside the linear Gf's overshoot)."""
+    step = f"step of {_f(st['amplitude'])} in w: max |e1| {_f(st['max_abs_e1'])}"
+    if "w_hat_overshoot" in st:
+        step += f", w_hat overshoot {_f(100 * st['w_hat_overshoot'])} %"
+        if linear:
+            step += f" (linear Gf {_f(100 * linear['step_overshoot'])} %)"
+    if "un_peak" in st:
+        step += f", peak |u_n| {_f(st['un_peak'])}"
+    return step
+
+
+def _scenario_text(sc: dict, relative: list) -> str:
+    """Battery (d), the scenario, in words; its relative estimation error is appended to ``relative``."""
+    txt = f"the [simulation] scenario on this world, second half: max |e1| {_f(sc['max_abs_e1'])}"
+    if sc.get("estimation_error_scenario") is not None:
+        txt += f", max |w - w_hat| / max |w| = {_f(sc['estimation_error_scenario'])}"
+        relative.append(("max |w - w_hat| / max |w| in the scenario", sc["estimation_error_scenario"]))
+    return txt
+
+
+def _graded_estimate(title: str, msg: str, data: dict, worst, req, limit) -> CheckResult:
+    """(est) of bounded, fault-free runs: the worst relative estimation error against ``limit``
+    (``req``: the stated one, None for the default)."""
+    if worst is None:
+        return CheckResult("est", title, "pass", msg + "; pass: every run bounded, no fault (the law has no estimate "
+                           "to grade)", data, status="measured")  # fmt: skip
+    basis = ("[requirements] max_estimation_error_ratio" if req is not None
+             else "the default: at 1 the estimate does no better than w_hat = 0")  # fmt: skip
+    # the default bound is strict (an error equal to 1 is no estimate); a stated one is inclusive
+    bad = not (worst[1] < limit if req is None else worst[1] <= limit)
+    bound = f"{worst[0]} = {_f(worst[1])}, pass {'below' if req is None else 'at most'} {_f(limit)} ({basis})"
+    head = f"|w-w^| ratio {_f(worst[1])} {'<' if req is None else '<='} {_f(limit)}"
+    if bad:
+        return CheckResult("est", title, "error", f"ESTIMATION ERROR: {bound}; " + msg, data, status="violated",
+                           headline="ESTIMATION ERROR: " + head)  # fmt: skip
+    return CheckResult("est", title, "pass", msg + f"; worst relative estimation error: {bound}", data,
+                       status="measured", headline=head)  # fmt: skip
 
 
 def combine_worlds(results) -> CheckResult:
@@ -193,12 +221,17 @@ def combine_worlds(results) -> CheckResult:
            for w, r in results]  # fmt: skip
     data = {**r0.data, "worlds": per, "worst_world": worst_world.name}
     if len(results) == 1:
-        return CheckResult(r0.id, r0.title, r0.severity, r0.message, data, status=r0.status, assumes=r0.assumes)
+        return CheckResult(r0.id, r0.title, r0.severity, r0.message, data, status=r0.status, assumes=r0.assumes,
+                           headline=r0.headline)  # fmt: skip
     names = [w.name for w, _ in results]
     failing = [w.name for w, r in results if r.severity != "pass"]
     if not failing:
         head = f"holds in all {len(names)} declared worlds ({', '.join(names)}); nominal: "
-        return CheckResult(r0.id, r0.title, "pass", head + r0.message, data, status=r0.status)
+        brief = f"{len(names)}/{len(names)} worlds hold" + (f"; {r0.headline}" if r0.headline else "")
+        return CheckResult(r0.id, r0.title, "pass", head + r0.message, data, status=r0.status, headline=brief)
     head = (f"{worst.severity.upper()} in {len(failing)} of the {len(names)} declared worlds ({', '.join(failing)}); "
             f"worst world '{worst_world.name}' ({worst_world.description}): ")  # fmt: skip
-    return CheckResult(r0.id, r0.title, worst.severity, head + worst.message, data, status=worst.status)
+    brief = (f"{worst.severity.upper()} in {len(failing)}/{len(names)} worlds; {worst_world.name}: "
+             + (worst.headline or worst.message))  # fmt: skip
+    return CheckResult(r0.id, r0.title, worst.severity, head + worst.message, data, status=worst.status,
+                       headline=brief)

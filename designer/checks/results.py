@@ -150,7 +150,8 @@ def shortened(text: str, width: int) -> str:
 def check_line(r: CheckResult, width: int | None = LINE_WIDTH, id_width: int = 7) -> str:
     """One check as ``designer check`` prints it: severity, status, id, then the title and the
     headline (``width=None``: the whole message, as ``--verbose`` and the report give it)."""
-    head = f"  {r.severity:<7} {r.status:<14} {('(' + r.id + ')'):<{id_width}} "
+    # status padded to 8: not_applicable, the one longer status, is rare and still fits the line
+    head = f"  {r.severity:<7} {r.status:<{8 if width is not None else 14}} {('(' + r.id + ')'):<{id_width}} "
     text = f"{r.title}: {r.message}"
     if width is not None and len(head) + len(text) > width:
         text = shortened(f"{r.title}: {r.headline}" if r.headline else text, width - len(head))

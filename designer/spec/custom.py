@@ -24,7 +24,7 @@ from ..laws.base import GAIN_MAX, GAIN_MIN
 from ..laws.custom import CustomDefinition, gain_symbol
 from ..symbolic import Clamp, Sig
 from ..util.toml_table import Table
-from .expressions import parse_expression
+from .expressions import parse_expression, vocabulary
 from .names import check_custom_name
 
 __all__ = ["parse_custom", "CUSTOM_INPUTS", "LAW_FUNCTIONS", "MAX_CUSTOM_ITEMS", "MAX_SIG_DENOMINATOR",
@@ -65,7 +65,8 @@ def _sat(args, fail):
 
 
 #: the law vocabulary beyond the function catalogue: name -> (arity, builder)
-LAW_FUNCTIONS = {"sig": (2, _sig), "sat": (3, _sat)}
+LAW_FUNCTIONS = vocabulary("a custom law's signals and state rates ([controller] law = \"custom\")",
+                           {"sig": (2, _sig), "sat": (3, _sat)})  # fmt: skip
 
 
 def _names_of(table: Table | None, what: str, taken: dict, plant_params) -> list[str]:
@@ -99,14 +100,7 @@ def parse_custom(ctl: Table, plant) -> dict:
     signal_names = _names_of(sgt, "signals", taken, plant.params)
     if "tau" not in signal_names:
         raise SpecError(sgt.path, "a custom law defines the virtual control: add tau = \"...\"")
-    values = {}
-    for n in gain_names:
-        v = gt.number(n)
-        if v != 0.0 and not GAIN_MIN <= abs(v) <= GAIN_MAX:
-            raise SpecError(gt.key(n), f"must be 0 or satisfy {GAIN_MIN:g} <= |{n}| <= {GAIN_MAX:g}, got {v!r}")
-        values[n] = v
-    if gt is not None:
-        gt.finish()
+    values = _gain_values(gt, gain_names)
     r = lambda n: sp.Symbol(n, real=True)  # noqa: E731
     names = {n: r(n) for n in CUSTOM_INPUTS}
     names.update(plant.symbols)
@@ -123,6 +117,34 @@ def parse_custom(ctl: Table, plant) -> dict:
     sgt.finish()
     _acyclic(signals, sgt)
     inlined = _inlined_sizes(signals, sgt)
+    states = _state_definitions(st, state_names, names, inlined, texts)
+    lyapunov = None
+    if lt is not None:
+        lyapunov = expr(lt, "V")
+        texts.append((("lyapunov", "V"), lt.raw("V")))
+        _bounded_inline(lyapunov, inlined, lt.key("V"))
+        lt.finish()
+    sign = lambda v: 1 if v > 0 else -1 if v < 0 else 0  # noqa: E731
+    definition = CustomDefinition(tuple((n, sign(values[n])) for n in gain_names), tuple(states), tuple(signals),
+                                  lyapunov, tuple(texts))  # fmt: skip
+    return {"definition": definition, **values}
+
+
+def _gain_values(gt: Table | None, gain_names: list[str]) -> dict:
+    """``{gain: value}`` of ``[controller.gains]``, each 0 or within the gain range."""
+    values = {}
+    for n in gain_names:
+        v = gt.number(n)
+        if v != 0.0 and not GAIN_MIN <= abs(v) <= GAIN_MAX:
+            raise SpecError(gt.key(n), f"must be 0 or satisfy {GAIN_MIN:g} <= |{n}| <= {GAIN_MAX:g}, got {v!r}")
+        values[n] = v
+    if gt is not None:
+        gt.finish()
+    return values
+
+
+def _state_definitions(st: Table | None, state_names: list[str], names: dict, inlined: dict, texts: list) -> list:
+    """``[(name, rate, init)]`` of ``[controller.states]``; each rate's text is appended to ``texts``."""
     states = []
     for n in state_names:
         raw = st.raw(n)
@@ -139,16 +161,7 @@ def parse_custom(ctl: Table, plant) -> dict:
         states.append((n, rate, float(init)))
     if st is not None:
         st.finish()
-    lyapunov = None
-    if lt is not None:
-        lyapunov = expr(lt, "V")
-        texts.append((("lyapunov", "V"), lt.raw("V")))
-        _bounded_inline(lyapunov, inlined, lt.key("V"))
-        lt.finish()
-    sign = lambda v: 1 if v > 0 else -1 if v < 0 else 0  # noqa: E731
-    definition = CustomDefinition(tuple((n, sign(values[n])) for n in gain_names), tuple(states), tuple(signals),
-                                  lyapunov, tuple(texts))  # fmt: skip
-    return {"definition": definition, **values}
+    return states
 
 
 def _tree_size(expr, weights: dict) -> int:

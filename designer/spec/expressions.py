@@ -35,7 +35,7 @@ import sympy as sp
 from ..errors import SpecError
 from ..symbolic import catalogue
 
-__all__ = ["parse_expression", "MAX_CHARS", "MAX_NODES", "MAX_DEPTH", "MAX_CONST_EXPONENT", "MAX_CONST_MAGNITUDE",
+__all__ = ["parse_expression", "vocabulary", "ALLOWED_IN", "MAX_CHARS", "MAX_NODES", "MAX_DEPTH", "MAX_CONST_EXPONENT", "MAX_CONST_MAGNITUDE",
            "MIN_CONST_MAGNITUDE", "MAX_EXACT_BITS"]  # fmt: skip
 
 MAX_CHARS = 1000
@@ -53,6 +53,17 @@ _DPS = 30
 
 #: name -> (sympy constructor, number of arguments): the function catalogue's
 FUNCTIONS = {f.name: (f.sympy, f.arity) for f in catalogue.FUNCTIONS}
+#: function name -> where in a spec it may be called, for the vocabularies beyond the catalogue
+#: (each registered by the reader that passes it as ``functions``: :func:`vocabulary`)
+ALLOWED_IN: dict[str, str] = {}
+
+
+def vocabulary(where: str, functions: dict) -> dict:
+    """``functions`` (name -> (arity, builder)), registered as callable ``where`` (so that a call
+    elsewhere is refused with a pointer to it); returns ``functions``."""
+    for name in functions:
+        ALLOWED_IN[name] = where
+    return functions
 CONSTANTS = catalogue.CONSTANTS
 
 _BINOPS = {
@@ -194,7 +205,9 @@ class _Builder:
         if fname in self.extra:
             return self._extra_call(fname, node, d)
         if fname not in FUNCTIONS:
-            self.fail(f"call of '{fname}' is not allowed (allowed: {', '.join([*FUNCTIONS, *self.extra])})")
+            elsewhere = f"; {fname}() is allowed in {ALLOWED_IN[fname]} only" if fname in ALLOWED_IN else ""
+            self.fail(f"call of '{fname}' is not allowed here (allowed: {', '.join([*FUNCTIONS, *self.extra])})"
+                      f"{elsewhere}")  # fmt: skip
         if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
             self.fail(f"'{fname}' takes positional arguments only")
         func, arity = FUNCTIONS[fname]

@@ -32,7 +32,7 @@ from ..symbolic.names import C_HEADERS, C_KEYWORDS
 from ..util.toml_table import Table, check_number
 from .analysis import AnalysisSpec, RequirementsSpec, parse_analysis, parse_requirements, scenario_frequencies
 from .custom import parse_custom
-from .expressions import parse_expression
+from .expressions import parse_expression, vocabulary
 from .fit import FitSpec, parse_fit
 from .names import check_own_identifier, check_param_name
 from .source import MAX_SPEC_BYTES, parse_toml, read_spec_bytes
@@ -697,7 +697,8 @@ def _step(args, fail):
 
 #: the reference's vocabulary beyond the catalogue: ``step(a)``, 0 for a <= 0 and 1 after -- a
 #: set-point change; its derivatives are 0 (the controller sees x_d jump, x_d' and x_d'' stay 0)
-REFERENCE_FUNCTIONS = {"step": (1, _step)}
+REFERENCE_FUNCTIONS = vocabulary("simulation.reference and io.reference (a set-point change, step(t - t0))",
+                                 {"step": (1, _step)})  # fmt: skip
 
 
 def _reference(t: Table, default="0"):
