@@ -250,3 +250,25 @@ def test_every_reserved_name_is_refused_and_explained(write_spec, capsys):
         doc = make_spec(**{"plant.params": {name: 1.0}})
         assert main(["check", str(write_spec(doc))]) == 2, name
         assert f"plant.params.{name}" in capsys.readouterr().err
+
+
+#: the largest cyclomatic complexity a function of the package may have (issue 25, item 5)
+MAX_COMPLEXITY = 20
+
+
+def _blocks(blocks):
+    """Every function radon found, the methods of classes and the closures of functions included."""
+    for b in blocks:
+        yield b
+        yield from _blocks(getattr(b, "methods", []) + getattr(b, "closures", []))
+
+
+def test_no_function_of_the_package_is_more_complex_than_20():
+    from radon.complexity import cc_visit
+
+    over = []
+    for path in sorted((ROOT / "designer").rglob("*.py")):
+        for b in _blocks(cc_visit(path.read_text(encoding="utf-8"))):
+            if b.complexity > MAX_COMPLEXITY:
+                over.append(f"{path.relative_to(ROOT)}:{b.lineno} {b.name} ({b.complexity})")
+    assert not over, "over complexity 20 (radon): " + "; ".join(over)
