@@ -12,6 +12,7 @@ import pytest
 import designer
 from conftest import make_spec, run_cli, to_toml
 from designer.cli import main, parser
+from designer.laws import VARIANTS
 
 #: each command of ``designer`` -> its API counterpart (a Design method, or a designer function)
 COUNTERPART = {"check": "check", "generate": "generate", "verify": "designer.verify", "simulate": "simulate",
@@ -47,11 +48,12 @@ def _fast_spec(tmp_path):
 @pytest.mark.slow
 def test_sweep_gives_what_the_cli_gives(tmp_path, capsys):
     path = _fast_spec(tmp_path)
-    doc = designer.load(path).sweep(8, seed=3, compare=["pid"], workers=1, out=tmp_path / "api")
-    assert main(["sweep", str(path), "--samples", "8", "--seed", "3", "--compare", "pid", "--workers", "1",
+    other = next(v.key for v in VARIANTS if v.law != designer.load(path).spec.law)  # a comparison law
+    doc = designer.load(path).sweep(8, seed=3, compare=[other], workers=1, out=tmp_path / "api")
+    assert main(["sweep", str(path), "--samples", "8", "--seed", "3", "--compare", other, "--workers", "1",
                  "--out", str(tmp_path / "cli"), "--json"]) == 0  # fmt: skip
     cli = json.loads(capsys.readouterr().out)
-    assert set(doc["laws"]) == set(cli["laws"]) == {"ntsm_ude", "pid"}
+    assert len(doc["laws"]) == 2 and set(doc["laws"]) == set(cli["laws"]) and other in cli["laws"]
     for key in cli["laws"]:
         for metric, value in cli["laws"][key].items():
             if metric != "seconds" and not isinstance(value, dict):

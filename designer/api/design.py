@@ -39,18 +39,28 @@ from ..analysis import applies_to, not_applicable, write_plots
 from ..analysis.core import AnalysisResult
 from ..analysis.transfer import OUTPUTS as LOOP_OUTPUTS
 from ..analysis.transfer import error_tf, estimator_tf, filter_tf, linear_loop
+from ..app import run_spec
 from ..app.generate import generate
 from ..build import Build, build, require_source
 from ..checks import CheckResult, format_results, worst
 from ..errors import DesignerError, printable
+from ..export import export_fmu as _export_fmu
+from ..fit import fit as _fit
+from ..fit import fit_files, parse_columns, read_log
+from ..fit import public as _fit_public
 from ..laws import style
 from ..model import Model, build_model, law_model
 from ..sim import simulate as _simulate
+from ..sim.tuned import load_tuned
 from ..spec import Spec, load_spec, parse_spec
 from ..spec.edit import edited_text
+from ..studies.claims import claims as _claims
+from ..sweep import sweep as _sweep
+from ..sweep import write_sweep
 from ..tune import DEFAULT_BUDGET, TuneResult
 from ..tune import tune as _tune
 from ..verification import VerifyReport
+from ..util.files import write_files
 from ..verification import verify as _verify
 
 if TYPE_CHECKING:  # pragma: no cover - optional: only to_dataframe() needs pandas
@@ -824,9 +834,6 @@ class Design:
             ``{"claims": [{"id", "text", "verdict", "evidence"}, ...], ...}``: each verdict one of
             ``verified``, ``refuted``, ``conditional``, ``inconclusive``, ``not_checkable``.
         """
-        from ..sim.tuned import load_tuned
-        from ..studies.claims import claims as _claims
-
         with _quiet():
             return _claims(self._spec, tuned=load_tuned(tuned, self._spec) if tuned is not None else None)
 
@@ -859,9 +866,6 @@ class Design:
         dict
             ``sweep.json``'s document (with the per-run ``rows``).
         """
-        from ..sweep import sweep as _sweep
-        from ..sweep import write_sweep
-
         which = compare == "all" if isinstance(compare, str) or compare is None else list(compare)
         if isinstance(compare, str) and compare != "all":
             raise ValueError(f"compare must be None, 'all' or a list of law keys, got {compare!r}")
@@ -900,17 +904,13 @@ class Design:
             identifiable), ``correlation``, ``residual_rms``, ...; the calibrated spec is the file
             ``calibrated_spec`` names in ``out``.
         """
-        from ..fit import fit as _fit
-        from ..fit import fit_files, parse_columns, public, read_log
-        from ..util.files import write_files
-
         mapping = parse_columns(columns) if isinstance(columns, str) or columns is None else dict(columns)
         with _quiet():
             log = read_log(data, mapping) if data is not None else None
             doc = _fit(self._spec, log, params=params, bounds=bounds, fit_initial=fit_initial, starts=starts)
             if out is not None:
                 write_files(fit_files(doc), out, last="fit.json")
-        return public(doc)
+        return _fit_public(doc)
 
     def export_fmu(self, path, fmi: int = 2, *, closed_loop: bool = False) -> Path:
         """The verified controller as an FMI co-simulation FMU at ``path`` (``designer export fmu``
@@ -928,8 +928,6 @@ class Design:
         -------
         pathlib.Path
         """
-        from ..export import export_fmu as _export_fmu
-
         with tempfile.TemporaryDirectory(prefix="designer-fmu-") as tmp, _quiet():
             where = self.generate(Path(tmp) / self.name)
             return _export_fmu(where, int(fmi), path, closed_loop=closed_loop)
@@ -951,8 +949,6 @@ class Design:
         pathlib.Path
             The report.
         """
-        from ..app import run_spec
-
         with _quiet():
             run_spec(self._spec, out, verbose=verbose, label=self.origin or self.name)
         return Path(out) / self.name / "report.html"
