@@ -1,5 +1,7 @@
 """[units]: labels only, never a guessed unit (issue 14, item 3)."""
 
+import re
+
 import pytest
 
 from conftest import EXAMPLES, ROOT, make_spec, to_toml
@@ -53,3 +55,62 @@ def test_parameter_and_gain_units_accepted():
     with pytest.raises(SpecError) as exc:  # a structural setting is no quantity
         parse_spec(to_toml(make_spec(units={"order": "s"})).encode())
     assert exc.value.key == "units.order"
+
+
+@pytest.mark.parametrize("units, key, words", [
+    ({"x": "m", "time": "ms"}, "units.time", "in seconds"),  # Ts and every time of a spec are seconds
+    ({"x": "m", "time": "m"}, "units.time", "must be a time"),
+    ({"x": "furlongz"}, "units.x", "not a unit"),  # a label the units library cannot parse
+    ({"u": "Nm/"}, "units.u", "not a unit"),
+])  # fmt: skip
+def test_a_unit_must_be_a_unit_and_time_the_second(units, key, words):
+    with pytest.raises(SpecError) as exc:
+        parse_spec(to_toml(make_spec(units=units)).encode())
+    assert exc.value.key == key and words in exc.value.message, exc.value.message
+
+
+#: what the units of the loop's signals are, written out from x' = y, e2' = tau + w (x in rad, u in N*m)
+DERIVED_RAD = {"x": "rad", "y": "rad/s", "xd": "rad", "xd_dot": "rad/s", "xd_ddot": "rad/s^2", "e1": "rad",
+               "e2": "rad/s", "w_hat": "rad/s^2", "u_n": "rad/s^2", "u_eq": "rad/s^2", "tau": "rad/s^2",
+               "u": "N*m", "u_raw": "N*m", "u_min": "N*m", "u_max": "N*m"}  # fmt: skip
+
+
+LIMITS = {"actuator.u_min": -50.0, "actuator.u_max": 50.0}
+
+
+def test_derived_units_reach_the_header():
+    from designer.build import build
+
+    spec = parse_spec(to_toml(make_spec(units={"x": "rad", "u": "N*m"}, **LIMITS)).encode())
+    header = build(spec, run_check=False).files["t_ctl.h"]
+    fields = {}
+    for name, doc in re.findall(r"^\s+(?:double|int) (\w+); /\* (.*?) \*/", header, re.M):
+        fields.setdefault(name, doc)  # the first: the params', inputs' or outputs' own field, not a state's copy
+    for name, unit in DERIVED_RAD.items():
+        assert f"[{unit}]" in fields[name], (name, fields[name])
+    assert "[rad" not in fields["state_max"] and "[N*m" not in fields["state_max"]  # none follows: none guessed
+
+
+@pytest.mark.slow
+def test_derived_units_reach_the_fmu_and_the_metrics(tmp_path):
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import designer
+
+    doc = make_spec(units={"x": "rad", "u": "N*m"}, **{"check.duration": 1.0}, **LIMITS)
+    doc["simulation"] = {"duration": 1.0, "x0": 0.1, "reference": "0", "disturbance": "0"}
+    design = designer.load(to_toml(doc))
+    fmu = design.export_fmu(tmp_path / "c.fmu", fmi=2)
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    units = {v.get("name"): v.find("Real").get("unit") for v in root.iter("ScalarVariable") if v.find("Real") is not None}
+    for name in ("x", "y", "xd", "xd_dot", "xd_ddot", "e1", "e2", "w_hat", "u_n", "u", "u_min", "u_max"):
+        assert units.get(name) == DERIVED_RAD[name], (name, units.get(name))
+    assert units.get("Ts") == "s"
+    sim = design.simulate()
+    got = sim.doc["units"]
+    assert got["l2"] == "rad" and got["max_abs_u"] == "N*m" and got["energy"] == "(N*m)^2*s"
+    assert got["tv_u_per_s"] == "(N*m)/s" and got["max_abs_w_error_steady"] == "rad/s^2" and got["settling_time"] == "s"
+    bare = designer.load(to_toml({k: v for k, v in doc.items() if k != "units"})).simulate()
+    assert bare.doc["units"] == {}

@@ -83,6 +83,9 @@ def summary_table(sim) -> str:
         gains += textwrap.wrap(f"{label}: {_gains_text(m.get('gains') or {}) or '-'}", 100, initial_indent="    ",
                                subsequent_indent="      ", break_on_hyphens=False)  # fmt: skip
     lines = [*track, "", *effort, "", *gains]
+    if sim.get("units"):  # [units]: each metric's unit, as metrics.json holds them
+        lines += textwrap.wrap("units: " + ", ".join(f"{k} [{v}]" for k, v in sim["units"].items()), 100,
+                               initial_indent="  ", subsequent_indent="    ")  # fmt: skip
     if sim.get("tuned"):
         lines += textwrap.wrap(sim["tuned"]["protocol"], 100, initial_indent="  ", subsequent_indent="  ")
     return "\n".join(lines)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from xml.sax.saxutils import escape
 
 from ..errors import DesignerError
+from ..spec.units import derived_units
 
 __all__ = ["Variable", "FmuModel", "number_variables", "unit_of", "spec_units", "xml_number", "xml_attr", "c_literal"]
 
@@ -82,12 +83,14 @@ def number_variables(variables) -> tuple[Variable, ...]:
 
 
 def spec_units(spec) -> dict[str, str]:
-    """The spec's ``[units]`` (variable name -> unit string), or none: a spec without that section
-    (or a grammar that lacks it) exports no unit at all rather than a guessed one."""
+    """The spec's ``[units]`` (variable name -> unit string) with the units that follow from them
+    (:func:`designer.spec.units.derived_units`), or none: a spec without that section (or a
+    grammar that lacks it) exports no unit at all rather than a guessed one."""
     units = getattr(spec, "units", None)
     if not isinstance(units, dict):
         return {}
-    return {str(k): str(v) for k, v in units.items() if isinstance(v, str) and v}
+    given = {str(k): str(v) for k, v in units.items() if isinstance(v, str) and v}
+    return derived_units(given)  # y, e1, e2, x_d and its derivatives, w_hat, u_n, u_min/u_max, Ts follow
 
 
 def unit_of(name: str, units: dict[str, str]) -> str | None:

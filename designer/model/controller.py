@@ -23,6 +23,7 @@ from ..laws import LAWS, Law
 from ..laws.base import LawContext, LawParts, Param, Signal, State, signal
 from ..laws import differentiator as estimators
 from ..spec import Spec
+from ..spec.units import derived_units
 from ..symbolic import Clamp
 from ..symbolic.names import BASE_OUTPUTS, INPUTS
 
@@ -181,6 +182,8 @@ def build_model(spec: Spec) -> Model:
     params.append(Param("input_max", sp.Symbol("input_max", positive=True), spec.limits.input_max,
                         "an input beyond [-input_max, input_max] is a fault (1), as a NaN is"))  # fmt: skip
     params = _with_units(params, spec.units)
+    inputs = _signals_with_units(inputs, spec.units)
+    signals = _signals_with_units(signals, spec.units)
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
     if dif_states:
         outputs.append("y_hat")
@@ -205,10 +208,18 @@ def _with_units(params, units: dict):
     header's comments and the FMU; a parameter without one is left as it is."""
     if not units:
         return params
+    derived = derived_units(units)
     out = []
     for p in params:
-        # a gain's doc already names its unit (the law declares it): parameters and the limits only
+        # a gain's doc (and Ts's) already names its unit (the law declares it): parameters and the limits only
         unit = units.get(p.name) if p.doc == "nominal plant parameter" else (
-            units.get("u") if p.name in ("u_min", "u_max") else None)
+            derived.get(p.name) if p.name in ("u_min", "u_max") else None)
         out.append(dataclasses.replace(p, doc=f"{p.doc} [{unit}]") if unit else p)
     return out
+
+
+def _signals_with_units(items, units: dict):
+    """The inputs' or signals' docs with the units that follow from ``[units]``
+    (:func:`designer.spec.units.derived_units`: e2 and y in x/s, tau, u_n, w_hat in x/s^2, ...)."""
+    derived = derived_units(units)
+    return [dataclasses.replace(i, doc=f"{i.doc} [{derived[i.name]}]") if i.name in derived else i for i in items]

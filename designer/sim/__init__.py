@@ -321,6 +321,7 @@ def simulate(spec: Spec, compare_all=False, out_dir="designer-out/sim", python_c
             },
             "figures": files,
             "definitions": {**metrics.DEFINITIONS, **metrics.SPLIT_DEFINITIONS},
+            "units": metrics.metric_units(spec.units),  # {} without [units]: no unit is guessed
         }
         if tuned is not None:
             doc["tuned"] = {"directory": tuned.directory, "laws": sorted(k for k, _ in todo if tuned.gains(k) is not None),

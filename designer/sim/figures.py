@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..laws import style
+from ..spec.units import derived_units
 from ..util.figures import start_render, subplots
 
 #: points of an envelope: min and max of ~900 bins, more than the plot area has pixel columns
@@ -153,10 +154,9 @@ def write_figures(runs, out_dir, units=None, surface=None) -> list[str]:
 def labels(units=None) -> dict:
     """Axis labels of x, y, w, u and time from ``[units]`` (name -> unit string); a quantity
     without a unit is labelled by its name alone, never with a unit it may not have."""
-    units = dict(units or {})
-    x, u, time = units.get("x"), units.get("u"), units.get("time", "s")
-    y = f"{x}/{time}" if x else None
-    w = f"{x}/{time}^2" if x else None
+    derived = derived_units(dict(units or {}))
+    x, u, time = derived.get("x"), derived.get("u"), derived.get("time", "s")
+    y, w = derived.get("y"), derived.get("w")
 
     def lab(name, unit):
         return f"{name} [{unit}]" if unit else name

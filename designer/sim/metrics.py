@@ -36,8 +36,9 @@ import math
 import numpy as np
 
 from ..engine import plant_error
+from ..spec.units import derived_units
 
-__all__ = ["DEFINITIONS", "SPLIT_DEFINITIONS", "settling_band", "compute", "transient_end", "tracking_split", "sliding_l2"]
+__all__ = ["DEFINITIONS", "SPLIT_DEFINITIONS", "metric_units", "settling_band", "compute", "transient_end", "tracking_split", "sliding_l2"]
 
 DEFINITIONS = {
     "l2": "sqrt((1/T_f) * sum_k e1[k]^2 * Ts): the RMS of e1 over the run (the paper's l2 index with the sum "
@@ -107,6 +108,22 @@ def compute(log, columns, ts, band, has_estimate):
 
 
 #: the split of l2(e1) and the saturation share (tracking_split), for the JSON's definitions
+def metric_units(units: dict) -> dict[str, str]:
+    """Each metric's unit from ``[units]`` (:func:`designer.spec.units.derived_units`): the
+    l2 indices are RMS values of e1, so in x's unit; energy in u^2 s; TV(u)/s in u/s; the estimate's
+    error in w's (x/s^2); the times in s.  Empty without ``[units]``, and a metric whose unit would
+    need an unstated one is left out (never a guessed unit)."""
+    d = derived_units(units)
+    x, u, w = d.get("x"), d.get("u"), d.get("w")
+    compound = u is not None and any(c in u for c in "/* ·")
+    squared = None if u is None else (f"({u})^2*s" if compound else f"{u}^2*s")
+    table = {"l2": x, "l2_transient": x, "l2_steady": x, "l2_surface": x, "max_abs_e1_steady": x, "energy": squared,
+             "max_abs_u": u, "tv_u_per_s": None if u is None else (f"({u})/s" if compound else f"{u}/s"),
+             "max_abs_w_error": w, "max_abs_w_error_steady": w, "settling_time": d.get("time"),
+             "transient_end": d.get("time")}  # fmt: skip
+    return {k: v for k, v in table.items() if v}
+
+
 SPLIT_DEFINITIONS = {
     "l2_transient": "sqrt((1/T_f) * sum_{t < transient_end} e1^2 Ts): the part of l2(e1) before transient_end "
     "(l2^2 = l2_transient^2 + l2_steady^2)",

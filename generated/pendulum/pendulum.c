@@ -215,20 +215,20 @@ void pendulum_step(pendulum_state_t *state, const pendulum_params_t *params,
                    const pendulum_in_t *in, pendulum_out_t *out)
 {
     (void)params;
-    const double e1 = in->x - in->xd; /* position error e1 = x - x_d */
-    const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt */
+    const double e1 = in->x - in->xd; /* position error e1 = x - x_d [rad] */
+    const double e2 = in->y - in->xd_dot; /* velocity error e2 = y - dx_d/dt [rad/s] */
     const double abs_e2 = fabs(e2); /* |e2| */
     const double cbrt_e2 = pendulum_cbrt(abs_e2); /* cube root of |e2| */
     const double pow_e2 = (cbrt_e2*cbrt_e2); /* |e2|^(2/3): one root for both powers */
     const double sigma = e1 + e2*pow_e2*state->beta; /* sliding variable (5), with the surface gain beta */
     const double cse0 = state->pre1*((-e2 > 0.0) ? -cbrt_e2 : cbrt_e2);
-    const double u_eq = cse0 + state->pre0*sigma; /* equivalent control (8) */
-    const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f */
-    const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 */
-    const double tau = u_eq + u_n; /* virtual control (7) */
+    const double u_eq = cse0 + state->pre0*sigma; /* equivalent control (8) [rad/s^2] */
+    const double w_hat = state->zf0; /* disturbance estimate (11): output of G_f [rad/s^2] */
+    const double u_n = ((in->ude_enable != 0) ? -w_hat : 0.0); /* u_n = -w_hat (13); 0 when ude_enable = 0 [rad/s^2] */
+    const double tau = u_eq + u_n; /* virtual control (7) [rad/s^2] */
     const double cse1 = in->xd_ddot + state->pre2*sin(in->x) + in->y*state->c;
-    const double u_raw = state->pre3*(cse1 + tau); /* nominal compensation (2) before saturation */
-    const double u = pendulum_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation */
+    const double u_raw = state->pre3*(cse1 + tau); /* nominal compensation (2) before saturation [N*m] */
+    const double u = pendulum_clamp(u_raw, state->u_min, state->u_max); /* actuator command after saturation [N*m] */
     const double v = cse0 + cse1 + state->pre4*u; /* estimator input rho*sigma - u_n(applied) of (11) */
     const double zf0_euler = state->zf0 + state->zf1*state->Ts; /* zf0 at k+1 (forward Euler), before the clamp */
     const double zf1_euler = state->zf1 + state->pre5*(v - state->zf0) + state->pre6*state->zf1; /* zf1 at k+1 (forward Euler), before the clamp */

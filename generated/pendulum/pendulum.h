@@ -79,25 +79,25 @@ typedef struct {
 
 /* Inputs at sample k. */
 typedef struct {
-    double x; /* measured position */
-    double y; /* measured velocity */
-    double xd; /* reference x_d */
-    double xd_dot; /* first derivative of x_d */
-    double xd_ddot; /* second derivative of x_d */
+    double x; /* measured position [rad] */
+    double y; /* measured velocity [rad/s] */
+    double xd; /* reference x_d [rad] */
+    double xd_dot; /* first derivative of x_d [rad/s] */
+    double xd_ddot; /* second derivative of x_d [rad/s^2] */
     int ude_enable; /* 0: u_n = 0 (estimator off); other values: u_n = -w_hat */
 } pendulum_in_t;
 
 /* Outputs at sample k. */
 typedef struct {
-    double u; /* actuator command after saturation */
+    double u; /* actuator command after saturation [N*m] */
     double sigma; /* sliding variable (5), with the surface gain beta */
-    double w_hat; /* disturbance estimate (11): output of G_f */
-    double e1; /* position error e1 = x - x_d */
-    double e2; /* velocity error e2 = y - dx_d/dt */
-    double u_raw; /* nominal compensation (2) before saturation */
-    double u_eq; /* equivalent control (8) */
-    double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 */
-    double tau; /* virtual control (7) */
+    double w_hat; /* disturbance estimate (11): output of G_f [rad/s^2] */
+    double e1; /* position error e1 = x - x_d [rad] */
+    double e2; /* velocity error e2 = y - dx_d/dt [rad/s] */
+    double u_raw; /* nominal compensation (2) before saturation [N*m] */
+    double u_eq; /* equivalent control (8) [rad/s^2] */
+    double u_n; /* u_n = -w_hat (13); 0 when ude_enable = 0 [rad/s^2] */
+    double tau; /* virtual control (7) [rad/s^2] */
     int fault; /* 0: ok; 1: an input not finite or beyond input_max; 2: non-finite intermediate (u held, state frozen); 3: init refused the parameters or the build (every sample) */
 } pendulum_out_t;
 

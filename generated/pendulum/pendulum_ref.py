@@ -247,20 +247,20 @@ class Controller:
         xd_ddot = float(xd_ddot)
         ude_enable = int(ude_enable)
         _st = self.state
-        e1 = x - xd  # position error e1 = x - x_d
-        e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt
+        e1 = x - xd  # position error e1 = x - x_d [rad]
+        e2 = y - xd_dot  # velocity error e2 = y - dx_d/dt [rad/s]
         abs_e2 = abs(e2)  # |e2|
         cbrt_e2 = _cbrt(abs_e2)  # cube root of |e2|
         pow_e2 = (cbrt_e2*cbrt_e2)  # |e2|^(2/3): one root for both powers
         sigma = e1 + e2*pow_e2*_st.beta  # sliding variable (5), with the surface gain beta
         cse0 = _st.pre1*(-cbrt_e2 if (-e2 > 0.0) else cbrt_e2)
-        u_eq = cse0 + _st.pre0*sigma  # equivalent control (8)
-        w_hat = _st.zf0  # disturbance estimate (11): output of G_f
-        u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0
-        tau = u_eq + u_n  # virtual control (7)
+        u_eq = cse0 + _st.pre0*sigma  # equivalent control (8) [rad/s^2]
+        w_hat = _st.zf0  # disturbance estimate (11): output of G_f [rad/s^2]
+        u_n = (-w_hat if ude_enable else 0.0)  # u_n = -w_hat (13); 0 when ude_enable = 0 [rad/s^2]
+        tau = u_eq + u_n  # virtual control (7) [rad/s^2]
         cse1 = xd_ddot + _st.pre2*_sin(x) + y*_st.c
-        u_raw = _st.pre3*(cse1 + tau)  # nominal compensation (2) before saturation
-        u = _clamp(u_raw, _st.u_min, _st.u_max)  # actuator command after saturation
+        u_raw = _st.pre3*(cse1 + tau)  # nominal compensation (2) before saturation [N*m]
+        u = _clamp(u_raw, _st.u_min, _st.u_max)  # actuator command after saturation [N*m]
         v = cse0 + cse1 + _st.pre4*u  # estimator input rho*sigma - u_n(applied) of (11)
         zf0_euler = _st.zf0 + _st.zf1*_st.Ts  # zf0 at k+1 (forward Euler), before the clamp
         zf1_euler = _st.zf1 + _st.pre5*(v - _st.zf0) + _st.pre6*_st.zf1  # zf1 at k+1 (forward Euler), before the clamp
