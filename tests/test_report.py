@@ -20,7 +20,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, IN_CI, make_spec, need_tool
+from conftest import EXAMPLES, IN_CI, make_spec, need_tool, to_toml
 from designer.app.report import CAPTIONS, verdict
 from designer.checks import CheckResult
 from designer.cli import main
@@ -240,3 +240,33 @@ def test_a_refused_design_gets_a_report_whose_first_screen_shows_why(tmp_path, w
     pixels = matplotlib.image.imread(io.BytesIO(shot))
     region = pixels[int(first["top"]):min(900, int(first["bottom"])), :, :3]
     assert region.size and len(np.unique(region.reshape(-1, 3), axis=0)) > 50
+
+
+def test_the_report_has_contents_its_spec_and_who_made_it(tmp_path):
+    """Issue 24 item 6: a table of contents whose every link lands on a heading of the page, the
+    spec's text embedded (escaped), designer's version, the date and the host; the verdict box
+    names the claims the measurements refute."""
+    import html
+    import platform
+
+    from designer import __version__
+    from designer.app.report import write_report
+    from designer.spec import parse_spec
+
+    text = to_toml(make_spec()) + '\n# a comment with <b>markup</b> & an ampersand\n'
+    spec = parse_spec(text.encode("utf-8"))
+    checks = [CheckResult("l.sim", "closed loop, measured", "pass", "m", status="measured")]
+    claims = {"claims": [{"id": "l2_best", "text": "t", "verdict": "refuted", "evidence": "e"},
+                         {"id": "reaching", "text": "t", "verdict": "conditional", "evidence": "e"}]}  # fmt: skip
+    page = write_report(tmp_path, spec, "t", checks, claims=claims).read_text(encoding="utf-8")
+    links = re.findall(r'<a href="#([^"]+)">', page[page.index('<nav class="toc"'):page.index("</nav>")])
+    assert links == ["checks", "claims", "spec"], links
+    for a in links:
+        assert f'<h2 id="{a}">' in page, a
+    spec_block = page[page.index('<pre class="spec">'):]
+    assert text.strip() in html.unescape(spec_block)
+    assert "<b>markup</b>" not in spec_block  # escaped, not rendered
+    assert f"designer {__version__}" in page and (platform.node() or "unknown host") in page
+    assert re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", page)
+    box = html.unescape(page[page.index('class="verdict"'):page.index("</div>")])
+    assert "the paper's claims" in box and "refuted on this design: l2_best" in box

@@ -9,6 +9,9 @@ for.  Figures are embedded as data URIs: the file requests nothing from anywhere
 from __future__ import annotations
 
 import base64
+import datetime
+import platform
+import re
 import tempfile
 from pathlib import Path
 
@@ -68,6 +71,33 @@ def verdict(checks, verify=None, generated=True) -> list[dict]:
     return out
 
 
+def _claims_line(claims: dict) -> dict:
+    """The verdict's line on the paper's claims: which the measurements refute (look), or none."""
+    refuted = [c["id"] for c in claims["claims"] if c["verdict"] == "refuted"]
+    counts = {}
+    for c in claims["claims"]:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+    tally = ", ".join(f"{n} {v}" for v, n in counts.items())
+    return {"what": "the paper's claims", "ok": None if refuted else True,
+            "text": (f"refuted on this design: {', '.join(refuted)}; " if refuted else "") + tally}
+
+
+def anchor(title: str) -> str:
+    """The id of a report section's heading (its title, lower case, words joined by -)."""
+    return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-") or "section"
+
+
+def _contents(leading, checks, claims, verify, sim, sections) -> list[tuple[str, str]]:
+    """The report's table of contents, ``[(anchor, title)]`` in the page's order."""
+    toc = [(anchor(sec["title"]), sec["title"]) for sec in leading]
+    toc += [("checks", "Checks")] if checks else []
+    toc += [("claims", "The paper's claims")] if claims else []
+    toc += [("verification", "Verification of the generated C")] if verify else []
+    toc += [("simulation", "Simulation")] if sim else []
+    toc += [(anchor(sec["title"]), sec["title"]) for sec in sections]
+    return toc + [("spec", "The spec")]
+
+
 def _grade(results):
     """False for an error among ``results``, None (attention) for a warning, else True."""
     sev = {r.severity for r in results}
@@ -110,6 +140,9 @@ def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="s
         The report's path.
     """
     out = Path(out_dir)
+    summary = list(summary if summary is not None else verdict(checks, verify))
+    if claims:
+        summary.append(_claims_line(claims))
     band = None
     sim_figures = []
     if sim:
@@ -123,7 +156,11 @@ def write_report(out_dir, spec, title, checks, verify=None, sim=None, fig_dir="s
         spec=spec,
         title=title,
         code_dir=str(out),
-        verdict=summary if summary is not None else verdict(checks, verify),
+        verdict=summary,
+        toc=_contents(leading, checks, claims, verify, sim, sections),
+        anchor=anchor,
+        made={"version": __version__, "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+              "host": platform.node() or "unknown host"},
         checks=checks,
         hints={r.id: hint(r.id) for r in checks if r.severity != "pass"},
         verify=verify,
