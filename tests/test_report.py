@@ -270,3 +270,48 @@ def test_the_report_has_contents_its_spec_and_who_made_it(tmp_path):
     assert re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", page)
     box = html.unescape(page[page.index('class="verdict"'):page.index("</div>")])
     assert "the paper's claims" in box and "refuted on this design: l2_best" in box
+
+
+#: the report's page width (templates/report/report.html.jinja: body max-width), px
+PAGE_WIDTH = 1100
+#: the smallest em height of a figure's text on the page, px (7 pt at the figures' 110 dpi)
+MIN_TEXT_PX = 10.0
+
+
+@pytest.mark.slow
+def test_every_figure_is_readable_at_page_width(tmp_path, monkeypatch):
+    """Issue 24 item 6: each figure as the report shows it -- scaled to the page's width when
+    wider -- has no text smaller than MIN_TEXT_PX: measured on every Text artist of every figure
+    the simulation (all laws) and the analysis draw, at the dpi they are rendered at."""
+    import json as _json
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    import designer
+    import designer.util.figures as figures
+
+    record = tmp_path / "text.jsonl"  # the figures are drawn in forked workers: they append here
+    original = figures.png
+
+    def measured(fig, dpi=figures.DPI):
+        FigureCanvasAgg(fig)
+        width = fig.get_figwidth() * dpi
+        scale = min(1.0, PAGE_WIDTH / width)
+        texts = [t for t in fig.findobj(lambda a: hasattr(a, "get_fontsize") and hasattr(a, "get_text"))
+                 if t.get_visible() and t.get_text().strip()]  # fmt: skip
+        small = min(((t.get_fontsize() * dpi / 72 * scale, t.get_text()[:40]) for t in texts), default=(99.0, ""))
+        title = next((a.get_title() for a in fig.axes if a.get_title()), "")
+        with open(record, "a", encoding="utf-8") as f:
+            f.write(_json.dumps({"figure": title, "width_px": width, "smallest": small}) + "\n")
+        return original(fig, dpi)
+
+    monkeypatch.setattr(figures, "png", measured)
+    doc = make_spec(**{"check.duration": 1.0})
+    doc["simulation"] = {"duration": 2.0, "x0": 0.2, "reference": "sin(t)", "disturbance": "0.2*sin(3*t)"}
+    design = designer.load(to_toml(doc))
+    design.simulate(compare="all", out=tmp_path / "sim")
+    design.analyze(measure=False, out=tmp_path / "an")
+    rows = [_json.loads(line) for line in record.read_text(encoding="utf-8").splitlines()]
+    assert len(rows) >= 15, rows
+    small = [r for r in rows if r["smallest"][0] < MIN_TEXT_PX]
+    assert not small, small

@@ -94,7 +94,7 @@ def fig_tk_map(res):
     """The (T, k) trade-off: linear (left: the paper's |E|) and measured (right: the nonlinear
     loop), each point at its u_n transient; measured cycling and diverging points are marked."""
     grid = res.get("tk_map")
-    fig, axes = subplots(1, 2, figsize=(12, 5), sharey=False)
+    fig, axes = subplots(1, 2, figsize=(10, 6.2), sharey=False)
     if not grid:
         for ax in axes:
             ax.text(0.5, 0.5, "no (T, k) map in this result", ha="center", transform=ax.transAxes)
@@ -105,6 +105,13 @@ def fig_tk_map(res):
     cmap = colormap("viridis")
     for ax, panel in zip(axes, (_TK_PAPER, _TK_MEASURED if measured else _TK_LOOP)):
         _tk_panel(ax, res, grid, panel, ks, cmap, measured)
+    # one legend for both panels, below them: inside, it covered the front and the lines' ends
+    entries = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.88, bottom=0.27, wspace=0.28)
     fig.suptitle(f"{res['name']}: (T, k) trade-off, T in [{grid['T'][0]:.3g}, {grid['T'][-1]:.3g}] s "
                  "(along each line T grows up and to the left: larger error, smaller transient)", fontsize=10)  # fmt: skip
     return fig
@@ -130,7 +137,6 @@ def _tk_panel(ax, res, grid, panel, ks, cmap, measured):
     ax.set_ylabel("estimation error ratio")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="best", ncol=2)
 
 
 def _tk_lines(ax, ok, ks, cmap, key, peak_key):
@@ -247,7 +253,7 @@ def fig_nyquist(res):
     the sampled loop with the delay).  Right: the whole curve with the radius compressed,
     r -> log10(1 + r), so the low-frequency part of a loop with integrators stays visible."""
     L = res.context["loop"]
-    fig, (ax, bx) = subplots(1, 2, figsize=(12, 5.8))
+    fig, (ax, bx) = subplots(1, 2, figsize=(10, 5.8))
     try:
         resp = ct.nyquist_response([L.loop()], warn_nyquist=False, warn_encirclements=False)
         ct.nyquist_plot(resp, ax=ax, label="continuous")

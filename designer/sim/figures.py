@@ -69,7 +69,7 @@ def envelope(t, v, max_points=MAX_POINTS):
 
 
 def _axes(title, xlabel, ylabel):
-    fig, ax = subplots(figsize=(7.5, 3.8), dpi=110)
+    fig, ax = subplots(figsize=(9.0, 3.8), dpi=110)
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -78,7 +78,8 @@ def _axes(title, xlabel, ylabel):
 
 
 def _robust_limits(ax, values):
-    """Zoom the y axis on the range after the first 5 % of the run; say so when peaks are cut."""
+    """Zoom the y axis on the range after the first 5 % of the run; say so when peaks are cut,
+    with the range the drawn data span (not the axes' padded limits)."""
     values = values[np.isfinite(values)]
     if not len(values):
         return
@@ -87,37 +88,19 @@ def _robust_limits(ax, values):
     full_lo, full_hi = ax.get_ylim()
     new_lo, new_hi = lo - pad, hi + pad
     if new_lo > full_lo or new_hi < full_hi:
+        drawn = np.concatenate([np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()] or [values])
+        drawn = drawn[np.isfinite(drawn)]
+        data_lo, data_hi = (drawn.min(), drawn.max()) if len(drawn) else (lo, hi)
         ax.set_ylim(max(new_lo, full_lo), min(new_hi, full_hi))
-        ax.annotate(f"y zoomed on the steady range; full range [{full_lo:.3g}, {full_hi:.3g}]",
-                    (0.01, 0.02), xycoords="axes fraction", fontsize=7, color="gray")  # fmt: skip
-
-
-#: the legend's candidate places, each with the part of the axes (fractions) it covers
-_CORNERS = {"upper right": (0.62, 1.0, 0.6, 1.0), "upper left": (0.0, 0.38, 0.6, 1.0),
-            "lower right": (0.62, 1.0, 0.0, 0.4), "lower left": (0.0, 0.38, 0.0, 0.4)}  # fmt: skip
-
-
-def _legend_place(ax) -> str:
-    """The corner whose box covers the fewest of the drawn points -- matplotlib's ``loc="best"``
-    in spirit, counted in numpy once instead of over every vertex at each of the two draws that
-    tight_layout and savefig make (a third of a figure's cost)."""
-    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-    pts = [line.get_xydata() for line in ax.get_lines()]
-    if not pts or x1 == x0 or y1 == y0:
-        return "upper right"
-    xy = np.concatenate(pts)
-    u, v = (xy[:, 0] - x0) / (x1 - x0), (xy[:, 1] - y0) / (y1 - y0)
-
-    def covered(box):
-        a, b, c, d = box
-        return int(np.count_nonzero((u >= a) & (u <= b) & (v >= c) & (v <= d)))
-
-    return min(_CORNERS, key=lambda k: covered(_CORNERS[k]))  # first of equals: upper right
+        if data_lo < new_lo or data_hi > new_hi:  # the zoom cuts drawn data: say what it spans
+            ax.annotate(f"y zoomed on the steady range; the curves span [{data_lo:.3g}, {data_hi:.3g}]",
+                        (0.01, 0.02), xycoords="axes fraction", fontsize=7, color="gray")  # fmt: skip
 
 
 def _finish(fig, ax, legend=True):
+    """The legend outside the axes, right of them (it never covers a curve), and a tight layout."""
     if legend and ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, loc=_legend_place(ax))
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     return fig
 

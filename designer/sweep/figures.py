@@ -19,7 +19,9 @@ def _finite(values):
 
 def _histogram(rows_by_law, metric, xlabel, title):
     def build():
-        fig, ax = subplots(figsize=(7.0, 4.0))
+        from matplotlib.ticker import MaxNLocator  # drawn in a figure worker: matplotlib loads there
+
+        fig, ax = subplots(figsize=(8.5, 4.0))
         vals = {law: _finite(r[metric] for r in rows) for law, rows in rows_by_law.items()}
         allv = np.concatenate([v for v in vals.values() if len(v)]) if any(len(v) for v in vals.values()) else None
         if allv is not None and allv.min() > 0 and allv.max() / allv.min() > 30:
@@ -33,10 +35,11 @@ def _histogram(rows_by_law, metric, xlabel, title):
                 ax.hist(v, bins=bins, histtype="step", color=colour, lw=1.2, label=f"{label} ({len(v)} runs)")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("runs")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # a count has no half runs
         ax.set_title(title, fontsize=10)
         ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # outside the axes: it never covers a bar
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         fig.tight_layout()
         return fig
 
