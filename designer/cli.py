@@ -37,7 +37,7 @@ from .spec import load_spec
 from .util.cache import json_stored
 from .util.files import check_out_dir, make_out_dir
 from .util.progress import Activity
-from .util.terminal import echo
+from .util.terminal import echo, wrapped
 
 
 def _emit_json(doc, default=None) -> None:
@@ -89,12 +89,12 @@ def cmd_generate(args) -> int:
         if not b.ok:
             echo(format_results(b.model, b.checks, verbose=args.verbose), file=sys.stderr)
         else:
-            print(done.report.format(), file=sys.stderr)
+            echo(wrapped(done.report.format()), file=sys.stderr)
         print(f"designer: {done.refused}; nothing written to {args.out}", file=sys.stderr)
         return 1
     for r in (r for r in b.checks if r.severity == "warning"):
-        print(f"warning ({r.id}) {r.title}: {r.message}", file=sys.stderr)
-    print(f"wrote {', '.join(sorted(b.files))} to {done.out}")
+        echo(wrapped(f"warning ({r.id}) {r.title}: {r.message}"), file=sys.stderr)
+    echo(wrapped(f"wrote {', '.join(sorted(b.files))} to {done.out}"))
     for name in done.fmus:  # [export] fmu
         print(f"wrote {done.out / name}")
     return 0
@@ -107,7 +107,7 @@ def cmd_verify(args) -> int:
     if args.json:
         _emit_json(report.as_dict())
     else:
-        print(report.format())
+        echo(wrapped(report.format()))
     return 0 if report.ok else 1
 
 
@@ -125,8 +125,8 @@ def cmd_simulate(args) -> int:
     if args.json:
         _emit_json(doc)
     else:
-        print(summary_table(doc))
-        print(f"figures and metrics.json in {args.out}")
+        echo(wrapped(summary_table(doc)))
+        echo(wrapped(f"figures and metrics.json in {args.out}"))
     return 0
 
 
@@ -143,7 +143,7 @@ def cmd_analyze(args) -> int:
     if args.json:
         _emit_json(jsonable(result, keep_nonfinite=True))
     else:
-        print(format_summary(result, paths))
+        echo(wrapped(format_summary(result, paths)))
     return 0
 
 
@@ -156,7 +156,7 @@ def cmd_claims(args) -> int:
     if args.json:
         _emit_json(doc)
     else:
-        print(format_claims(doc))
+        echo(wrapped(format_claims(doc)))
     return 0
 
 
@@ -178,8 +178,8 @@ def cmd_sweep(args) -> int:
     if args.json:
         print(strict_json.dumps(public(doc)))  # what sweep.json holds: non-finite values null, with reasons
     else:
-        print(format_sweep(doc))
-        print(f"sweep.json, the per-run table and the figures in {out}")
+        echo(wrapped(format_sweep(doc)))
+        echo(wrapped(f"sweep.json, the per-run table and the figures in {out}"))
     return 0
 
 
@@ -201,8 +201,8 @@ def cmd_fit(args) -> int:
     if args.json:
         _emit_json(public(doc))
     else:
-        print(format_fit(doc))
-        print(f"{doc['calibrated_spec']}, fit.json, the figures and report.html in {out}")
+        echo(wrapped(format_fit(doc)))
+        echo(wrapped(f"{doc['calibrated_spec']}, fit.json, the figures and report.html in {out}"))
     return 0
 
 
@@ -219,8 +219,8 @@ def cmd_tune(args) -> int:
     if args.json:
         _emit_json(result.doc)
     else:
-        print(format_tune(result.doc))
-        print(f"tune.json, the tuned specs, the Pareto figure and report.html in {out}")
+        echo(wrapped(format_tune(result.doc)))
+        echo(wrapped(f"tune.json, the tuned specs, the Pareto figure and report.html in {out}"))
     # a law without a feasible design is the tool not doing its job for it (tune.json says why)
     return 0 if len(result.feasible) == len(result.laws) else 1
 

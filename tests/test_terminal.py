@@ -119,3 +119,33 @@ def test_a_refused_function_says_where_it_is_allowed(key, text, where, tmp_path,
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"simulation.{key}: call of" in err and f"is allowed in {where}" in err, err
+
+
+@pytest.mark.slow
+def test_every_command_keeps_its_text_to_100_columns(tmp_path, capsys):
+    """simulate, claims, generate, verify and analyze on a small design: no output line longer than
+    100 characters (the long ones are wrapped: the text is all there)."""
+    from conftest import make_spec, to_toml
+
+    doc = make_spec(**{"check.duration": 1.0})
+    doc["simulation"] = {"duration": 2.0, "x0": 0.2, "reference": "sin(t)", "disturbance": "0.2*sin(3*t)"}
+    path = tmp_path / "small.toml"
+    path.write_text(to_toml(doc), encoding="utf-8")
+    for argv in (["simulate", str(path), "--compare", "all", "--out", str(tmp_path / "s")], ["claims", str(path)],
+                 ["generate", str(path), "--out", str(tmp_path / "g")], ["verify", str(tmp_path / "g")],
+                 ["analyze", str(path), "--out", str(tmp_path / "a")]):  # fmt: skip
+        assert main(argv) == 0, argv
+        out = capsys.readouterr()
+        lines = (out.out + out.err).splitlines()
+        # a line may pass 100 only as one token too long to break (a long temporary path)
+        long = [ln for ln in lines if len(ln) > LINE_WIDTH and len(ln.split()) > 1]
+        assert lines and not long, (argv[0], long)
+
+
+def test_wrapping_keeps_every_word():
+    from designer.util.terminal import wrapped
+
+    text = "  evidence: " + " ".join(f"w{i}" for i in range(80)) + "\nshort"
+    out = wrapped(text, 40)
+    assert out.split() == text.split() and max(len(ln) for ln in out.splitlines()) <= 40
+    assert out.splitlines()[1].startswith("      w")  # the continuation indented under its line

@@ -21,7 +21,7 @@ from ..studies.sensing import sensing_section
 from ..sweep import format_sweep, sweep, write_sweep
 from ..util.files import staged_directory
 from ..util.numbers import number
-from ..util.terminal import echo
+from ..util.terminal import echo, wrapped
 from .evidence import failure_section
 from .generate import generate
 from .report import verdict, write_report
@@ -129,7 +129,7 @@ def _generated(spec, b, out: Path, steps: int):
     print(f"[2/{steps}] generate  {out}")
     print(f"[3/{steps}] verify    the files before they are written")
     done = generate(spec, out, built=b, verify_first=True)
-    print(done.report.format())
+    echo(wrapped(done.report.format()))
     if not done.written:
         print(f"designer: {done.refused}; nothing written to {out}", file=sys.stderr)
         return None
@@ -179,7 +179,7 @@ def _sections(spec, out: Path, linear, sweeping) -> list[dict]:
             "figures": [p.name for p in paths if str(p).endswith(".png")],
         })  # fmt: skip
     if spec.differentiator is not None and spec.simulation is not None:  # the sensing path (designer.studies.sensing)
-        print("[+] sensing   the differentiator open loop in four conditions, its parameter, the closed-loop trade-off")
+        print("[+] sensing   the differentiator: four open-loop conditions, its parameter, the loop's trade-off")
         extra.append(sensing_section(spec, out / "sensing")[1])
     if sweeping is not None:
         doc, where = sweeping.result()
@@ -202,7 +202,7 @@ def _summary(spec, b, out: Path, report, sim) -> None:
         return
     eng = sim["engine"]
     print(f"simulation: {eng['closed_loop_steps']} closed-loop steps at {eng['steps_per_s']:.3g} steps/s")
-    print(summary_table(sim))
+    echo(wrapped(summary_table(sim)))
     if "e1_rms_with_estimator" in sim:
         print(f"estimator switched off at {sim['experiment']['estimator_off_at']:g} s: e1 RMS "
               f"{sim['e1_rms_with_estimator']:.3g} m with, {sim['e1_rms_without_estimator']:.3g} m without "
