@@ -51,17 +51,18 @@ class SpecFileError(SpecError):
         Why it cannot be read, e.g. ``"no such file"``.
     """
 
-    kind = "cannot read the spec"
-
     def __init__(self, name: str, message: str):
-        super().__init__("spec", message)  # the key of every error about the spec as a whole
         self.path = printable(repr(str(name)))
+        self.reason = message
+        # the key of every error about the spec as a whole; the message as it always read
+        super().__init__("spec", f"cannot read {self.path}: {message}")
 
     def line(self) -> str:
-        """``no such file: 'x.toml'`` for a missing file, else ``cannot read the spec 'x': why``."""
-        if self.message == NO_SUCH_FILE:
+        """``no such file: 'x.toml'`` for a missing file; else the invalid spec's line, key ``spec``:
+        ``invalid spec: spec: cannot read 'x': why`` (a directory, a FIFO, a device)."""
+        if self.reason == NO_SUCH_FILE:
             return f"{NO_SUCH_FILE}: {self.path}"
-        return f"{self.kind} {self.path}: {self.message}"
+        return super().line()
 
 
 #: the message of :class:`SpecFileError` for a path that does not exist

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
-import atexit
-import copy
-import json
 import os
+
+# As the command line runs (designer/cli.py): no BLAS thread pool.  A pool whose threads spin in
+# np.dot while the run job forks its figure workers hung a worker of the test run for 25 minutes;
+# set before numpy loads (this file is the first the workers import).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import atexit  # noqa: E402
+import copy  # noqa: E402
+import json  # noqa: E402
 import shutil
 import subprocess
 import sys

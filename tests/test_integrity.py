@@ -167,7 +167,8 @@ def test_empty_file_list_and_a_constructor_in_the_c(copy_of, tmp_path, capsys, t
     c.write_text(c.read_text() + _c_payload(marker))
     orig = _manifest(d)
     _save(d, {**orig, "files": {}})
-    _refused(capsys, d, "lacks paper_sim.c, paper_sim.h, paper_sim_ref.py", target=target)
+    _refused(capsys, d, "lacks CMakeLists.txt, Makefile, paper_sim.c, paper_sim.h, paper_sim_example.c, paper_sim_ref.py",
+             target=target)  # fmt: skip
     assert not marker.exists()
     # the full list back, the edited C re-hashed: refused all the same
     _save(d, orig)

@@ -219,7 +219,7 @@ def test_generate_refuses_a_measured_limit_cycle(tmp_path, capsys, gains, amplit
     line = next(ln for ln in err.splitlines() if "(l.sim) closed loop, measured" in " ".join(ln.split()))
     assert "error" in line and "LIMIT CYCLE" in line
     if amplitude is not None:  # the cycle is named with its measured amplitude
-        amps = [float(a) for a in __import__("re").findall(r"limit cycle, amplitude ([0-9.e-]+)", line)]
+        amps = [float(a) for a in __import__("re").findall(r"amplitude ([0-9.e-]+)", line)]
         assert amps and max(amps) == pytest.approx(amplitude, rel=0.1)
 
 

@@ -75,8 +75,10 @@ def test_report_is_one_file_verdict_first_every_figure_captioned(report):
     # one file: every image inline, no link, stylesheet or script fetched from anywhere
     assert len(page.images) >= 12 + 7  # Figures 1-10, two per-law panels, the analysis figures
     assert all(img["src"].startswith("data:image/png;base64,") for img in page.images)
-    assert not page.links and not page.scripts_src
-    assert not re.search(r"""(src|href)\s*=\s*["'](?!data:)""", text)
+    # the only links are the contents' anchors, each to a heading of the page itself
+    assert page.links and all(link.startswith("#") and f'id="{link[1:]}"' in text for link in page.links), page.links
+    assert not page.scripts_src
+    assert not re.search(r"""(src|href)\s*=\s*["'](?!data:|#)""", text)  # nothing fetched: data or an anchor
     # every figure has a caption that is more than its file name, and its alt text is that caption
     assert len(page.captions) == len(page.images)
     for img, cap in zip(page.images, page.captions):

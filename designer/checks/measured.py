@@ -99,8 +99,9 @@ def loop_check(verdict: LoopVerdict) -> CheckResult:
     if not verdict.holds:
         kinds = sorted({r.kind for r in runs if b.verdict(r) == "fails"})
         failing = [r for r in runs if b.verdict(r) == "fails"]
-        head = (f"{' / '.join(kinds).upper()}: {len(failing)} of {len(runs)} runs fail; {failing[0].label}: "
-                f"{failing[0].describe()}")  # fmt: skip
+        worst_amp = max(r.amplitude for r in failing)
+        head = (f"{' / '.join(kinds).upper()}: amplitude {_f(worst_amp)}, {len(failing)}/{len(runs)} runs"
+                if math.isfinite(worst_amp) else f"{' / '.join(kinds).upper()}: {len(failing)}/{len(runs)} runs")
         return CheckResult("l.sim", "closed loop, measured", "error", f"{' / '.join(kinds).upper()}: " + verdict.text(),
                            data, status="violated", headline=head)  # fmt: skip
     if any(b.verdict(r) == "chatters" for r in runs):
@@ -231,7 +232,7 @@ def combine_worlds(results) -> CheckResult:
         return CheckResult(r0.id, r0.title, "pass", head + r0.message, data, status=r0.status, headline=brief)
     head = (f"{worst.severity.upper()} in {len(failing)} of the {len(names)} declared worlds ({', '.join(failing)}); "
             f"worst world '{worst_world.name}' ({worst_world.description}): ")  # fmt: skip
-    brief = (f"{worst.severity.upper()} in {len(failing)}/{len(names)} worlds; {worst_world.name}: "
-             + (worst.headline or worst.message))  # fmt: skip
+    # the deciding number first: a line cut at its width keeps it
+    brief = f"{worst.headline or worst.message}; {len(failing)}/{len(names)} worlds ({worst_world.name})"
     return CheckResult(r0.id, r0.title, worst.severity, head + worst.message, data, status=worst.status,
                        headline=brief)

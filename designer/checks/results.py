@@ -168,10 +168,11 @@ def format_results(model, results, verbose: bool = False) -> str:
     width = max(len(r.id) for r in results) + 2
     for r in results:
         lines.append(check_line(r, None if verbose else LINE_WIDTH, width))
-    counts = {s: sum(r.severity == s for r in results) for s in SEVERITIES}
-    how = {s: sum(r.status == s for r in results) for s in STATUSES}
-    lines.append(f"  {counts['pass']} pass, {counts['warning']} warning, {counts['error']} error "
-                 f"({', '.join(f'{v} {k}' for k, v in how.items() if v)})")  # fmt: skip
     if not verbose and any(len(ln) > LINE_WIDTH or ln.endswith(_ELLIPSIS) for ln in lines):
         lines.append("  (each line shortened to its headline: --verbose or --json for the whole evidence)")
+    counts = {s: sum(r.severity == s for r in results) for s in SEVERITIES}
+    how = {s: sum(r.status == s for r in results) for s in STATUSES}
+    # the counts stay the last line (what a script or a page quoting the run reads)
+    lines.append(f"  {counts['pass']} pass, {counts['warning']} warning, {counts['error']} error "
+                 f"({', '.join(f'{v} {k}' for k, v in how.items() if v)})")  # fmt: skip
     return "\n".join(lines)

@@ -35,6 +35,7 @@ import numpy as np
 from .._version import __version__
 from ..build import MANIFEST, artefact_family, fmu_family, fmu_names, target_of
 from ..codegen import BACKENDS, artefacts
+from ..codegen.c import BACKEND as C
 from ..codegen.python import BACKEND as PY
 from ..errors import DesignerError, SpecError, printable
 from ..ir import StepIR
@@ -215,8 +216,8 @@ def _checked_fmus(d: Path, mpath: Path, man: dict, spec: Spec, fmus: set, files:
                                 "regenerate the directory")  # fmt: skip
         try:
             with zipfile.ZipFile(io.BytesIO(data)) as zf:
-                shipped = {n: zf.read(f"sources/{n}") for n in files if n.endswith((".c", ".h"))
-                           and not n.endswith(("_isr.c", "_isr.h"))}  # fmt: skip
+                # what an FMU ships: the controller's header and source (not the ISR, not the example)
+                shipped = {n: zf.read(f"sources/{n}") for n in (C.file("header", spec.name), C.file("source", spec.name))}
         except (zipfile.BadZipFile, KeyError, OSError, RuntimeError, ValueError):
             raise DesignerError(f"{name} is not an FMU of this design (no zip with its sources): it was edited; "
                                 "regenerate the directory") from None

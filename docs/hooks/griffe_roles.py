@@ -92,6 +92,8 @@ class SphinxRoles(griffe.Extension):
             return None
         if target_path == root_path:
             return root
-        if target_path.startswith(root_path + "."):
+        # a documented module renders only what its block lists; a class, its documented members
+        if (getattr(documented_obj, "is_class", False) and target_path.startswith(root_path + ".")
+                and getattr(target_obj, "docstring", None) is not None):
             return root + target_path[len(root_path):]
         return None
