@@ -40,8 +40,8 @@ class SpecError(Exception):
 
 
 class SpecFileError(SpecError):
-    """A spec file that cannot be read (missing, a directory, unreadable): not an invalid spec, but
-    the same exit 2 -- the command line named it.
+    """A spec file that cannot be read (missing, a directory, unreadable), exit 2: a missing one is
+    said so (``no such file``), the others keep the invalid spec's line with the key ``spec``.
 
     Parameters
     ----------

@@ -21,7 +21,7 @@ from ..studies.sensing import sensing_section
 from ..sweep import format_sweep, sweep, write_sweep
 from ..util.files import staged_directory
 from ..util.numbers import number
-from ..util.terminal import echo, wrapped
+from ..util.terminal import WIDTH, echo, wrapped
 from .evidence import failure_section
 from .generate import generate
 from .report import verdict, write_report
@@ -80,14 +80,14 @@ def summary_table(sim) -> str:
         sat = f"{m['saturated_fraction']:.1%}" if m.get("saturated") else "-"
         effort.append(f"  {label:<24} {number(m['energy']):>10} {number(m['max_abs_u']):>10} {sat:>6} "
                       f"{number(m['tv_u_per_s']):>10} {we:>16}")  # fmt: skip
-        gains += textwrap.wrap(f"{label}: {_gains_text(m.get('gains') or {}) or '-'}", 100, initial_indent="    ",
+        gains += textwrap.wrap(f"{label}: {_gains_text(m.get('gains') or {}) or '-'}", WIDTH, initial_indent="    ",
                                subsequent_indent="      ", break_on_hyphens=False)  # fmt: skip
     lines = [*track, "", *effort, "", *gains]
     if sim.get("units"):  # [units]: each metric's unit, as metrics.json holds them
-        lines += textwrap.wrap("units: " + ", ".join(f"{k} [{v}]" for k, v in sim["units"].items()), 100,
+        lines += textwrap.wrap("units: " + ", ".join(f"{k} [{v}]" for k, v in sim["units"].items()), WIDTH,
                                initial_indent="  ", subsequent_indent="    ")  # fmt: skip
     if sim.get("tuned"):
-        lines += textwrap.wrap(sim["tuned"]["protocol"], 100, initial_indent="  ", subsequent_indent="  ")
+        lines += textwrap.wrap(sim["tuned"]["protocol"], WIDTH, initial_indent="  ", subsequent_indent="  ")
     return "\n".join(lines)
 
 

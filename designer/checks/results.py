@@ -27,6 +27,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..util.terminal import WIDTH
+
 __all__ = ["CheckResult", "SEVERITIES", "STATUSES", "EARNED", "by_proof", "worst", "format_results", "check_line", "shortened",
            "LINE_WIDTH", "W_HAT_EXACT"]
 
@@ -112,8 +114,9 @@ def worst(results) -> str:
     return max((r.severity for r in results), key=order.__getitem__, default="pass")
 
 
-#: the default width of a printed check line (``--verbose`` prints the whole evidence)
-LINE_WIDTH = 100
+#: the default width of a printed check line (``--verbose`` prints the whole evidence): the
+#: terminal's width every command keeps to
+LINE_WIDTH = WIDTH
 _ELLIPSIS = " ..."
 
 
@@ -131,7 +134,6 @@ def _cuts(text: str):
             depth = max(depth - 1, 0)
         elif depth == 0 and c in ";:," and text[i + 1:i + 2] == " ":
             yield i + (c != ",")  # keep ": " and "; " out of the cut text; a list's comma too
-    return
 
 
 def shortened(text: str, width: int) -> str:
