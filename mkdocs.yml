@@ -20,6 +20,7 @@ nav:
   - C integration: c-integration.md
   - Analysis: analysis.md
   - Simulation and sweeps: simulation.md
+  - The sensing path: sensing.md
   - Calibration and sensitivity: fit.md
   - Tuning: tuning.md
   - Validation evidence: validation.md

@@ -3,10 +3,11 @@ of a linear function against its slopes, the log-uniform [uncertainty] entries, 
 
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, make_spec, to_toml
+from conftest import EXAMPLES, ROOT, make_spec, to_toml
 
 from designer.cli import main
 from designer.errors import SpecError
@@ -35,6 +36,19 @@ def l2_per_unit_acceleration(ts: float, duration: float) -> float:
 
 
 @pytest.mark.slow
+def test_the_docs_state_the_closed_form():
+    """docs/fit.md quotes the closed-form indices to four decimals (tools/docs_numbers.py's re-measured numbers)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from docs_numbers import docs_value
+
+    exact = ishigami_indices()
+    (s1_1, st_1), (s1_2, st_2), (_, st_3) = exact["a1"], exact["a2"], exact["a3"]
+    stated = [(docs_value("ishigami.S1.x1"), s1_1), (docs_value("ishigami.S1.x2"), s1_2), (docs_value("ishigami.ST.x1"), st_1),
+              (docs_value("ishigami.ST.x2"), st_2), (docs_value("ishigami.ST.x3"), st_3)]  # fmt: skip
+    for said, value in stated:
+        assert abs(said - value) <= 5e-5, (said, value)
+
+
 def test_ishigami_sobol_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sw"
     rc = main(["sweep", str(ISHIGAMI), "--sensitivity", "sobol", "--samples", "1024", "--seed", "7", "--workers", "1",
