@@ -89,6 +89,7 @@ def test_with_params_is_a_new_spec_with_its_own_text_and_hash(paper):
     assert paper.with_params() is paper
 
 
+@pytest.mark.slow
 def test_with_params_sets_plant_parameters_and_filter_settings_by_name():
     pend = designer.load(EXAMPLES / "pendulum.toml")
     d = pend.with_params(m=2.0, order=1, k=None)
@@ -344,6 +345,7 @@ def test_simulate_all_writes_figures_where_asked(paper, tmp_path):
     assert sorted(p.name for p in res.out.glob("*.png")) == sorted(res.doc["figures"]) != []
 
 
+@pytest.mark.slow
 def test_to_dataframe(paper):
     res = paper.with_params(**{"simulation.duration": 0.2}).simulate()
     try:

@@ -59,6 +59,7 @@ def test_generate_out_is_a_file(tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_warning_recorded_in_manifest(tmp_path, write_spec, capsys):
     path = write_spec(make_spec(**{"controller.p": 3, "controller.q": 3, "controller.rho": 50.0,
                                    "controller.filter.k": 2.0}))  # fmt: skip
@@ -100,6 +101,7 @@ def test_run_without_arguments_from_any_directory(tmp_path):
     assert html.count("<tr><td>") >= 7 + 14  # seven metric rows and the fourteen checks
 
 
+@pytest.mark.slow
 def test_invalid_spec_subprocess_no_traceback(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('name = "x"\nsample_time = -1.0\n')
@@ -156,6 +158,7 @@ def test_at_most_twenty_errors_and_no_consequences(tmp_path, capsys):
     assert len(lines) == 1 and "plant.params.kk" in lines[0]
 
 
+@pytest.mark.slow
 def test_generate_loads_no_linear_analysis_to_read_cached_checks():
     """``designer generate`` after ``designer check`` reads the check results back: the modules it
     imports for that hold none of python-control, scipy.signal or matplotlib (seconds of imports

@@ -108,6 +108,7 @@ def test_a_re_measured_number_reads_back(site):
     assert docs_numbers.unaccounted() == []
 
 
+@pytest.mark.slow
 def test_the_measuring_script_lists_its_measurements():
     res = subprocess.run([sys.executable, str(ROOT / "tools" / "measure_docs.py"), "--list"], capture_output=True, text=True,
                          timeout=300, check=False)  # fmt: skip

@@ -469,6 +469,7 @@ def test_a_malformed_directory_is_refused_as_verify_refuses_it(damage, gen_dirs,
         assert not target.exists() and not list(tmp_path.glob(".x.*"))
 
 
+@pytest.mark.slow
 def test_bad_arguments_one_line_and_nothing_written(gen_dirs, tmp_path, capsys, write_spec):
     d = gen_dirs["paper_sim"]
     assert main(["export", "fmu", str(d), "--fmi", "2", "--out", str(tmp_path / "x.zip")]) == 2

@@ -57,12 +57,14 @@ def test_generate_and_verify_each_law(law, tmp_path):
     assert rep.max_cpy_rel <= REL_BOUND
 
 
+@pytest.mark.slow
 def test_fosm_rho_below_bound_is_error():
     # |w| <= 1.3, rho = 1 < D: the paper's own condition rho > D fails
     res = {r.id: r for r in run_checks(build_model(law_spec("fosm", rho=1.0, beta=1.0)))}
     assert res["sm.b"].severity == "error"
 
 
+@pytest.mark.slow
 def test_pid_routh_condition():
     res = {r.id: r for r in run_checks(build_model(law_spec("pid", kp=1.0, ki=20.0, kd=1.0)))}
     assert res["l"].severity == "error"  # kd*kp = 1 < ki = 20: s^3 + s^2 + s + 20 is not Hurwitz
@@ -154,6 +156,7 @@ def test_classical_estimator_is_gf_of_w(tmp_path):
     assert amp == pytest.approx(gain, rel=5e-3)
 
 
+@pytest.mark.slow
 def test_cftc_alpha_equals_gamma_cancels_e2():
     res = {r.id: r for r in run_checks(build_model(law_spec("cftc")))}
     assert res["sm.a"].severity == "pass"  # sigma' = gamma beta |e2|^(gamma-1)(...): the e2 term cancels

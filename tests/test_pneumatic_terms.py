@@ -192,6 +192,7 @@ def test_line_attenuation_and_lag_closed_forms():
     assert 0.99 < numeric(pn.attenuation(p, S), DEFAULTS, p)(4e5) < 0.999
 
 
+@pytest.mark.slow
 def test_line_step_response():
     """A constant valve flow into line A (chamber pressure held): the chamber-end flow follows
     phi m_valve (1 - exp(-t/tau))."""

@@ -131,6 +131,7 @@ def test_sil_matches_simulation(tmp_path):
     assert np.all((sim[:, col["u_plant"]] >= 0.0) & (sim[:, col["u_plant"]] <= 10.0))  # valve volts, saturated
 
 
+@pytest.mark.slow
 def test_python_loop_matches_c_loop_with_noise_and_adc(tmp_path):
     need_tool("gcc")
     spec = rig_spec(duration=0.5, off=0.25)

@@ -49,6 +49,7 @@ def test_the_docs_state_the_closed_form():
         assert abs(said - value) <= 5e-5, (said, value)
 
 
+@pytest.mark.slow
 def test_ishigami_sobol_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sw"
     rc = main(["sweep", str(ISHIGAMI), "--sensitivity", "sobol", "--samples", "1024", "--seed", "7", "--workers", "1",
