@@ -13,6 +13,7 @@ import shutil
 import socket
 import subprocess
 import time
+from pathlib import Path
 import urllib.request
 from html.parser import HTMLParser
 
@@ -171,6 +172,7 @@ class _Chromium:
             self.events.append(msg)
 
     def open(self, path):
+        self.events = []  # a load event of the page before is not this one's
         self.call("Network.enable")
         self.call("Page.enable")
         self.call("Page.navigate", url=path.as_uri())
@@ -317,3 +319,102 @@ def test_every_figure_is_readable_at_page_width(tmp_path, monkeypatch):
     assert len(rows) >= 15, rows
     small = [r for r in rows if r["smallest"][0] < MIN_TEXT_PX]
     assert not small, small
+
+
+#: the cap height of text at MIN_TEXT_PX, in screen pixels, less a pixel of rasterisation (DejaVu Sans: 0.73 em)
+MIN_CAP_PX = 0.73 * MIN_TEXT_PX - 1.0
+
+
+def _word_heights(shot: bytes) -> list[int]:
+    """The heights in pixels of the words of a screenshot: dark, neutral, glyph-sized connected
+    components (a curve is coloured or long; a dashed line's dashes are flat), joined into a word
+    when they share a baseline and stand a glyph's width apart; a word is two glyphs or more."""
+    from scipy import ndimage
+
+    rgb = matplotlib.image.imread(io.BytesIO(shot))[..., :3].astype(float)
+    hi, lo = rgb.max(axis=2), rgb.min(axis=2)
+    labels, _ = ndimage.label((hi < 0.5) & (hi - lo < 0.15), structure=np.ones((3, 3)))
+    glyphs = sorted((s[0].stop, s[1].start, s[1].stop, s[0].start) for s in ndimage.find_objects(labels)
+                    if 3 <= s[0].stop - s[0].start <= 40 and s[1].stop - s[1].start <= 2 * (s[0].stop - s[0].start) + 1)  # fmt: skip
+    heights, used = [], [False] * len(glyphs)
+    for i, (bottom, _, right, top) in enumerate(glyphs):
+        if used[i]:
+            continue
+        used[i], count, grew = True, 1, True
+        while grew:
+            grew = False
+            for j, (b, left, r, t) in enumerate(glyphs):
+                if not used[j] and abs(b - bottom) <= 1 and -1 <= left - right <= 0.6 * max(bottom - top, b - t) + 1:
+                    used[j], count, grew, right, top = True, count + 1, True, max(right, r), min(top, t)
+        if count >= 2:
+            heights.append(bottom - top)
+    return heights
+
+
+def _smallest_text(heights: list[int]) -> float:
+    """A figure's smallest text: the tenth percentile of its word heights (a stray pair of marks
+    that happens to look like a word does not decide it)."""
+    return float(np.percentile(heights, 10))
+
+
+def _screenshots(browser, path) -> list[tuple[str, bytes]]:
+    """Every image of the page as the browser shows it: (alt, PNG of its box at 1 px per CSS px)."""
+    browser.open(path)
+    boxes = browser.evaluate("Array.from(document.images).map(i => { const r = i.getBoundingClientRect(); "
+                             "return [i.alt, r.left + scrollX, r.top + scrollY, r.width, r.height]; })")  # fmt: skip
+    out = []
+    for alt, x, y, w, h in boxes:
+        clip = {"x": x, "y": y, "width": w, "height": h, "scale": 1}
+        shot = browser.call("Page.captureScreenshot", format="png", captureBeyondViewport=True, clip=clip)
+        out.append((alt, base64.b64decode(shot["data"])))
+    return out
+
+
+def _control_page(tmp_path, em_px: float) -> Path:
+    """A page of the report's layout with one figure whose every text is em_px pixels high on the page."""
+    import matplotlib.pyplot as plt
+
+    dpi, width_in = 110, 10.0  # the report's dpi; the figure fills the 1100 px page
+    fig, ax = plt.subplots(figsize=(width_in, 4.0), dpi=dpi)
+    t = np.linspace(0.0, 10.0, 400)
+    ax.plot(t, np.sin(t), label="x")
+    ax.plot(t, np.cos(t), "k--", label="x_d")
+    pt = em_px * 72.0 / dpi
+    ax.tick_params(labelsize=pt)
+    ax.set_xlabel("time t [s]", fontsize=pt)
+    ax.set_ylabel("position error e1 [m]", fontsize=pt)
+    ax.set_title("the control figure", fontsize=pt)
+    ax.legend(fontsize=pt)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    page = tmp_path / f"control_{em_px:g}.html"
+    page.write_text("<html><body style='max-width:1100px;margin:2em auto'><figure style='margin:0'>"
+                    f"<img alt='control' style='width:100%' src='data:image/png;base64,{data}'></figure></body></html>")  # fmt: skip
+    return page
+
+
+@pytest.mark.slow
+def test_every_figure_is_readable_in_the_browser(report, tmp_path):
+    """Issue 24 item 6, as a reader sees it: Chromium lays the report out at 1280 px, each figure
+    is cut from its screenshot, and the height of its text is measured in the pixels on the
+    screen -- no figure's smaller text under the cap height of MIN_TEXT_PX.  The same measurement
+    on a figure drawn at a known text size says that size (the control: it fails at 6 px and
+    passes at MIN_TEXT_PX), so the test can see small text."""
+    browser = _Chromium(tmp_path, 1280, 900)
+    try:
+        shots = _screenshots(browser, report)
+        controls = {em: _screenshots(browser, _control_page(tmp_path, em))[0][1] for em in (6.0, MIN_TEXT_PX)}
+    finally:
+        browser.close()
+    small, large = (_smallest_text(_word_heights(controls[em])) for em in (6.0, MIN_TEXT_PX))
+    assert small < MIN_CAP_PX <= large, (small, large, MIN_CAP_PX)
+    assert len(shots) >= 15
+    unreadable = []
+    for alt, shot in shots:
+        heights = _word_heights(shot)
+        if heights and _smallest_text(heights) < MIN_CAP_PX:
+            unreadable.append((alt[:60], _smallest_text(heights), len(heights)))
+    assert not unreadable, f"figures whose text is under {MIN_CAP_PX:.1f} px on the page: {unreadable}"
+    assert sum(bool(_word_heights(s)) for _, s in shots) >= 0.8 * len(shots), "the text of most figures was not found"
