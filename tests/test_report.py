@@ -13,15 +13,15 @@ import shutil
 import socket
 import subprocess
 import time
-from pathlib import Path
 import urllib.request
 from html.parser import HTMLParser
+from pathlib import Path
 
 import matplotlib.image
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, IN_CI, make_spec, need_tool, to_toml
+
 from designer.app.report import CAPTIONS, verdict
 from designer.checks import CheckResult
 from designer.cli import main
@@ -108,10 +108,11 @@ def test_verdict_grades_from_the_checks():
 @pytest.mark.slow
 def test_a_warning_carries_a_hint(tmp_path):
     """A design that warns: the report's checks table has a "what to change" column for it."""
+    from conftest import to_toml
+
     from designer.app.report import write_report
     from designer.build import build
     from designer.spec import parse_spec
-    from conftest import to_toml
 
     spec = parse_spec(to_toml(make_spec(**{"plant.g": "exp(x/100) - x/100"})).encode())  # (g0) unproven
     b = build(spec)
