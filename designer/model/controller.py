@@ -38,7 +38,27 @@ class Input:
 
 @dataclass
 class Model:
-    """The symbolic controller of one spec: inputs, parameters, states and signals in order."""
+    """The symbolic controller of one spec: inputs, parameters, states and signals in order.
+
+    The one intermediate form every backend prints from (``designer.lowering`` turns it into the
+    step's operations); :attr:`designer.api.Design.model` builds it.
+
+    Attributes
+    ----------
+    spec : designer.spec.Spec
+        The spec it was built from.
+    law : designer.laws.Law
+        The law's knowledge (its gains, its rules, its parts).
+    parts : LawParts
+        The law's expressions: sigma, u_eq, u_n, w_hat, tau, u, ...
+    inputs, params, states, signals : list
+        The step's arguments, run-time parameters, states and computed signals, in the order the
+        printers lay them out (each with its name, sympy symbol and C type or value).
+    outputs : list of str
+        The names of the step's outputs.
+    ts, e1, e2 : sympy.Symbol
+        The sample time and the tracking errors.
+    """
 
     spec: Spec
     law: Law
@@ -57,9 +77,11 @@ class Model:
         self._by_name = {s.name: s for s in self.signals}
 
     def signal(self, name) -> Signal:
+        """The signal called ``name`` (KeyError otherwise)."""
         return self._by_name[name]
 
     def sym(self, name) -> sp.Symbol:
+        """The sympy symbol of the input, parameter, state or signal called ``name``."""
         for coll in (self.inputs, self.params, self.states, self.signals):
             for item in coll:
                 if item.name == name:
@@ -79,6 +101,7 @@ class Model:
 
     @property
     def param_values(self) -> dict:
+        """Each run-time parameter's symbol -> its value in the spec."""
         return {p.symbol: p.value for p in self.params}
 
     @property
@@ -101,6 +124,7 @@ class Model:
                      spec.differentiator.kind if spec.differentiator is not None else None))
 
     def plant_fg(self):
+        """The nominal plant's (f, g) as sympy expressions of x, y and its parameters."""
         return self.spec.plant.f, self.spec.plant.g
 
 

@@ -189,6 +189,49 @@ class ExportSpec:
 
 @dataclass(frozen=True)
 class Spec:
+    """A validated spec: every table of the TOML file, read, checked and typed (immutable).
+
+    ``designer.load`` makes one (:attr:`designer.api.Design.spec`); nothing of it is evaluated as
+    code -- the expressions are sympy trees built from the allowed vocabulary.
+
+    Attributes
+    ----------
+    name : str
+        The design's name, the prefix of every generated file and C identifier.
+    sample_time : float
+        Ts, s.
+    precision : {"float64", "float32"}
+        The generated code's arithmetic (:attr:`dtype` is its C type).
+    plant : PlantSpec
+        ``[plant]``: f and g as sympy expressions of x, y and the parameters, their values.
+    law : str
+        The control law's key (``"ntsm_ude"``, ``"pid"``, ..., ``"custom"``).
+    gains : dict
+        The law's gains by name, validated by the law (``rho``, ``T``, ``k``, ``p``, ``q``, ...).
+    actuator : ActuatorSpec or None
+        ``[actuator]``: the limits of u and the anti-windup, or None without limits.
+    check : CheckSpec
+        ``[check]``: the measured battery's initial errors, duration and tolerance.
+    source : str
+        The TOML text the spec was read from.
+    simulation : SimulationSpec or None
+        ``[simulation]``: the scenario and the true plant; None without one.
+    limits : LimitsSpec
+        ``[limits]``: the magnitudes the step accepts before it faults.
+    differentiator : DifferentiatorSpec or None
+        ``[differentiator]``: the velocity estimate from the measured position, or None (y measured).
+    io : IoSpec or None
+        ``[io]``: the board's scaling of x and u (the fixed-rate entry), or None.
+    sha256 : str
+        The SHA-256 of :attr:`source`, quoted by every generated file.
+    origin : str
+        Where the text came from (a path, ``<stdin>``, ``<spec>``).
+    analysis, requirements, export, uncertainty, tune, fit
+        The optional tables of the same names (their defaults when absent).
+    units : dict
+        ``[units]``: name -> unit label (checked by pint; labels only, never arithmetic).
+    """
+
     name: str
     sample_time: float
     precision: str
@@ -214,6 +257,7 @@ class Spec:
 
     @property
     def dtype(self) -> str:
+        """The C type of the generated code's reals: ``"float"`` or ``"double"``."""
         return "float" if self.precision == "float32" else "double"
 
     @property
