@@ -28,7 +28,8 @@ def _scenario(design) -> dict:
 
 
 def msd() -> dict:
-    """msd.toml: its scenario, the same with T = 0.01, a 200-draw sweep and the filter's bandwidth."""
+    """msd.toml: its scenario, the same with T = 0.01, a 200-draw sweep, the filter's bandwidth and the
+    checks at a sample time beyond Euler's bound."""
     d = designer.load(spec_text("msd.toml"))
     sweep = d.sweep(200)["laws"]["ntsm_ude"]
     analysis = d.analyze(measure=False)
@@ -39,7 +40,16 @@ def msd() -> dict:
         "sweep_200": {"stable_fraction": sweep["stable_fraction"], "l2_p95": sweep["l2"]["p95"]},
         "bandwidth_rad_s": bandwidth,
         "bandwidth_times_T": bandwidth * d.spec.gains["T"],
+        "sample_time_0.02": _beyond_euler(),
     }
+
+
+def _beyond_euler() -> dict:
+    """msd.toml with ``sample_time = 0.02`` (beyond Euler's bound): check (k)'s bound and the checks that fail."""
+    d = designer.load(re.sub(r"(?m)^sample_time = .*$", "sample_time = 0.02", spec_text("msd.toml")))
+    results = d.check()
+    errors = [r.id for r in results if r.severity == "error"]
+    return {"euler_max_Ts_filter": results["k"].data["euler_max_Ts_filter"], "errors": errors}
 
 
 def _steps(reference: str) -> list[tuple[float, float]]:

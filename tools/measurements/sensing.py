@@ -224,6 +224,13 @@ def rig_sensing() -> dict:
     doc["derived"]["input_gain"] = {
         kind: {"all_gains": _holding(doc["input_gain"][kind], key), "nominal_gain": _holding(doc["input_gain"][kind], key, 1.0)}
         for kind, key in (("levant", "L"), ("high_gain", "eps"))}  # fmt: skip
+    rec_runs = doc["check"]["starts"]["recommended"]["runs"]
+    doc["derived"]["counts"] = {  # the runs the analysis costs, and the starts the recommended L holds
+        "closed_loop_runs": len(doc["tradeoff"]["levant"]) + len(doc["tradeoff"]["high_gain"]),
+        "check_starts": len(rec_runs),
+        "open_loop_runs": 1 + len(doc["open_loop"]["conditions"]) * len(doc["open_loop"]["rows"]),
+        "recommended_other_starts_holding": sum(r["verdict"] != "fails" for r in rec_runs[1:]),
+    }
     for h in doc["derived"]["input_gain"]["high_gain"].values():
         h.update(
             {f"{k}_ms": (None if h[k] is None else 1e3 * h[k]) for k in ("from", "up_to")},
