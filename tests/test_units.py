@@ -108,9 +108,48 @@ def test_derived_units_reach_the_fmu_and_the_metrics(tmp_path):
     for name in ("x", "y", "xd", "xd_dot", "xd_ddot", "e1", "e2", "w_hat", "u_n", "u", "u_min", "u_max"):
         assert units.get(name) == DERIVED_RAD[name], (name, units.get(name))
     assert units.get("Ts") == "s"
+    assert (units.get("T"), units.get("k"), units.get("rho")) == ("s", "1", None)  # the gains whose unit follows
     sim = design.simulate()
     got = sim.doc["units"]
     assert got["l2"] == "rad" and got["max_abs_u"] == "N*m" and got["energy"] == "(N*m)^2*s"
     assert got["tv_u_per_s"] == "(N*m)/s" and got["max_abs_w_error_steady"] == "rad/s^2" and got["settling_time"] == "s"
     bare = designer.load(to_toml({k: v for k, v in doc.items() if k != "units"})).simulate()
     assert bare.doc["units"] == {}
+
+
+#: what each gain with a declared unit multiplies in its law's tau (an acceleration, [x]/s^2),
+#: as a unit in x = metres: the product must be m/s^2 -- pint, not the laws' own strings, decides
+GAIN_TERMS = {
+    ("fosm", "rho"): "1", ("fosm", "beta"): "m/s",  # rho sign(sigma), beta e2
+    ("pid", "kp"): "m", ("pid", "ki"): "m*s", ("pid", "kd"): "m/s",  # kp e1, ki int(e1) dt, kd e2
+    ("ntsmc", "rho"): "1",  # rho sign(sigma)
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("law,gain", sorted(GAIN_TERMS))
+def test_a_gain_unit_times_its_term_is_an_acceleration(law, gain):
+    import pint
+
+    from designer.laws import LAWS
+    from designer.spec.units import gain_unit
+
+    ureg = pint.UnitRegistry()
+    unit = gain_unit(LAWS[law].gain_units[gain], {"x": "m", "u": "N"})
+    product = ureg.parse_units(unit.replace("^", "**")) * ureg.parse_units(GAIN_TERMS[law, gain].replace("^", "**"))
+    assert (1 * product).to("m/s**2").magnitude == pytest.approx(1.0), (law, gain, unit)
+
+
+def test_only_the_gains_whose_unit_follows_get_one():
+    """T and k of the filter have units whatever the plant's (s, 1); rho and beta of NTSM+UDE act
+    on e2^(p/q), a mix of a position and a velocity: no unit is claimed for them. The header says so."""
+    from designer.build import build
+    from designer.laws import LAWS
+
+    assert LAWS["ntsm_ude"].gain_units == {"T": "s", "k": "1"}
+    spec = parse_spec(to_toml(make_spec(units={"x": "rad", "u": "N*m"}, **LIMITS)).encode())
+    header = build(spec, run_check=False).files["t_ctl.h"]
+    fields = dict(re.findall(r"^\s+double (\w+); /\* (.*?) \*/", header, re.M)[::-1])  # the first of each name
+    assert fields["T"].startswith("filter time constant T of G_f, s;") and "[1];" in fields["k"], (fields["T"], fields["k"])
+    assert "[" not in fields["rho"], fields["rho"]
+    bare = build(parse_spec(to_toml(make_spec(**LIMITS)).encode()), run_check=False).files["t_ctl.h"]
+    assert "[1]" not in dict(re.findall(r"^\s+double (\w+); /\* (.*?) \*/", bare, re.M)[::-1])["k"]  # without [units]: none

@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 from xml.sax.saxutils import escape
 
 from ..errors import DesignerError
-from ..spec.units import derived_units
+from ..laws import LAWS
+from ..spec.units import derived_units, gain_unit
 
 __all__ = ["Variable", "FmuModel", "number_variables", "unit_of", "spec_units", "xml_number", "xml_attr", "c_literal"]
 
@@ -90,7 +91,11 @@ def spec_units(spec) -> dict[str, str]:
     if not isinstance(units, dict):
         return {}
     given = {str(k): str(v) for k, v in units.items() if isinstance(v, str) and v}
-    return derived_units(given)  # y, e1, e2, x_d and its derivatives, w_hat, u_n, u_min/u_max, Ts follow
+    law = LAWS.get(getattr(spec, "law", None))
+    gains = {} if law is None or not given else {
+        name: unit for name, template in law.gain_units.items() if (unit := gain_unit(template, given)) is not None}
+    # y, e1, e2, x_d and its derivatives, w_hat, u_n, u_min/u_max, Ts follow; so do the gains whose law says how
+    return {**gains, **derived_units(given)}
 
 
 def unit_of(name: str, units: dict[str, str]) -> str | None:

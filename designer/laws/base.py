@@ -50,7 +50,9 @@ class Gain:
     """A gain of a law: the spec key ``controller.<name>`` and a run-time parameter.
 
     The value must lie in the open interval (``lo``, ``hi``) (``None``: unbounded on that side);
-    ``why`` says which theory asks for the bounds, for the error message.
+    ``why`` says which theory asks for the bounds, for the error message.  ``unit`` is the gain's
+    unit in the terms of ``[units]``: ``[x]``, ``[u]`` and ``s`` (``"1"``: none), or ``""`` where
+    none follows -- a gain on a fractional power of e2 mixes a position with a velocity.
     """
 
     name: str
@@ -58,6 +60,7 @@ class Gain:
     lo: float | None = 0.0
     hi: float | None = None
     why: str = ""
+    unit: str = ""
 
     def parse(self, table: Table) -> float:
         """The gain's value from the ``[controller]`` table, validated against its bounds and
@@ -245,6 +248,12 @@ class Law:
     def gain_names(self) -> tuple[str, ...]:
         """Every spec key of the law under [controller] (besides ``law``)."""
         return tuple(g.name for g in self.gains)
+
+    @property
+    def gain_units(self) -> dict[str, str]:
+        """Each gain whose unit follows from ``[units]`` -> that unit in ``[x]``, ``[u]``, ``s``
+        (:attr:`Gain.unit`; :func:`designer.spec.units.gain_unit` writes it in the spec's units)."""
+        return {g.name: g.unit for g in self.gains if g.unit}
 
     def parse(self, table: Table) -> dict:
         """The gains from ``[controller]`` (``table``), validated; unknown keys are the caller's."""

@@ -20,10 +20,10 @@ class Cftc(Law):
     title = "CFTC"
     gains = (
         Gain("beta", "surface gain beta"),
-        Gain("gamma", "surface exponent gamma", 1.0, 2.0),
+        Gain("gamma", "surface exponent gamma", 1.0, 2.0, unit="1"),
         Gain("k1", "linear reaching gain"),
         Gain("k2", "power reaching gain"),
-        Gain("power", "reaching exponent (the paper's p)", 0.0, 1.0),
+        Gain("power", "reaching exponent (the paper's p)", 0.0, 1.0, unit="1"),
     )
     defaults = {"beta": 1.0, "gamma": 1.9, "k1": 1.0, "k2": 30.0, "power": 0.5}  # Section V
 

@@ -16,7 +16,8 @@ from .base import Gain, Law, LawParts, signal
 class Fosm(Law):
     key = "fosm"
     title = "FOSM"
-    gains = (Gain("rho", "switching gain rho"), Gain("beta", "gain beta on e2"))
+    # tau is an acceleration: rho is one, beta a rate (1/s) on the velocity error e2
+    gains = (Gain("rho", "switching gain rho", unit="[x]/s^2"), Gain("beta", "gain beta on e2", unit="1/s"))
     defaults = {"rho": 2.0, "beta": 1.0}  # Section V
 
     def build(self, ctx, values):

@@ -27,9 +27,9 @@ class Ftsmc(Law):
     title = "FTSMC"
     gains = (
         Gain("mu", "gain on e2"),
-        Gain("alpha", "exponent alpha", 0.0, 1.0, "finite-time homogeneity"),
+        Gain("alpha", "exponent alpha", 0.0, 1.0, "finite-time homogeneity", unit="1"),
         Gain("lam", "gain on e1 (the paper's w)"),
-        Gain("h", "compensator filter time constant, s"),
+        Gain("h", "compensator filter time constant, s", unit="s"),
     )
     defaults = {"mu": 1.5, "alpha": 0.2, "lam": 2.0, "h": 0.01}  # Section V
 

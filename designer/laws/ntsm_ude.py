@@ -102,9 +102,9 @@ class NtsmUde(Law):
     title = "NTSM+UDE (eqs. (2), (5), (7), (8), (11), (13))"
     #: the run-time gains; p, q, the filter order and the estimator are structural (below)
     gains = (
-        Gain("rho", "reaching gain rho of (8), 1/s"),
-        Gain("T", "filter time constant T of G_f, s"),
-        Gain("k", "filter damping k of (24)"),
+        Gain("rho", "reaching gain rho of (8)"),
+        Gain("T", "filter time constant T of G_f, s", unit="s"),
+        Gain("k", "filter damping k of (24)", unit="1"),
         Gain("beta", "surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1)"),
     )
     structural = ("p", "q", "estimator", "order")

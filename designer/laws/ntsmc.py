@@ -18,8 +18,8 @@ from .base import Gain, Law, LawParts, signal
 class Ntsmc(Law):
     key = "ntsmc"
     title = "NTSMC"
-    gains = (Gain("rho", "switching gain rho"),
-             Gain("beta", "surface exponent beta", 1.0, 2.0, "nonsingular terminal surface"))  # fmt: skip
+    gains = (Gain("rho", "switching gain rho", unit="[x]/s^2"),
+             Gain("beta", "surface exponent beta", 1.0, 2.0, "nonsingular terminal surface", unit="1"))  # fmt: skip
     defaults = {"rho": 2.0, "beta": 1.1}  # Section V
 
     def build(self, ctx, values):

@@ -18,7 +18,9 @@ from .base import Gain, Law, LawParts, State, signal
 class Pid(Law):
     key = "pid"
     title = "PID"
-    gains = (Gain("kp", "proportional gain"), Gain("ki", "integral gain"), Gain("kd", "derivative gain"))
+    # on tau, an acceleration: kp e1, ki int(e1), kd e2 are each [x]/s^2, whatever [x] is
+    gains = (Gain("kp", "proportional gain", unit="1/s^2"), Gain("ki", "integral gain", unit="1/s^3"),
+             Gain("kd", "derivative gain", unit="1/s"))  # fmt: skip
     defaults = {"kp": 40.0, "ki": 18.0, "kd": 10.0}  # Section V
 
     def build(self, ctx, values):

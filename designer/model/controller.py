@@ -23,7 +23,7 @@ from ..laws import LAWS, Law
 from ..laws.base import LawContext, LawParts, Param, Signal, State, signal
 from ..laws import differentiator as estimators
 from ..spec import Spec
-from ..spec.units import derived_units
+from ..spec.units import derived_units, gain_unit
 from ..symbolic import Clamp
 from ..symbolic.names import BASE_OUTPUTS, INPUTS
 
@@ -205,7 +205,7 @@ def build_model(spec: Spec) -> Model:
                         "every state is kept within [-state_max, state_max]"))  # fmt: skip
     params.append(Param("input_max", sp.Symbol("input_max", positive=True), spec.limits.input_max,
                         "an input beyond [-input_max, input_max] is a fault (1), as a NaN is"))  # fmt: skip
-    params = _with_units(params, spec.units)
+    params = _with_units(params, spec.units, law.gain_units)
     inputs = _signals_with_units(inputs, spec.units)
     signals = _signals_with_units(signals, spec.units)
     outputs = list(BASE_OUTPUTS) + [o for o in parts.outputs if o not in BASE_OUTPUTS]
@@ -227,17 +227,23 @@ def build_model(spec: Spec) -> Model:
     )
 
 
-def _with_units(params, units: dict):
-    """Each parameter's doc with its unit from ``[units]`` (the actuator limits: u's), for the
+def _with_units(params, units: dict, gain_units: dict):
+    """Each parameter's doc with its unit from ``[units]`` (the actuator limits: u's; a gain: the
+    unit its law declares, :attr:`designer.laws.Law.gain_units`, in the spec's units), for the
     header's comments and the FMU; a parameter without one is left as it is."""
     if not units:
         return params
     derived = derived_units(units)
     out = []
     for p in params:
-        # a gain's doc (and Ts's) already names its unit (the law declares it): parameters and the limits only
-        unit = units.get(p.name) if p.doc == "nominal plant parameter" else (
-            derived.get(p.name) if p.name in ("u_min", "u_max") else None)
+        if p.doc == "nominal plant parameter":
+            unit = units.get(p.name)
+        elif p.name in ("u_min", "u_max"):
+            unit = derived.get(p.name)
+        else:
+            unit = units.get(p.name) or (gain_unit(gain_units[p.name], units) if p.name in gain_units else None)
+            if unit and p.doc.endswith(f", {unit}"):  # the law's doc names it already ("..., s")
+                unit = None
         out.append(dataclasses.replace(p, doc=f"{p.doc} [{unit}]") if unit else p)
     return out
 

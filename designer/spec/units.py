@@ -22,7 +22,7 @@ from functools import lru_cache
 from ..errors import SpecError
 from ..util.toml_table import Table
 
-__all__ = ["parse_units", "UNIT_RE", "QUANTITIES", "DERIVED", "derived_units"]
+__all__ = ["parse_units", "UNIT_RE", "QUANTITIES", "DERIVED", "derived_units", "gain_unit"]
 
 #: each signal or parameter of the loop whose unit follows from [units]: (the quantity it is in,
 #: the power of time it is divided by) -- e2 = x' is x/time, e2' = tau + w is x/time^2
@@ -77,6 +77,22 @@ def derived_units(units: dict) -> dict[str, str]:
     base = {"time": "s", **units}
     out = {name: _divided(base[q], p, base["time"]) for name, (q, p) in DERIVED.items() if q in base}
     return {**out, **units}
+
+def gain_unit(template: str, units: dict) -> str | None:
+    """A law's gain unit (``"[x]/s^2"``, ``"1/s"``, ``"s"``, ``"1"``) in the spec's units: ``[x]``
+    and ``[u]`` replaced by the labels of ``units`` (a parsed ``[units]``); None when it names a
+    quantity ``units`` does not set, or without ``[units]`` at all (no unit is ever guessed)."""
+    if not units:
+        return None
+    out = template
+    for quantity in ("x", "u"):
+        if f"[{quantity}]" in out:
+            if quantity not in units:
+                return None
+            label = units[quantity]
+            out = out.replace(f"[{quantity}]", f"({label})" if any(c in label for c in "/* ·") else label)
+    return out
+
 
 #: the quantities every design has, besides its parameters and gains
 QUANTITIES = ("x", "u", "time")

@@ -26,7 +26,7 @@ FAULT_CONFIG = 3  # out.fault: reset refused the parameters (the C's <NAME>_FAUL
 
 PARAMS_DEFAULT = {
     "Ts": 0.0001,  # sample time Ts of the forward-Euler step, s
-    "rho": 150.0,  # reaching gain rho of (8), 1/s
+    "rho": 150.0,  # reaching gain rho of (8)
     "T": 0.02,  # filter time constant T of G_f, s
     "k": 2.0,  # filter damping k of (24)
     "beta": 1.0,  # surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1)

@@ -34,7 +34,7 @@ extern "C" {
  * own, given with each field) is refused there, and the controller keeps the values it had. */
 typedef struct {
     double Ts; /* sample time Ts of the forward-Euler step, s; valid: finite, >= 1e-09, <= 1, fixed after init */
-    double rho; /* reaching gain rho of (8), 1/s; valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
+    double rho; /* reaching gain rho of (8); valid: finite, > 0, 1e-12 <= |rho| <= 1e+12 */
     double T; /* filter time constant T of G_f, s; valid: finite, > 0, 1e-12 <= |T| <= 1e+12 */
     double k; /* filter damping k of (24); valid: finite, > 0, 1e-12 <= |k| <= 1e+12 */
     double beta; /* surface gain beta of sigma = e1 + beta e2^(p/q) (beyond the paper: its (5) is beta = 1); valid: finite, > 0, 1e-12 <= |beta| <= 1e+12 */
