@@ -25,8 +25,9 @@ FIGURES = (
     ("fig02_y.png", "Velocity y (simulation)",
      "Velocity against the reference's derivative: a band around a curve is chattering at the sample rate."),
     ("fig03_phase.png", "Phase portrait e1 vs e2 (simulation)",
-     "The errors from the initial state to the origin; the grey curve is the proposed law's surface sigma = 0, "
-     "which its trajectory reaches in finite time and then slides along."),
+     "The errors from the initial state towards the origin; the grey curve is the proposed law's surface "
+     "sigma = 0. The paper's proof (if w_hat = w) has the trajectory reach it in finite time and slide along it: "
+     "the curves show whether this loop does (a closed orbit is a limit cycle)."),
     ("fig04_e1.png", "Position error e1 (simulation)",
      "Tracking error: how fast it settles and how small it stays under the disturbance."),
     ("fig05_e2.png", "Velocity error e2 (simulation)",
