@@ -110,13 +110,20 @@ def test_a_re_measured_number_reads_back(site):
 
 @pytest.mark.slow
 def test_the_measuring_script_lists_its_measurements():
+    """Every file a page cites is written by a measurement of tools/measurements/, and every file of
+    docs/measured/ is a measurement's or a generated block's data: none is left from a run that no
+    script repeats."""
     res = subprocess.run([sys.executable, str(ROOT / "tools" / "measure_docs.py"), "--list"], capture_output=True, text=True,
                          timeout=300, check=False)  # fmt: skip
     assert res.returncode == 0, res.stderr
     names = {line.split()[0] for line in res.stdout.splitlines()}
-    cited = {m["ref"].split("/")[0] for page in docs_numbers._pages() for m in docs_numbers.MARK.finditer(page.read_text(encoding="utf-8"))}
-    assert cited <= names | {p.stem for p in docs_numbers.MEASURED.glob("*.json") if p.stem not in cited}, cited - names
-    assert cited - names == set(), f"cited files no measurement of tools/measurements/ writes: {sorted(cited - names)}"
+    texts = [page.read_text(encoding="utf-8") for page in docs_numbers._pages()]
+    cited = {m["ref"].split("/")[0] for text in texts for m in docs_numbers.MARK.finditer(text)}
+    assert cited <= names, f"cited files no measurement of tools/measurements/ writes: {sorted(cited - names)}"
+    blocks = {docs_numbers._block_renderer(m["script"], m["name"]) for text in texts for m in docs_numbers.BLOCK.finditer(text)}
+    data = names | {found[0] for found in blocks if found is not None}
+    orphans = sorted(p.stem for p in docs_numbers.MEASURED.glob("*.json") if p.stem not in data)
+    assert not orphans, f"files of docs/measured/ no script writes: {orphans}"
 
 
 def _cited(name: str) -> list[str]:

@@ -82,10 +82,13 @@ def _measured(name: str):
     return json.loads((MEASURED / f"{name}.json").read_text(encoding="utf-8"))
 
 
-def formatted(value, fmt: str | None) -> str:
-    """A measured value as a page prints it (see the module's docstring for FMT)."""
+def formatted(value, fmt: str | None = None, missing: str = "-") -> str:
+    """A measured value as a page prints it (see the module's docstring for FMT); ``None`` (not
+    measured) as ``missing``.  The one rule of the pages and of the measurements' tables."""
     if isinstance(value, str):
         return value
+    if value is None:
+        return missing
     fmt = fmt or ".4g"
     if fmt.startswith("%"):
         value, fmt = value * 100, fmt[1:] or ".3g"
@@ -132,11 +135,11 @@ def _block_renderer(script: str, name: str):
         return None
     spec = importlib.util.spec_from_file_location(f"_docs_block_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(path.parent))
+    sys.path[:0] = [str(path.parent), str(ROOT / "tools")]  # its siblings, and this module for its formatter
     try:
         spec.loader.exec_module(module)
     finally:
-        sys.path.remove(str(path.parent))
+        del sys.path[:2]
     render = getattr(module, "RENDER", {}).get(name) or getattr(module, "render", None)
     if render is None:
         return None

@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from concurrent.futures import ThreadPoolExecutor
 from itertools import pairwise
 from pathlib import Path
+
+from docs_numbers import formatted  # the pages' one number rule (tools/ is on the path of both runners)
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG = ROOT / "examples" / "pneumatic_rig.toml"
@@ -244,10 +245,8 @@ MEASUREMENTS = {"sensing_rig": rig_sensing}
 
 # ---------------------------------------------------------------------------------------- the page's tables
 def _g(v, fmt=".3g") -> str:
-    """A table's figure: FMT, an exponent without its padding zero (``9.31e-4``), a dash for none."""
-    if v is None:
-        return "—"
-    return re.sub(r"e([-+])0*(\d)", lambda m: "e" + ("-" if m[1] == "-" else "") + m[2], format(v, fmt))
+    """A table's figure as the pages write it (``9.31e-4``), a dash for none."""
+    return formatted(v, fmt, missing="—")
 
 
 def _tv(v) -> str:

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from docs_numbers import formatted  # the pages' one number rule (tools/ is on the path of both runners)
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -193,13 +195,8 @@ def rig_fast_modes() -> dict:
     return {"h": h, "modes": by_what}
 
 
-def _num(x: float, spec: str = ".2g") -> str:
-    """As the pages write numbers: ``2.3e-7``, not ``2.3e-07``."""
-    return re.sub(r"e([-+])0*(\d)", lambda m: "e" + ("-" if m[1] == "-" else "") + m[2], format(x, spec))
-
-
 def _pct(x) -> str:
-    return "-" if x is None else ("0" if x == 0 else f"{_num(100 * x)} %")
+    return "-" if x is None else ("0" if x == 0 else f"{formatted(x, '%.2g')} %")
 
 
 def _solver_table(doc: dict) -> str:
@@ -210,8 +207,8 @@ def _solver_table(doc: dict) -> str:
     w = "_with_estimator"
     rows = [
         ("replay at 2N: change of the headline e1 RMS", lambda d: _pct(d[f"e1_rms{w}_change_halving_replay"])),
-        ("replay at 2N: max \\|Δx\\| over the run", lambda d: f"{_num(d['max_abs_x_change_halving_replay'], '.2e' if d['max_abs_x_change_halving_replay'] else '.2g')} m"),
-        ("closed loop: headline e1 RMS", lambda d: f"{_num(d[f'e1_rms{w}'], '.4e')} m"),
+        ("replay at 2N: max \\|Δx\\| over the run", lambda d: f"{formatted(d['max_abs_x_change_halving_replay'], '.2e' if d['max_abs_x_change_halving_replay'] else '.2g')} m"),
+        ("closed loop: headline e1 RMS", lambda d: f"{formatted(d[f'e1_rms{w}'], '.4e')} m"),
         ("closed loop rerun at 2N: change of that e1 RMS", lambda d: _pct(d[f"e1_rms{w}_change_halving_closed_loop"])),
         ("closed loop, the next noise seed: change of that e1 RMS", lambda d: _pct(d[f"e1_rms{w}_change_other_seed"])),
         ("wall time of `designer simulate` with the reference", lambda d: f"{d['wall_s']:.0f} s"),
