@@ -10,7 +10,6 @@ caller loads python-control and makes the symbolic proofs.
 from __future__ import annotations
 
 import math
-import os
 import platform
 import sys
 import threading
@@ -161,11 +160,12 @@ class Pending:
             return None, None
         finally:
             self._built.set()
-        # one core is left to the caller, which has python-control to load and proofs to make:
-        # a third runnable thread on two cores would slow both down
+        # every core (worker_pool's default): the caller's proofs and python-control's import take
+        # the first seconds, then it only waits for these runs -- a pool that left it a core idled
+        # that core for the rest (the rig's ten-world check: 131 s with one run thread, 65 s with two)
         try:
             self._others = world_batteries(self._battery)
-            return measure_design(self._battery, max(1, (os.cpu_count() or 1) - 1), self._others)
+            return measure_design(self._battery, None, self._others)
         except (DesignerError, ArithmeticError, ValueError, MemoryError) as exc:
             # a run the battery cannot make (longer than its limit, say): every measured claim is
             # then unproven, with the reason -- never a traceback
