@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from ..engine import plant_error
-from ..spec.units import derived_units
+from ..spec.units import derived_units, grouped
 
 __all__ = ["DEFINITIONS", "SPLIT_DEFINITIONS", "metric_units", "settling_band", "compute", "transient_end", "tracking_split", "sliding_l2"]
 
@@ -115,10 +115,9 @@ def metric_units(units: dict) -> dict[str, str]:
     need an unstated one is left out (never a guessed unit)."""
     d = derived_units(units)
     x, u, w = d.get("x"), d.get("u"), d.get("w")
-    compound = u is not None and any(c in u for c in "/* ·")
-    squared = None if u is None else (f"({u})^2*s" if compound else f"{u}^2*s")
+    squared = None if u is None else f"{grouped(u)}^2*s"
     table = {"l2": x, "l2_transient": x, "l2_steady": x, "l2_surface": x, "max_abs_e1_steady": x, "energy": squared,
-             "max_abs_u": u, "tv_u_per_s": None if u is None else (f"({u})/s" if compound else f"{u}/s"),
+             "max_abs_u": u, "tv_u_per_s": None if u is None else f"{grouped(u)}/s",
              "max_abs_w_error": w, "max_abs_w_error_steady": w, "settling_time": d.get("time"),
              "transient_end": d.get("time")}  # fmt: skip
     return {k: v for k, v in table.items() if v}

@@ -22,7 +22,7 @@ from functools import lru_cache
 from ..errors import SpecError
 from ..util.toml_table import Table
 
-__all__ = ["parse_units", "UNIT_RE", "QUANTITIES", "DERIVED", "derived_units", "gain_unit"]
+__all__ = ["parse_units", "UNIT_RE", "QUANTITIES", "DERIVED", "derived_units", "gain_unit", "grouped"]
 
 #: each signal or parameter of the loop whose unit follows from [units]: (the quantity it is in,
 #: the power of time it is divided by) -- e2 = x' is x/time, e2' = tau + w is x/time^2
@@ -61,12 +61,17 @@ def _check_time(value: str, key: str) -> None:
                              f"so the time unit is \"s\"; got {value!r}, which would label those numbers wrongly")  # fmt: skip
 
 
+def grouped(unit: str) -> str:
+    """``unit`` as a factor of a compound label: a product or quotient in parentheses (``(N*m)``),
+    a plain unit as it is (``m``)."""
+    return f"({unit})" if any(c in unit for c in "/* ·") else unit
+
+
 def _divided(unit: str, power: int, time: str = "s") -> str:
     """``unit`` per ``time`` to ``power`` as a label: ``m/s``, ``rad/s^2``, ``(N*m)/s``."""
     if power == 0:
         return unit
-    base = f"({unit})" if any(c in unit for c in "/* ·") else unit
-    return f"{base}/{time}" + (f"^{power}" if power > 1 else "")
+    return f"{grouped(unit)}/{time}" + (f"^{power}" if power > 1 else "")
 
 
 def derived_units(units: dict) -> dict[str, str]:
@@ -77,6 +82,7 @@ def derived_units(units: dict) -> dict[str, str]:
     base = {"time": "s", **units}
     out = {name: _divided(base[q], p, base["time"]) for name, (q, p) in DERIVED.items() if q in base}
     return {**out, **units}
+
 
 def gain_unit(template: str, units: dict) -> str | None:
     """A law's gain unit (``"[x]/s^2"``, ``"1/s"``, ``"s"``, ``"1"``) in the spec's units: ``[x]``
@@ -89,8 +95,7 @@ def gain_unit(template: str, units: dict) -> str | None:
         if f"[{quantity}]" in out:
             if quantity not in units:
                 return None
-            label = units[quantity]
-            out = out.replace(f"[{quantity}]", f"({label})" if any(c in label for c in "/* ·") else label)
+            out = out.replace(f"[{quantity}]", grouped(units[quantity]))
     return out
 
 

@@ -73,7 +73,7 @@ def joint() -> dict:
         settled = (t[outside[-1] + 1] - t0) if outside.size else 0.0
         peak = int(np.argmax(np.where(window, werr, -1)))
         above = np.nonzero(window & (werr >= 1.0))[0]
-        overshoot = float(np.max(np.where(window, (run["x"] - run["xd"]) * np.sign(size), 0.0)))
+        overshoot = float(np.max(np.where(window, e1 * np.sign(size), 0.0)))
         per_step.append({"t0": t0, "size": size, "overshoot_mrad": max(overshoot, 0.0) * 1e3, "settles_after_s": settled, "max_abs_w_error": werr[peak],
                          "w_error_below_1_after_s": t[above[-1] + 1] - t[peak]})
     nominal_text = re.sub(r"\[simulation\.plant\.params\].*?(?=\n\[|\Z)", "", text, flags=re.DOTALL)
