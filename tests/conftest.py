@@ -134,6 +134,14 @@ COLD_CHECKS = TEST_CACHE / "cold_checks"
 EXAMPLE_CHECKS = pytest.mark.xdist_group("example_checks")
 
 
+def one_worker(fixture: str):
+    """The mark of each test that takes the module fixture ``fixture`` (an expensive one): pytest-xdist
+    makes a module fixture once in every worker that runs one of its tests, so its tests are one
+    xdist group (run on one worker: pyproject's loadgroup) and the fixture is made once per test run."""
+    module = sys._getframe(1).f_globals.get("__name__", "")
+    return pytest.mark.xdist_group(f"{module}::{fixture}")
+
+
 def example_check_json(name: str) -> dict:
     """``designer check --json examples/<name>.toml`` run once per test run, in a fresh process on
     an EMPTY cache of its own (every proof derived, every battery measured: what a first-time user

@@ -22,7 +22,7 @@ import types
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, ROOT, make_spec, to_toml
+from conftest import EXAMPLES, ROOT, make_spec, one_worker, to_toml
 
 import designer
 from designer.build import artefact_names, build
@@ -45,6 +45,7 @@ def _module(text: str, name: str) -> types.ModuleType:
 
 
 # --------------------------------------------------------------------------- load
+@one_worker("paper")
 def test_load_takes_a_path_a_pathlib_path_and_toml_text(paper):
     text = PAPER.read_text()
     by_str = designer.load(str(PAPER))
@@ -71,6 +72,7 @@ def test_load_refuses_bad_input_naming_the_key(source, key):
 
 
 # --------------------------------------------------------------------------- with_params
+@one_worker("paper")
 def test_with_params_is_a_new_spec_with_its_own_text_and_hash(paper):
     d2 = paper.with_params(rho=160.0, T=0.025, k=1.5, **{"simulation.duration": 3.0})
     assert d2 is not paper and d2.sha256 != paper.sha256
@@ -100,6 +102,7 @@ def test_with_params_sets_plant_parameters_and_filter_settings_by_name():
     assert st.spec.gains["k2"] == 40.0
 
 
+@one_worker("paper")
 @pytest.mark.parametrize("changes,key", [
     ({"bogus": 1.0}, "bogus"),
     ({"rho": -5.0}, "controller.rho"),
@@ -116,6 +119,7 @@ def test_with_params_refuses_naming_the_key(paper, changes, key):
         assert "unknown name" in exc.value.message and "rho" in exc.value.message
 
 
+@one_worker("paper")
 def test_with_params_refuses_an_ambiguous_name(paper):
     """A bare name found in two tables (a gain and a plant parameter of one name, where the spec
     allows it) is refused with the dotted keys to choose from; a dotted key is never ambiguous."""
@@ -128,6 +132,7 @@ def test_with_params_refuses_an_ambiguous_name(paper):
     assert paper.with_params(**{"controller.rho": 170.0}).spec.gains["rho"] == 170.0
 
 
+@one_worker("paper")
 def test_build_refuses_a_spec_changed_behind_its_text(paper):
     """The bug: dataclasses.replace(spec, gains=... rho=5) generated C with rho = 5 while the
     manifest kept the old spec and hash (verify then failed).  Now build refuses such a spec."""
@@ -198,6 +203,7 @@ def test_law_expressions_lambdify_to_the_generated_reference(example):
         assert np.allclose(np.broadcast_to(v, len(rows)), rows[:, k + j], rtol=1e-12, atol=1e-12)
 
 
+@one_worker("paper")
 def test_custom_nodes_rewrite_to_elementary_functions(paper):
     import sympy as sp
 
@@ -215,6 +221,7 @@ def test_custom_nodes_rewrite_to_elementary_functions(paper):
 
 
 # --------------------------------------------------------------------------- transfer functions
+@one_worker("paper")
 def test_transfer_functions_are_named_and_match_the_closed_forms(paper):
     import control as ct
 
@@ -266,6 +273,7 @@ def test_transfer_functions_need_the_ntsm_ude_law():
 
 
 # --------------------------------------------------------------------------- check, generate, verify
+@one_worker("paper")
 @pytest.mark.slow
 def test_check_generate_and_verify(paper, tmp_path):
     results = paper.check()
@@ -302,6 +310,7 @@ def test_generate_refuses_a_design_a_check_rejects(tmp_path):
 
 
 # --------------------------------------------------------------------------- simulate
+@one_worker("paper")
 @pytest.mark.slow
 def test_simulate_keeps_the_time_series(paper):
     d = paper.with_params(**{"simulation.duration": 1.0})
@@ -336,6 +345,7 @@ def test_simulate_keeps_the_time_series(paper):
         d.simulate(compare=["fosmm"])
 
 
+@one_worker("paper")
 @pytest.mark.slow
 def test_simulate_all_writes_figures_where_asked(paper, tmp_path):
     d = paper.with_params(**{"simulation.duration": 0.3})
@@ -345,6 +355,7 @@ def test_simulate_all_writes_figures_where_asked(paper, tmp_path):
     assert sorted(p.name for p in res.out.glob("*.png")) == sorted(res.doc["figures"]) != []
 
 
+@one_worker("paper")
 @pytest.mark.slow
 def test_to_dataframe(paper):
     res = paper.with_params(**{"simulation.duration": 0.2}).simulate()
@@ -361,6 +372,7 @@ def test_to_dataframe(paper):
 
 
 # --------------------------------------------------------------------------- analyze
+@one_worker("paper")
 def test_analyze_linear_figures(paper):
     result = paper.analyze(measure=False, grid_points=3)
     T, k = paper.spec.gains["T"], paper.spec.gains["k"]

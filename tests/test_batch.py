@@ -13,7 +13,7 @@ import math
 
 import pytest
 import sympy as sp
-from conftest import EXAMPLES
+from conftest import EXAMPLES, one_worker
 
 from designer.codegen.printer import TimeTerms
 from designer.codegen.python.printer import PyPrinter
@@ -46,6 +46,7 @@ def _worlds_and_seeds(spec, draws: int):
     return worlds, [noise_seed(5, d) for d in range(draws)]
 
 
+@one_worker("paper")
 @pytest.mark.slow
 def test_a_sweep_of_1000_draws_is_each_run_alone(paper):
     """1000 draws of [uncertainty] (input gain, disturbance scale, up to two samples of delay),
@@ -83,6 +84,7 @@ def test_every_kind_of_run_in_one_batch_is_the_run_alone(example):
     assert stopped["samples"] < n or example == "pneumatic_rig"  # the paper's e1(0) = 0.5 stops at once
 
 
+@one_worker("paper")
 @pytest.mark.slow
 def test_the_portable_build_gives_the_same_numbers(paper, monkeypatch):
     """The library built without the vector flags (what another CPU gets) runs the same batch to
@@ -115,6 +117,7 @@ def test_time_terms_print_the_same_arithmetic():
         assert repr(eval(hoisted, env)) == repr(eval(inline, env))
 
 
+@one_worker("paper")
 def test_the_paper_rates_take_the_disturbance_from_the_time_terms(paper):
     """The printed world of the paper example: the spec's w(t) is a term of the time alone, out of
     the plant's rates (computed once per stage time for a block), and the test sinusoid waits for
@@ -128,6 +131,7 @@ def test_the_paper_rates_take_the_disturbance_from_the_time_terms(paper):
     assert "sin(2.0*t)" in sim[sim.index(f"static void {lp.name}_time_terms("):]
 
 
+@one_worker("paper")
 def test_a_batch_needs_one_length_and_knows_its_runs(paper):
     """Sequences of different lengths are refused; no sequence is one run with the defaults."""
     _, lp = paper

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, ROOT, make_spec, to_toml
+from conftest import EXAMPLES, ROOT, make_spec, one_worker, to_toml
 
 from designer.cli import main
 from designer.engine import Loop
@@ -46,6 +46,7 @@ def _log(loop, world, seed, duration=10.0, cols=("t", "u", "x_meas")):
 # otherwise, and tests/test_benchmarks.py runs it.
 
 
+@one_worker("axis")
 @pytest.mark.slow
 def test_closed_loop_replay(axis):
     """A log without u: the controller and the plant replayed on the logged reference.  Its cost is
@@ -177,6 +178,7 @@ def test_log_reader(tmp_path):
 
 
 # --------------------------------------------------------------------------- summary targets
+@one_worker("axis")
 @pytest.mark.slow
 def test_summary_targets_recover_known_parameters(axis):
     """[fit.targets] measured on the model at known values: the fit without a log finds them."""

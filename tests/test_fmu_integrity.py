@@ -16,7 +16,7 @@ import json
 import zipfile
 
 import pytest
-from conftest import EXAMPLES, need_tool
+from conftest import EXAMPLES, need_tool, one_worker
 
 from designer.app import generate
 from designer.build import MANIFEST, build
@@ -61,6 +61,7 @@ def _rehash(d, name):
     (d / MANIFEST).write_text(json.dumps(man, indent=2) + "\n")
 
 
+@one_worker("with_fmus")
 def test_the_manifest_lists_every_fmu_with_its_hash(with_fmus):
     man = json.loads((with_fmus / MANIFEST).read_text())
     for fmi in (2, 3):
@@ -69,6 +70,7 @@ def test_the_manifest_lists_every_fmu_with_its_hash(with_fmus):
     assert verify(with_fmus).ok
 
 
+@one_worker("with_fmus")
 def test_an_edited_fmu_is_refused(with_fmus, tmp_path):
     d = _copy(with_fmus, tmp_path / "d")
     path = d / f"{NAME}_fmi3.fmu"
@@ -78,6 +80,7 @@ def test_an_edited_fmu_is_refused(with_fmus, tmp_path):
     assert main(["verify", str(d)]) == 1
 
 
+@one_worker("with_fmus")
 def test_an_fmu_shipping_other_sources_is_refused_under_a_rehashed_manifest(with_fmus, tmp_path):
     d = _copy(with_fmus, tmp_path / "d")
     name = f"{NAME}_fmi2.fmu"
@@ -95,6 +98,7 @@ def test_an_fmu_shipping_other_sources_is_refused_under_a_rehashed_manifest(with
         load_generated(d)
 
 
+@one_worker("with_fmus")
 def test_an_unlisted_fmu_is_refused_and_a_build_folder_is_ignored(with_fmus, tmp_path):
     spec = parse_spec(_with_export([2]).encode())
     d = tmp_path / NAME
@@ -107,6 +111,7 @@ def test_an_unlisted_fmu_is_refused_and_a_build_folder_is_ignored(with_fmus, tmp
         load_generated(d)
 
 
+@one_worker("with_fmus")
 def test_regenerating_without_export_removes_the_fmus(with_fmus, tmp_path):
     d = _copy(with_fmus, tmp_path / NAME)
     spec = parse_spec(BASE.encode())

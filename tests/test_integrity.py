@@ -21,7 +21,7 @@ import sys
 import tomllib
 
 import pytest
-from conftest import EXAMPLES, need_tool, to_toml
+from conftest import EXAMPLES, need_tool, one_worker, to_toml
 
 from designer.build import MANIFEST, artefact_names, build
 from designer.cli import main
@@ -106,6 +106,7 @@ def _c_payload(marker):
 
 
 # --------------------------------------------------------------------------- the payloads are live
+@one_worker("pristine")
 def test_the_payloads_run_when_executed_directly(pristine, tmp_path):
     """Control: the tampered reference, executed, and the tampered C, compiled and loaded, do
     write their markers -- so their absence below is verify's doing."""
@@ -126,6 +127,7 @@ def test_the_payloads_run_when_executed_directly(pristine, tmp_path):
     assert m2.is_file()
 
 
+@one_worker("pristine")
 def test_pristine_directories_pass_and_hold_the_designs_files(pristine, capsys):
     """Control: an untouched directory verifies (exit 0), and holds exactly the files the
     generator says the design has (plus the manifest, which lists the others)."""

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import EXAMPLE_CHECKS, EXAMPLES, example_checks, make_spec, to_toml, without_table
+from conftest import EXAMPLE_CHECKS, EXAMPLES, example_checks, make_spec, one_worker, to_toml, without_table
 from designer.checks import EARNED, CheckResult, run_checks
 from designer.cli import main
 from designer.measured.battery import fundamental
@@ -88,6 +88,7 @@ def k1_analysis(tmp_path_factory):
     return json.loads(buf.getvalue()), spec_path
 
 
+@one_worker("k1_analysis")
 @pytest.mark.slow
 def test_measured_gain_matches_an_independent_loop(k1_analysis):
     """Battery (b): the fundamental of w - w_hat at 1 rad/s after 3 periods of transient, over 3
@@ -110,6 +111,7 @@ def test_measured_gain_matches_an_independent_loop(k1_analysis):
     assert e["measured_gain"] > 1.3 * e["linear_gain"]
 
 
+@one_worker("k1_analysis")
 @pytest.mark.slow
 def test_scenario_estimation_error_matches_an_independent_loop(k1_analysis):
     """Battery (d): paper_sim's scenario (sin t, multi-sine w, x(0) = 0.5) on the nominal plant;
@@ -129,6 +131,7 @@ def test_scenario_estimation_error_matches_an_independent_loop(k1_analysis):
     assert max(e["gain"] for e in doc["estimation_error_gain"]) < 0.05
 
 
+@one_worker("k1_analysis")
 @pytest.mark.slow
 def test_measured_margins_and_map_keys(k1_analysis):
     doc, _ = k1_analysis

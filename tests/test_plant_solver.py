@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from conftest import EXAMPLES, make_spec, need_tool, one_worker, to_toml
 from scipy.integrate import solve_ivp
 
 from designer.engine import Loop
@@ -63,6 +63,7 @@ def test_spec_defaults():
     assert (rig.plant_solver, rig.plant_substeps) == ("rk4", 2)
 
 
+@one_worker("loop")
 def test_rk4_matches_solve_ivp_with_fourth_order_error(loop):
     """The closed loop with the controller's output cut (input_gain = 0: u_plant = 0) is the
     true plant alone under w(t): against solve_ivp, error ~ (Ts/N)^4."""
@@ -78,6 +79,7 @@ def test_rk4_matches_solve_ivp_with_fourth_order_error(loop):
         assert 16 / 2.5 < a / b < 16 * 2.5, errs
 
 
+@one_worker("loop")
 def test_plant_run_zoh_inputs_match_solve_ivp(loop):
     """The plant alone with a piecewise-constant input sequence (ZOH), RK4 with 4 substeps."""
     n = 60
@@ -89,6 +91,7 @@ def test_plant_run_zoh_inputs_match_solve_ivp(loop):
     assert np.max(np.abs(loop.run_plant(np.zeros(n), world={"plant_substeps": 4.0}) - ref)) > 1e-2
 
 
+@one_worker("loop")
 @pytest.mark.parametrize("sub", [1, 3])
 def test_euler_matches_a_loop_written_here(loop, sub):
     """plant_solver = "euler": N forward-Euler steps of Ts/N per sample, w at the substep times."""
@@ -109,6 +112,7 @@ def test_euler_matches_a_loop_written_here(loop, sub):
         assert np.array_equal(lp.run_plant(log[:, 1]), log[:, 0])
 
 
+@one_worker("loop")
 def test_python_twin_matches_c(loop):
     """The Python loop integrates the plant as the C one (RK4, 3 substeps)."""
     n = 60

@@ -20,7 +20,7 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
-from conftest import EXAMPLES, IN_CI, make_spec, need_tool, to_toml
+from conftest import EXAMPLES, IN_CI, make_spec, need_tool, one_worker, to_toml
 
 from designer.app.report import CAPTIONS, verdict
 from designer.checks import CheckResult
@@ -66,6 +66,7 @@ def report(tmp_path_factory):
     return out / "paper_sim" / "report.html"
 
 
+@one_worker("report")
 @pytest.mark.slow
 def test_report_is_one_file_verdict_first_every_figure_captioned(report):
     text = report.read_text(encoding="utf-8")
@@ -192,6 +193,7 @@ class _Chromium:
         self.proc.wait()
 
 
+@one_worker("report")
 @pytest.mark.slow
 def test_report_in_headless_chromium(report, tmp_path):
     """Chromium loads the file: every image decodes and nothing but the file itself is requested."""
@@ -396,6 +398,7 @@ def _control_page(tmp_path, em_px: float) -> Path:
     return page
 
 
+@one_worker("report")
 @pytest.mark.slow
 def test_every_figure_is_readable_in_the_browser(report, tmp_path):
     """Issue 24 item 6, as a reader sees it: Chromium lays the report out at 1280 px, each figure

@@ -16,7 +16,7 @@ import math
 import tomllib
 
 import pytest
-from conftest import EXAMPLES, need_tool
+from conftest import EXAMPLES, need_tool, one_worker
 
 from designer.build import build
 from designer.cli import main
@@ -65,6 +65,7 @@ def _bad_changes(gen, lo, hi):
             ("input_max", -1.0, "input_max")]  # fmt: skip
 
 
+@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_sim", "custom_fosm", "pendulum"])
 def test_retune_refuses_a_value_the_spec_refuses_and_keeps_the_old_one(name, gen_dirs):
@@ -94,6 +95,7 @@ def test_retune_refuses_a_value_the_spec_refuses_and_keeps_the_old_one(name, gen
         assert c.retune() == 0  # the old value back: accepted again
 
 
+@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_init_with_refused_parameters_faults_every_step_and_a_good_retune_recovers(gen_dirs):
     need_tool("gcc")
@@ -184,6 +186,7 @@ def fmus(gen_dirs, tmp_path_factory):
     return out
 
 
+@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_fmi_setters_refuse_a_value_the_spec_refuses(fmi, fmus, gen_dirs):

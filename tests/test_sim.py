@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from conftest import EXAMPLES, make_spec, need_tool, one_worker, to_toml
 from designer.cli import main
 from designer.engine import BASE_COLUMNS, Loop
 from designer.laws import VARIANTS
@@ -30,11 +30,13 @@ def builds():
     return [(k, Loop(s)) for k, s in variants(short_spec(), True)]
 
 
+@one_worker("builds")
 @pytest.mark.slow
 def test_seven_variants(builds):
     assert [k for k, _ in builds] == [v.key for v in VARIANTS]  # the registry's variants, in its order
 
 
+@one_worker("builds")
 @pytest.mark.slow
 def test_c_loop_matches_python_loop(builds):
     """The loop in C and the same loop around the Python reference give the same trajectories."""

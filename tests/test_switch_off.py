@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, make_spec, need_tool, to_toml
+from conftest import EXAMPLES, make_spec, need_tool, one_worker, to_toml
 from designer.analysis.transfer import estimator_off_feedback
 from designer.laws import LAWS
 from designer.model import build_model
@@ -187,6 +187,7 @@ def _finite_or_diverged(v):
     return all(math.isfinite(v[k]) for k in ("dc", "amplitude", "r2", "drift", "e1_rms_with_estimator"))
 
 
+@one_worker("decomposition")
 @pytest.mark.slow
 def test_decomposition_structure(decomposition):
     d = decomposition
@@ -233,6 +234,7 @@ def test_search_structure(rig_loop, monkeypatch):
     assert text.count("reproduced:") == 1
 
 
+@one_worker("decomposition")
 @pytest.mark.slow
 def test_simulate_and_report_carry_it(tmp_path, decomposition):
     """simulate's metrics on the rig carry the fits (the decomposition only when asked), and the
