@@ -25,6 +25,7 @@ T <= 2 s).  ``--quick`` (what the test suite runs): one repeat, no ``run``.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import subprocess
@@ -36,9 +37,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def timed(cmd) -> float:
+def timed(cmd, env=None) -> float:
     t0 = time.perf_counter()
-    res = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    res = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     dt = time.perf_counter() - t0
     if res.returncode not in (0, 1):  # 1: a check found an error -- still a timing
         sys.exit(f"{' '.join(map(str, cmd))} failed: {res.stderr.strip()[-400:]}")
@@ -68,17 +69,20 @@ def main() -> None:
     spec = Path(args.spec)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        # a cache of this run's own: the retuned numbers are the same in every run of the benchmark,
+        # so in the user's cache a second run found every check's results from the first
+        env = {**os.environ, "DESIGNER_CACHE_DIR": str(tmp / "cache")}
         # warm-up: the structure's proofs and the loop's library land in the caches
-        timed([exe, "check", str(retuned(spec, tmp / "warm.toml", 0.9))])
+        timed([exe, "check", str(retuned(spec, tmp / "warm.toml", 0.9))], env)
         times = {"import": [], "check": [], "generate": [], "run": []}
         for i in range(args.repeat):
             times["import"].append(timed([sys.executable, "-c", "import sympy, control"]))
             # a new number every time: nothing numeric can come from a cache
             checked = retuned(spec, tmp / f"c{i}.toml", 1.0 + 0.01 * (i + 1))
-            times["check"].append(timed([exe, "check", str(checked)]))
-            times["generate"].append(timed([exe, "generate", str(checked), "--out", str(tmp / f"gen{i}")]))
+            times["check"].append(timed([exe, "check", str(checked)], env))
+            times["generate"].append(timed([exe, "generate", str(checked), "--out", str(tmp / f"gen{i}")], env))
             if not args.no_run and i < 3:
-                times["run"].append(timed([exe, "run", str(spec), "--out", str(tmp / f"run{i}")]))
+                times["run"].append(timed([exe, "run", str(spec), "--out", str(tmp / f"run{i}")], env))
     best = {k: min(v) for k, v in times.items() if v}
     for k, v in times.items():
         if v:
