@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import tempfile
@@ -101,6 +102,9 @@ def main() -> int:
     from designer.spec import load_spec
 
     with tempfile.TemporaryDirectory(prefix="tune-speed-") as tmp:
+        # a cache of this run's own: with the same seed every run checks the same candidates, whose
+        # results a previous run left in the user's cache
+        os.environ["DESIGNER_CACHE_DIR"] = str(Path(tmp) / "cache")
         out = Path(tmp) / "tuned"
         t0 = time.perf_counter()
         laws = [] if args.quick else ["--law", "all"]  # quick: the spec's own law (the same code path)
