@@ -17,7 +17,7 @@ import pytest
 
 from designer.util import cache
 
-from conftest import COLD_CHECKS, EXAMPLE_CHECKS, EXAMPLES, ROOT, example_check_json
+from conftest import COLD_CHECKS, EXAMPLE_CHECKS, EXAMPLES, ROOT, example_check_json, without_table
 
 PACKAGE = ROOT / "designer"
 
@@ -59,7 +59,7 @@ def _independent_code_hash(root: Path) -> str:
     return h.hexdigest()
 
 
-@pytest.mark.slow  # a copy of the package and three runs of its checks in fresh processes (~40 s)
+@pytest.mark.slow  # a copy of the package and four runs of its checks in fresh processes (~20 s)
 def test_an_edit_to_any_module_a_proof_calls_is_a_miss(tmp_path):
     """In a copy of the package run through the CLI: empty cache -> entries written; again -> the
     same entries read (none rewritten); a comment appended to numeric/error_loop.py, then to
@@ -71,7 +71,9 @@ def test_an_edit_to_any_module_a_proof_calls_is_a_miss(tmp_path):
     where = subprocess.run([sys.executable, "-c", "import designer; print(designer.__file__)"], env=env, cwd=tmp_path,
                            capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
     assert Path(where).resolve() == (work / "designer" / "__init__.py").resolve()
-    spec = EXAMPLES / "paper_sim.toml"
+    # the paper example on its nominal world only: the proofs are the point, not its eight corners
+    spec = tmp_path / "paper_sim.toml"
+    spec.write_text(without_table((EXAMPLES / "paper_sim.toml").read_text(), "uncertainty"))
 
     first = _check_json(spec, env, tmp_path)
     cold = _entries(store)
