@@ -308,7 +308,8 @@ def _experiment(loop, world, omega, setup, band, feedback) -> dict:
     off, settle = setup["off_at"], setup["settle"]
     out = {"samples": int(len(log)), "diverged_at": None if len(log) == n else (float(t[-1]) if len(log) else 0.0)}
     on = (t >= 0.5 * off) & (t < off)
-    r_on = float(np.sqrt(np.mean(e1[on] ** 2))) if on.any() else None
+    with np.errstate(over="ignore"):  # a runaway's RMS is inf: reported so ("inf!"), with where it diverged
+        r_on = float(np.sqrt(np.mean(e1[on] ** 2))) if on.any() else None
     out["e1_rms_with_estimator"] = r_on
     out["tracks_with_estimator"] = r_on is not None and math.isfinite(r_on) and r_on <= band
     no = (t >= off + settle) & np.isfinite(e1)

@@ -22,7 +22,7 @@ __all__ = ["compare"]
 
 def _rel_elementwise(a, b):
     both = np.isfinite(a) & np.isfinite(b)
-    diff = np.where(both, np.abs(a - b), 0.0)
+    diff = np.abs(np.where(both, a, 0.0) - np.where(both, b, 0.0))  # the finite pairs only: no inf - inf
     scale = np.maximum(np.abs(a), np.abs(b))
     rel = np.where(diff == 0, 0.0, diff / np.where(scale == 0, 1.0, scale))
     same_nonfinite = np.all((np.isnan(a) == np.isnan(b)) & (np.isinf(a) == np.isinf(b)) & (~np.isinf(a) | (a == b)))
@@ -35,12 +35,13 @@ def _rel_magnitude(a, b, mag, skip=None):
     ok = np.isfinite(a) & np.isfinite(b)
     if skip is not None:
         ok &= ~skip
-    diff = np.abs(a - b)[ok]
+    diff = np.abs(a[ok] - b[ok])
     scale = np.abs(mag[ok])
     mx = float(diff.max(initial=0.0))
     if mx == 0.0:
         return 0.0, 0.0
-    rel = np.where(diff == 0, 0.0, diff / np.where(scale > 0, scale, 1e-300))
+    with np.errstate(over="ignore"):  # a difference where the terms are 0 is infinitely relative
+        rel = np.where(diff == 0, 0.0, diff / np.where(scale > 0, scale, 1e-300))
     return mx, float(rel.max(initial=0.0))
 
 
@@ -56,7 +57,7 @@ def _agrees(a, b, mag):
 def _rel_normwise(a, b, mag=None):
     """max|a - b| over the sequence relative to the largest magnitude of the terms (or of b)."""
     both = np.isfinite(a) & np.isfinite(b)
-    diff = np.abs(a - b)[both]
+    diff = np.abs(a[both] - b[both])
     scale = np.abs(b[both] if mag is None else mag[both]).max(initial=0.0)
     mx = float(diff.max(initial=0.0))
     if mx == 0.0:

@@ -38,7 +38,9 @@ def helper_arguments(seed: int = 5) -> list[float]:
         p = math.ldexp(1.0, e)
         vals += [p, math.nextafter(p, 0.0), math.nextafter(p, math.inf)]
         # densely about the threshold: moving it changes the first guess, hence the last bits
-        vals += [float(v) for v in p * 2.0 ** rng.uniform(-8.0, 8.0, 256) if math.isfinite(v)]
+        with np.errstate(over="ignore"):  # beyond the largest double: inf, left out below
+            near = p * 2.0 ** rng.uniform(-8.0, 8.0, 256)
+        vals += [float(v) for v in near if math.isfinite(v)]
     vals += list(10.0 ** rng.uniform(-323, 308, 400))
     return sorted(set(vals))
 
