@@ -400,8 +400,41 @@ class Terminated(BaseException):
     pools) runs as for an interrupt."""
 
 
-def _on_sigterm(signum, frame):
-    raise Terminated
+#: how soon a stop signal's exception is raised again when it was lost (s)
+_RETRY_S = 0.25
+#: the exception of the stop signal received and not yet caught by :func:`main` (None: none)
+_pending: list = [None]
+
+
+def _on_stop_signal(exc_type):
+    """The handler of SIGINT (KeyboardInterrupt) or SIGTERM (:class:`Terminated`): raise it in the
+    main thread, and arm a retry.  A handler's exception that lands inside a weakref callback or a
+    ``__del__`` (importlib's module-lock callback, measured: one run in a few with the signal in the
+    first second) is printed as "Exception ignored" and lost, and the command ran on to the end."""
+
+    def handler(signum, frame):
+        _pending[0] = exc_type
+        signal.setitimer(signal.ITIMER_REAL, _RETRY_S)
+        raise exc_type
+
+    return handler
+
+
+def _retry_stop(signum, frame):
+    """SIGALRM after a stop signal: raise its exception again unless :func:`main` caught it or it
+    is still on its way out (an ``except``/``finally`` on the way is running: leave it be)."""
+    exc_type = _pending[0]
+    if exc_type is None:
+        return
+    signal.setitimer(signal.ITIMER_REAL, _RETRY_S)
+    if not isinstance(sys.exc_info()[1], exc_type):
+        raise exc_type
+
+
+def _caught_stop() -> None:
+    """:func:`main` has the stop signal's exception: no more retries."""
+    _pending[0] = None
+    signal.setitimer(signal.ITIMER_REAL, 0.0)
 
 
 def _stop(code: int, what: str) -> int:
@@ -433,14 +466,17 @@ ACTIVITY = {
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
-    bad = _bad_argument(args)
-    if bad is not None:
-        print(f"designer: invalid argument: {bad}", file=sys.stderr)
-        return 2
+    handlers = {}
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig, handler in ((signal.SIGTERM, _on_stop_signal(Terminated)),
+                             (signal.SIGINT, _on_stop_signal(KeyboardInterrupt)), (signal.SIGALRM, _retry_stop)):
+            handlers[sig] = signal.signal(sig, handler)
     try:
+        args = parser().parse_args(argv)
+        bad = _bad_argument(args)
+        if bad is not None:
+            print(f"designer: invalid argument: {bad}", file=sys.stderr)
+            return 2
         with warnings.catch_warnings():
             # numerical warnings of numpy/scipy on an extreme design are not the user's business:
             # the checks grade what they found (DESIGNER_DEBUG=1 shows them)
@@ -460,14 +496,22 @@ def main(argv=None) -> int:
         print(f"designer: error: {' '.join(str(exc.strerror or exc).split())}{where}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        _caught_stop()
         return _stop(130, "interrupted")
     except Terminated:
+        _caught_stop()
         return _stop(143, "terminated")
     except Exception as exc:  # an internal bug: one line unless asked for the traceback
         if os.environ.get("DESIGNER_DEBUG"):
             raise
         print(f"designer: internal error: {type(exc).__name__}: {exc} (DESIGNER_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 3
+    finally:
+        if handlers:
+            _caught_stop()
+            for sig, previous in handlers.items():
+                if previous is not None:  # None: a handler not installed from Python, left as it was
+                    signal.signal(sig, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -36,8 +36,11 @@ def _session_processes(sid: int) -> list[int]:
 
 def _interrupt(tmp_path, sig, after_s, argv):
     out = tmp_path / "out"
+    # an empty cache of its own: the command proves, compiles and measures everything (about half a
+    # minute), so the signal lands mid-run -- on the run's shared cache it could finish within 7 s
+    env = {**os.environ, "DESIGNER_CACHE_DIR": str(tmp_path / "cache")}
     proc = subprocess.Popen([sys.executable, "-m", "designer", *argv, "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, start_new_session=True, text=True, env=env)  # fmt: skip
     time.sleep(after_s)
     os.kill(proc.pid, sig)
     t0 = time.monotonic()
@@ -113,3 +116,43 @@ def test_generate_with_fmus_into_a_nearly_full_filesystem_leaves_nothing(tmp_pat
         assert list(mnt.rglob("*")) == []
     finally:
         subprocess.run(["umount", str(mnt)], check=False)
+
+
+LOST_SIGNAL = r"""
+import gc, os, signal, sys, time
+from designer import cli
+
+signal.signal(signal.SIGTERM, cli._on_stop_signal(cli.Terminated))
+signal.signal(signal.SIGALRM, cli._retry_stop)
+
+
+class Finalized:
+    def __del__(self):  # the handler runs in here: its exception is "ignored" and lost
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(1000):
+            pass
+
+
+t0 = time.monotonic()
+try:
+    Finalized()
+    gc.collect()
+    while time.monotonic() - t0 < 5.0:  # Python work the retry lands in
+        sum(range(1000))
+except cli.Terminated:
+    print(f"terminated after {time.monotonic() - t0:.3f} s")
+    sys.exit(0)
+print("the signal was lost")
+sys.exit(1)
+"""
+
+
+@pytest.mark.parametrize("run", range(3))
+def test_a_stop_signal_lost_in_a_finalizer_is_raised_again(run):
+    """A SIGTERM whose handler ran inside a ``__del__`` (or a weakref callback: importlib's module
+    locks, where ``designer simulate`` lost one in a few signals sent in its first second) is not
+    lost: the retry raises it again within a quarter of a second."""
+    res = subprocess.run([sys.executable, "-c", LOST_SIGNAL], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "Exception ignored" in res.stderr  # the first raise was indeed swallowed
+    assert float(res.stdout.split()[2]) < 1.0, res.stdout

@@ -128,15 +128,16 @@ DEFERRED = {("checks/__init__.py", "analysis"), ("checks/__init__.py", "analysis
 
 def test_no_function_local_imports():
     """The package's own modules are imported at the top of their modules: none is hidden in a
-    function to dodge a cycle.  The command line and the package's face are the exceptions (each
-    command loads its stage when it runs, and ``import designer`` loads the Python API on first
-    use of one of its names, for start-up time; import-linter still sees those imports), and the
+    function to dodge a cycle.  The command line, its entry point and the package's face are the
+    exceptions (each command loads its stage when it runs, the entry point loads the command line
+    inside the handler of an interrupt while it loads, and ``import designer`` loads the Python API
+    on first use of one of its names, for start-up time; import-linter still sees those imports), and the
     :data:`DEFERRED` imports of the checks; a heavy third-party library needed by one path only
     (dask for a multi-worker sweep) may load late."""
     found = []
     for path in PACKAGE.rglob("*.py"):
         rel = path.relative_to(PACKAGE)
-        if rel in (Path("cli.py"), Path("__init__.py")):
+        if rel in (Path("cli.py"), Path("__main__.py"), Path("__init__.py")):
             continue
         tree = ast.parse(path.read_text())
         for fn in ast.walk(tree):
