@@ -24,6 +24,9 @@ from designer.verification import REL_BOUND, load_generated
 from designer.verification.reference import run_python
 from designer.verification.sequences import verify_sequences
 
+#: every test here takes the FMUs the module builds once (gen_dirs, exported)
+pytestmark = one_worker("gen_dirs")
+
 try:
     import fmpy
     from fmpy import extract, read_model_description, simulate_fmu
@@ -158,7 +161,6 @@ def _rel(a, b):
 
 
 # --------------------------------------------------------------------------- validation, contents
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
@@ -197,7 +199,6 @@ def test_fmus_validate_and_ship_the_verified_sources(name, fmi, gen_dirs, export
     assert [e.name for e in ssd.system.elements] == ["controller", "plant"]
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 def test_units_from_the_spec_are_declared_and_valid(fmi, fmpy_tools, gen_dirs, tmp_path):
@@ -215,7 +216,6 @@ def test_units_from_the_spec_are_declared_and_valid(fmi, fmpy_tools, gen_dirs, t
 
 
 # --------------------------------------------------------------------------- the controller vs the reference
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
@@ -238,7 +238,6 @@ def test_controller_fmu_equals_the_python_reference(name, fmi, gen_dirs, exporte
     print(f"{name} FMI {fmi}: max relative difference FMU vs Python reference {worst:.3g}")
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 def test_an_importer_rebuilds_the_binary_from_the_sources(fmi, gen_dirs, exported, tmp_path):
@@ -259,7 +258,6 @@ def test_an_importer_rebuilds_the_binary_from_the_sources(fmi, gen_dirs, exporte
     assert _rel(a, b)[0] <= REL_BOUND
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 def test_start_values_are_the_c_defaults_and_steps_are_checked(fmi, gen_dirs, exported):
@@ -284,7 +282,6 @@ def test_start_values_are_the_c_defaults_and_steps_are_checked(fmi, gen_dirs, ex
     assert u == [ref[-1][0], ref[-1][2]]
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_wrong_token_and_two_independent_instances(gen_dirs, exported):
     fmu, _, _ = exported("paper_sim", 3)
@@ -309,7 +306,6 @@ def test_wrong_token_and_two_independent_instances(gen_dirs, exported):
 
 
 # --------------------------------------------------------------------------- tuning through FMI
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
@@ -353,7 +349,6 @@ def test_tuning_through_fmi_acts_as_retune(name, fmi, gen_dirs, exported):
     assert np.max(np.abs(untuned[half + 10:] - want[half + 10:])) > 1e-6  # the tuning shows
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_tuning_a_plant_parameter_of_the_compensation(fmpy_tools, tmp_path):
     """The nominal plant's parameters are tunable too: the pendulum's mass m, in step mode, against
@@ -408,7 +403,6 @@ def _closed_loop(ctrl_path, plant_path, n, ts, off_at):
     return np.array(rows)
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
@@ -430,7 +424,6 @@ def test_closed_loop_of_fmus_reproduces_simulate(name, fmi, exported):
     print(f"{name} FMI {fmi}: closed loop of FMUs vs designer simulate's engine, {n} samples, max rel {rel:.3g}")
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_ssp_runs_in_fmpy(exported):
     """FMPy's SSP runner (FMI 2 only; a Jacobi master whose connectors start at 0, so it is not the
@@ -453,7 +446,6 @@ def _both(args_export, args_verify, capsys):
     return rc_e, err_e, rc_v, err_v
 
 
-@one_worker("gen_dirs")
 @pytest.mark.parametrize("damage", ["edited", "missing", "stale", "manifest", "not_a_dir"])
 def test_a_malformed_directory_is_refused_as_verify_refuses_it(damage, gen_dirs, tmp_path, capsys):
     src = gen_dirs["paper_sim"]
@@ -480,7 +472,6 @@ def test_a_malformed_directory_is_refused_as_verify_refuses_it(damage, gen_dirs,
         assert not target.exists() and not list(tmp_path.glob(".x.*"))
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_bad_arguments_one_line_and_nothing_written(gen_dirs, tmp_path, capsys, write_spec):
     d = gen_dirs["paper_sim"]
@@ -498,7 +489,6 @@ def test_bad_arguments_one_line_and_nothing_written(gen_dirs, tmp_path, capsys, 
 
 
 # --------------------------------------------------------------------------- [export] fmu
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_export_option_of_generate(fmpy_tools, write_spec, tmp_path, capsys):
     doc = make_spec(name="exp", export={"fmu": [2, 3]})
@@ -516,7 +506,6 @@ def test_export_option_of_generate(fmpy_tools, write_spec, tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
-@one_worker("gen_dirs")
 @pytest.mark.slow
 def test_same_directory_same_bytes(gen_dirs, tmp_path):
     """Deterministic: exporting again gives the same file (fixed zip times, the cached binary)."""
