@@ -140,6 +140,7 @@ try:
     while time.monotonic() - t0 < 5.0:  # Python work the retry lands in
         sum(range(1000))
 except cli.Terminated:
+    cli._caught_stop()  # as main does: no more retries (an armed one would end the exit with SIGALRM)
     print(f"terminated after {time.monotonic() - t0:.3f} s")
     sys.exit(0)
 print("the signal was lost")
